@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.22)
+project(pathkd VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Where the third-party meshes live (tests and benchmarks skip without them).
+set(PATHKD_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Folder of the shared test meshes (optional)")
+
+find_package(Threads REQUIRED)
+find_package(OpenCL REQUIRED)
+
+enable_testing()
+
+add_subdirectory(kernels)   # .cl sources, embedded into the binary at build time
+add_subdirectory(engine)    # host C++: device, buffers, build pipeline, trace
+add_subdirectory(proto)     # FlatBuffers wire schemas (flatc at build time)
+add_subdirectory(server)    # pathkd-server
+add_subdirectory(clients)   # client library, pathkd-trace, replay, render
+add_subdirectory(bench)     # pathkd-bench against Embree
+add_subdirectory(tests)

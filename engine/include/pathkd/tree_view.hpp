@@ -1,0 +1,51 @@
+// Host-side copy of a built kd-tree, for tests, tools and the serial reference.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "pathkd/engine.hpp"
+
+namespace pathkd {
+
+/// A child reference: (index << 1) | is_leaf.
+inline bool child_is_leaf(uint32_t ref) { return ref & 1u; }
+inline uint32_t child_index(uint32_t ref) { return ref >> 1; }
+
+/// The Morton grid a frame was built on. A triangle's quantized centroid on
+/// axis a is q_a = clamp(floor((c_a - origin[a]) / cell[a]), 0, 2^bits[a] - 1),
+/// and bit b of its code holds bit level_of_bit[b] of q_{axis_of_bit[b]}.
+struct GridView {
+  float origin[3] = {0, 0, 0};
+  float cell[3] = {0, 0, 0};
+  uint32_t bits[3] = {0, 0, 0};
+  uint32_t code_bits = 0;  ///< bits[0] + bits[1] + bits[2]
+  uint32_t id_bits = 0;    ///< low key bits holding the triangle id
+  uint8_t axis_of_bit[64] = {};
+  uint8_t level_of_bit[64] = {};
+};
+
+/// A built tree as plain arrays. Triangle ids are global: mesh offsets added.
+struct HostTree {
+  struct Node {
+    uint32_t axis;   ///< 0, 1, 2 for x, y, z
+    float plane;     ///< split position; left child holds coordinates <= plane
+    uint32_t left;   ///< child reference
+    uint32_t right;  ///< child reference
+  };
+  std::vector<Node> nodes;            ///< internal nodes
+  std::vector<uint32_t> leaf_first;   ///< leaf k's references are refs[leaf_first[k] .. leaf_first[k+1])
+  std::vector<uint32_t> refs;         ///< global triangle ids
+  std::vector<uint32_t> oversized;    ///< global ids tested by every ray
+  uint32_t root = 0;                  ///< child reference of the root
+  float bounds_lo[3] = {0, 0, 0};     ///< root region (triangle bounds)
+  float bounds_hi[3] = {0, 0, 0};
+  GridView grid;
+  /// Sorted 64-bit keys (code << id_bits | global id); empty unless
+  /// BuildConfig::keep_keys was set.
+  std::vector<uint64_t> sorted_keys;
+  /// World-space positions of every triangle, by global id (9 floats each).
+  std::vector<float> triangles;
+};
+
+}  // namespace pathkd

@@ -1,0 +1,23 @@
+# Kernel sources are real .cl files; the build embeds them into pathkd_kernels.
+set(PATHKD_KERNEL_FILES
+  common.h.cl        # shared types and helpers, prepended to every program
+  bounds.cl          # triangle boxes and scene bounds (reduction)
+  morton.cl          # grid setup and Morton keys
+  radix_sort.cl      # LSD radix sort of 64-bit keys
+  scan.cl            # exclusive prefix sums
+  tree.cl            # split planes and parent links by path compression
+  references.cl      # leaf references for straddling triangles
+  trace.cl           # closest-hit and any-hit traversal
+)
+set(out "${CMAKE_CURRENT_BINARY_DIR}/embedded_kernels.cpp")
+list(TRANSFORM PATHKD_KERNEL_FILES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE deps)
+string(REPLACE ";" "\\;" files_arg "${PATHKD_KERNEL_FILES}")
+add_custom_command(
+  OUTPUT "${out}"
+  COMMAND ${CMAKE_COMMAND} "-DOUT=${out}" "-DDIR=${CMAKE_CURRENT_SOURCE_DIR}"
+          "-DFILES=${files_arg}" -P "${PROJECT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
+  DEPENDS ${deps} "${PROJECT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
+  COMMENT "Embedding OpenCL kernels")
+add_library(pathkd_kernels STATIC "${out}")
+target_include_directories(pathkd_kernels PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+set_target_properties(pathkd_kernels PROPERTIES POSITION_INDEPENDENT_CODE ON)
