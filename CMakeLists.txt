@@ -17,10 +17,18 @@ find_package(OpenCL REQUIRED)
 
 enable_testing()
 
+# Parts beyond the engine can be left out (a quicker build while working on it).
+option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
+option(PATHKD_WITH_BENCH "Build bench/ (needs Embree)" ON)
+
 add_subdirectory(kernels)   # .cl sources, embedded into the binary at build time
 add_subdirectory(engine)    # host C++: device, buffers, build pipeline, trace
-add_subdirectory(proto)     # FlatBuffers wire schemas (flatc at build time)
-add_subdirectory(server)    # pathkd-server
-add_subdirectory(clients)   # client library, pathkd-trace, replay, render
-add_subdirectory(bench)     # pathkd-bench against Embree
+if(PATHKD_WITH_SERVICE)
+  add_subdirectory(proto)   # FlatBuffers wire schemas (flatc at build time)
+  add_subdirectory(server)  # pathkd-server
+  add_subdirectory(clients) # client library, pathkd-trace, replay, render
+endif()
+if(PATHKD_WITH_BENCH)
+  add_subdirectory(bench)   # pathkd-bench against Embree
+endif()
 add_subdirectory(tests)

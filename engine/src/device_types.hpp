@@ -1,0 +1,45 @@
+// Host mirrors of the structs in kernels/common.h.cl. Layouts must match
+// byte for byte; the static_asserts pin the sizes the kernels assume.
+#pragma once
+
+#include <cstdint>
+
+namespace pathkd::detail {
+
+struct DeviceGrid {
+  float origin[4];
+  float cell[4];
+  float inv_cell[4];
+  float bounds_lo[4];
+  float bounds_hi[4];
+  uint32_t bits[4];
+  uint32_t code_bits;
+  uint32_t id_bits;
+  uint32_t pad0;
+  uint32_t pad1;
+  uint8_t axis_of_bit[64];
+  uint8_t level_of_bit[64];
+};
+static_assert(sizeof(DeviceGrid) == 5 * 16 + 16 + 16 + 128);
+
+struct DeviceNode {
+  float plane;
+  uint32_t axis_left;  // axis << 30 | left child reference
+  uint32_t right;      // right child reference
+};
+static_assert(sizeof(DeviceNode) == 12);
+
+// Header words (kernels/common.h.cl).
+enum HeaderWord : uint32_t {
+  kHeaderLeaves = 0,
+  kHeaderRoot = 1,
+  kHeaderRefs = 2,
+  kHeaderOversized = 3,
+  kHeaderMaxDepth = 4,
+  kHeaderWords = 8,
+};
+
+// Words per hit written by trace_rays: t, prim, u, v, mesh.
+inline constexpr uint32_t kHitWords = 5;
+
+}  // namespace pathkd::detail

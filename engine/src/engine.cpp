@@ -1,0 +1,31 @@
+#include "cl_device.hpp"
+#include "engine_impl.hpp"
+
+namespace pathkd {
+
+Engine::Impl::Impl(const EngineOptions& options) {
+  detail::ChosenDevice chosen = detail::choose_device(options.device);
+  try {
+    device = chosen.device;
+    info = chosen.info;
+    context = cl::Context(device);
+    trace_queue = cl::CommandQueue(context, device);
+    programs = std::make_unique<detail::ProgramCache>(context, device);
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "opening device " + info.name);
+  }
+  // Build every program now, once: a first compile costs about a second on
+  // PoCL, which must not land on the first frame.
+  for (const char* file : {"bounds.cl", "morton.cl", "scan.cl", "tree.cl", "references.cl"}) {
+    programs->get(file);
+  }
+  programs->get("radix_sort.cl", "-DRADIX_BITS=8");
+  trace_program = programs->get("trace.cl");
+}
+
+Engine::Engine(const EngineOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+Engine::~Engine() = default;
+
+const DeviceInfo& Engine::device() const { return impl_->info; }
+
+}  // namespace pathkd

@@ -1,0 +1,74 @@
+// Private state behind the public Engine and Frame handles.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "cl_include.hpp"
+#include "cl_programs.hpp"
+#include "device_types.hpp"
+#include "pathkd/engine.hpp"
+
+namespace pathkd {
+
+struct Engine::Impl {
+  cl::Context context;
+  cl::Device device;
+  DeviceInfo info;
+  /// Traces go through their own queue so that they never wait behind a
+  /// scene's build (OpenCL 1.2 queues are safe to use from several threads).
+  cl::CommandQueue trace_queue;
+  std::unique_ptr<detail::ProgramCache> programs;
+  cl::Program trace_program;
+
+  explicit Impl(const EngineOptions& options);
+};
+
+/// A frame's device buffers. Every buffer here belongs to this frame alone,
+/// so later builds never touch it (double buffering is the caller's
+/// shared_ptr).
+struct Frame::Impl {
+  Engine::Impl* engine = nullptr;
+  TreeStats stats;
+  uint32_t root = 0;
+  uint32_t mesh_count = 0;
+  detail::DeviceGrid grid{};
+  cl::Buffer grid_buffer;
+  cl::Buffer nodes;          // DeviceNode[leaves - 1]
+  cl::Buffer leaf_first;     // uint[leaves + 1]
+  cl::Buffer refs;           // uint[references], sorted triangle positions
+  cl::Buffer oversized;      // uint[oversized], sorted triangle positions
+  cl::Buffer sorted_tris;    // float[9 * triangles], Morton order
+  cl::Buffer sorted_ids;     // uint[triangles], global id of each sorted triangle
+  cl::Buffer mesh_tri_first; // uint[mesh_count + 1]
+  cl::Buffer sorted_keys;    // ulong[triangles], only with BuildConfig::keep_keys
+};
+
+namespace detail {
+
+inline size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
+
+/// Sets the kernel's arguments in order.
+template <typename... Args>
+void set_args(cl::Kernel& kernel, const Args&... args) {
+  cl_uint i = 0;
+  (kernel.setArg(i++, args), ...);
+}
+
+/// Enqueues `kernel` over `count` work-items in groups of `group` (the kernels
+/// ignore the padding items past `count`).
+inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, size_t group = 64) {
+  if (count == 0) return;
+  queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(round_up(count, group)),
+                             cl::NDRange(group));
+}
+
+/// A buffer of at least one byte (OpenCL refuses empty buffers).
+inline cl::Buffer make_buffer(const cl::Context& context, size_t bytes,
+                              cl_mem_flags flags = CL_MEM_READ_WRITE) {
+  return cl::Buffer(context, flags, bytes ? bytes : 4);
+}
+
+}  // namespace detail
+}  // namespace pathkd

@@ -1,0 +1,179 @@
+// Scene: validation at the edge, then the meshes' topology and positions on
+// the device. The build pipeline itself is in build_pipeline.cpp.
+#include <string>
+
+#include "pathkd/engine.hpp"
+#include "scene_impl.hpp"
+#include "validate.hpp"
+
+namespace pathkd {
+
+namespace {
+
+void check_config(const BuildConfig& config) {
+  if (config.max_code_bits < 1 || config.max_code_bits > 63) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "BuildConfig.max_code_bits must be within 1..63, not " +
+                    std::to_string(config.max_code_bits));
+  }
+  if (config.radix_bits < 1 || config.radix_bits > 12) {
+    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.radix_bits must be within 1..12, not " +
+                                                 std::to_string(config.radix_bits));
+  }
+  if (config.max_leaves_per_triangle < 1) {
+    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaves_per_triangle must be >= 1");
+  }
+}
+
+}  // namespace
+
+cl::Buffer Scene::Impl::buffer(size_t bytes, uint64_t* counter) {
+  bytes = bytes ? bytes : 4;
+  *counter += bytes;
+  return cl::Buffer(engine.context, CL_MEM_READ_WRITE, bytes);
+}
+
+Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildConfig& cfg)
+    : engine(eng), config(cfg) {
+  check_config(config);
+  // Validate everything before touching the device.
+  uint64_t tris = 0, verts = 0;
+  for (uint32_t m = 0; m < meshes.size(); ++m) {
+    validate_mesh(meshes[m], m);
+    tris += meshes[m].indices.size() / 3;
+    verts += meshes[m].positions.size() / 3;
+    if (tris > kMaxTriangles) {
+      throw Error(ErrorCode::kLimitExceeded, "scene: " + std::to_string(tris) +
+                                                 " triangles (through mesh " + std::to_string(m) +
+                                                 ") exceed the limit of " +
+                                                 std::to_string(kMaxTriangles),
+                  m);
+    }
+  }
+  if (meshes.size() > 65536) {
+    throw Error(ErrorCode::kLimitExceeded,
+                "scene: " + std::to_string(meshes.size()) + " meshes exceed the limit of 65536");
+  }
+  if (verts > 0xFFFFFFF0ull) {
+    throw Error(ErrorCode::kLimitExceeded, "scene: too many vertices in total");
+  }
+  mesh_count = uint32_t(meshes.size());
+  tri_count = uint32_t(tris);
+  vertex_count = uint32_t(verts);
+
+  std::vector<float> positions;
+  std::vector<uint32_t> indices;
+  positions.reserve(size_t(verts) * 3);
+  indices.reserve(size_t(tris) * 3);
+  mesh_vertex_first.push_back(0);
+  mesh_tri_first.push_back(0);
+  for (const MeshData& mesh : meshes) {
+    const uint32_t base = uint32_t(positions.size() / 3);
+    positions.insert(positions.end(), mesh.positions.begin(), mesh.positions.end());
+    for (uint32_t i : mesh.indices) indices.push_back(base + i);  // global vertex ids
+    transforms.insert(transforms.end(), mesh.transform.begin(), mesh.transform.end());
+    mesh_vertex_first.push_back(uint32_t(positions.size() / 3));
+    mesh_tri_first.push_back(uint32_t(indices.size() / 3));
+  }
+  meshes.clear();
+
+  try {
+    queue = cl::CommandQueue(engine.context, engine.device);
+    const uint32_t n = tri_count;
+    local_pos = buffer(positions.size() * 4, &persistent_bytes);
+    world_pos = buffer(positions.size() * 4, &persistent_bytes);
+    tri_vertices = buffer(indices.size() * 4, &persistent_bytes);
+    transform_buffer = buffer(transforms.size() * 4, &persistent_bytes);
+    mesh_vertex_first_buffer = buffer(mesh_vertex_first.size() * 4, &persistent_bytes);
+    mesh_tri_first_buffer = buffer(mesh_tri_first.size() * 4, &persistent_bytes);
+    if (!positions.empty()) queue.enqueueWriteBuffer(local_pos, CL_TRUE, 0, positions.size() * 4, positions.data());
+    if (!indices.empty()) queue.enqueueWriteBuffer(tri_vertices, CL_TRUE, 0, indices.size() * 4, indices.data());
+    queue.enqueueWriteBuffer(mesh_vertex_first_buffer, CL_TRUE, 0, mesh_vertex_first.size() * 4,
+                             mesh_vertex_first.data());
+    queue.enqueueWriteBuffer(mesh_tri_first_buffer, CL_TRUE, 0, mesh_tri_first.size() * 4,
+                             mesh_tri_first.data());
+
+    const uint32_t blocks = block_count(n);
+    const uint32_t radix = 1u << config.radix_bits;
+    partials = buffer(size_t(blocks) * 12 * 4, &persistent_bytes);
+    keys_a = buffer(size_t(n) * 8, &persistent_bytes);
+    keys_b = buffer(size_t(n) * 8, &persistent_bytes);
+    histogram = buffer(size_t(radix) * blocks * 4, &persistent_bytes);
+    block_sums = buffer(256 * 4, &persistent_bytes);
+    deposit = buffer(3 * 3 * 256 * 8, &persistent_bytes);
+    extract = buffer(3 * 8 * 256 * 4, &persistent_bytes);
+    header = buffer(detail::kHeaderWords * 4, &persistent_bytes);
+    leaf_count = buffer(size_t(n) * 4, &persistent_bytes);
+    tri_leaves = buffer(size_t(n) * 4, &persistent_bytes);
+    cursor = buffer(4, &persistent_bytes);
+
+    detail::ProgramCache& programs = *engine.programs;
+    cl::Program bounds = programs.get("bounds.cl"), morton = programs.get("morton.cl"),
+                scan = programs.get("scan.cl"), tree = programs.get("tree.cl"),
+                refs = programs.get("references.cl"),
+                sort = programs.get("radix_sort.cl", "-DRADIX_BITS=" + std::to_string(config.radix_bits));
+    k.transform_vertices = cl::Kernel(bounds, "transform_vertices");
+    k.triangle_bounds_partial = cl::Kernel(bounds, "triangle_bounds_partial");
+    k.grid_setup = cl::Kernel(morton, "grid_setup");
+    k.morton_tables = cl::Kernel(morton, "morton_tables");
+    k.morton_keys = cl::Kernel(morton, "morton_keys");
+    k.radix_histogram = cl::Kernel(sort, "radix_histogram");
+    k.radix_scatter = cl::Kernel(sort, "radix_scatter");
+    k.block_sums = cl::Kernel(scan, "block_sums");
+    k.scan_block_sums = cl::Kernel(scan, "scan_block_sums");
+    k.block_scan = cl::Kernel(scan, "block_scan");
+    k.unique_count = cl::Kernel(tree, "unique_count");
+    k.unique_compact = cl::Kernel(tree, "unique_compact");
+    k.link_nodes = cl::Kernel(tree, "link_nodes");
+    k.gather_triangles = cl::Kernel(tree, "gather_triangles");
+    k.count_references = cl::Kernel(refs, "count_references");
+    k.write_references = cl::Kernel(refs, "write_references");
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "creating a scene of " + std::to_string(tri_count) + " triangles");
+  }
+}
+
+Scene::Scene(Engine& engine, std::vector<MeshData> meshes, const BuildConfig& config)
+    : impl_(std::make_unique<Impl>(engine.impl(), std::move(meshes), config)) {}
+Scene::~Scene() = default;
+
+uint32_t Scene::mesh_count() const { return impl_->mesh_count; }
+uint32_t Scene::triangle_count() const { return impl_->tri_count; }
+
+uint32_t Scene::vertex_count(uint32_t mesh) const {
+  if (mesh >= impl_->mesh_count) {
+    throw Error(ErrorCode::kInvalidArgument, "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
+                                                 std::to_string(impl_->mesh_count) + ")", mesh);
+  }
+  return impl_->mesh_vertex_first[mesh + 1] - impl_->mesh_vertex_first[mesh];
+}
+
+void Scene::set_positions(uint32_t mesh, std::span<const float> positions) {
+  const uint32_t count = vertex_count(mesh);
+  validate_positions(positions, mesh);
+  if (positions.size() != size_t(count) * 3) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "mesh " + std::to_string(mesh) + ": " + std::to_string(positions.size()) +
+                    " position floats given, the mesh has " + std::to_string(count) +
+                    " vertices (" + std::to_string(size_t(count) * 3) + " floats)");
+  }
+  if (positions.empty()) return;
+  try {
+    impl_->queue.enqueueWriteBuffer(impl_->local_pos, CL_TRUE,
+                                    size_t(impl_->mesh_vertex_first[mesh]) * 12, positions.size() * 4,
+                                    positions.data());
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "uploading positions of mesh " + std::to_string(mesh));
+  }
+}
+
+void Scene::set_transform(uint32_t mesh, const Transform& transform) {
+  vertex_count(mesh);  // checks the mesh exists
+  validate_transform(transform, mesh);
+  std::copy(transform.begin(), transform.end(), impl_->transforms.begin() + size_t(mesh) * 12);
+  impl_->transforms_dirty = true;
+}
+
+std::shared_ptr<const Frame> Scene::build() { return impl_->build(); }
+
+}  // namespace pathkd

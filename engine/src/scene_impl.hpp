@@ -1,0 +1,58 @@
+// Private state of a Scene: its meshes on the device, the scratch buffers the
+// build pipeline reuses every frame, and the pipeline's kernels.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine_impl.hpp"
+
+namespace pathkd {
+
+struct Scene::Impl {
+  Engine::Impl& engine;
+  BuildConfig config;
+  cl::CommandQueue queue;  // this scene's builds, in order
+
+  uint32_t mesh_count = 0;
+  uint32_t tri_count = 0;
+  uint32_t vertex_count = 0;
+  std::vector<uint32_t> mesh_vertex_first;  // mesh_count + 1 entries
+  std::vector<uint32_t> mesh_tri_first;     // mesh_count + 1 entries
+  std::vector<float> transforms;            // 12 per mesh
+  bool transforms_dirty = true;
+
+  // Scene data on the device.
+  cl::Buffer local_pos, world_pos, tri_vertices, transform_buffer, mesh_vertex_first_buffer,
+      mesh_tri_first_buffer;
+  // Scratch, reused by every build.
+  cl::Buffer partials, keys_a, keys_b, histogram, block_sums, deposit, extract, header, leaf_count,
+      tri_leaves, cursor;
+  uint64_t persistent_bytes = 0;  // everything above
+
+  struct Kernels {
+    cl::Kernel transform_vertices, triangle_bounds_partial, grid_setup, morton_tables, morton_keys,
+        radix_histogram, radix_scatter, block_sums, scan_block_sums, block_scan, unique_count,
+        unique_compact, link_nodes, gather_triangles, count_references, write_references;
+  } k;
+
+  Impl(Engine::Impl& engine, std::vector<MeshData> meshes, const BuildConfig& config);
+  /// The build pipeline (build_pipeline.cpp).
+  std::shared_ptr<const Frame> build();
+
+  /// Exclusive scan of n uints from `in` to `out` (may alias); the total goes
+  /// to total_buffer[total_index].
+  void exclusive_scan(const cl::Buffer& in, const cl::Buffer& out, uint32_t n,
+                      const cl::Buffer& total_buffer, uint32_t total_index);
+  cl::Buffer buffer(size_t bytes, uint64_t* counter);
+};
+
+/// Blocks for the serial-per-block kernels: enough for both cores (or a GPU's
+/// many) and chunks long enough to stream.
+inline uint32_t block_count(uint32_t n) {
+  uint32_t blocks = (n + 8191) / 8192;
+  return blocks < 1 ? 1 : (blocks > 256 ? 256 : blocks);
+}
+inline uint32_t chunk_size(uint32_t n, uint32_t blocks) { return (n + blocks - 1) / blocks; }
+
+}  // namespace pathkd

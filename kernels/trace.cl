@@ -1,0 +1,254 @@
+// Stage 6: closest-hit and any-hit traversal.
+//
+// Front-to-back kd traversal with a t-interval per node. A plane is crossed
+// at t_p = (plane - o) / d; the side the ray is on before t_p is the left one
+// when d > 0. Every crossing is widened by a bound on its rounding error, so a
+// ray near a plane visits both sides: together with references kept for every
+// leaf a triangle's closed region touches, no hit is lost at a plane. Hits
+// are accepted anywhere in [tmin, best] (not only inside the leaf's interval),
+// and a popped node is skipped only when its interval starts beyond the best
+// hit, which is exact for conservative intervals. Rays parallel to a plane
+// (d == 0) go to the side holding their origin, or both when on the plane.
+//
+// The triangle test is watertight (Woop, Benthin, Wald, JCGT 2013): edge
+// functions in a ray-aligned sheared space, so a ray through a shared edge or
+// vertex hits at least one of the triangles that meet there.
+
+#ifdef cl_khr_fp64
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#define PATHKD_HAS_FP64 1
+#endif
+
+typedef struct {
+  float3 org;
+  float tmin;
+  float tmax;
+  uint kx, ky, kz;
+  float sx, sy, sz;
+} RayFrame;
+
+inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
+  RayFrame f;
+  f.org = o;
+  f.tmin = tmin;
+  f.tmax = tmax;
+  float3 ad = fabs(d);
+  uint kz = (ad.x > ad.y) ? ((ad.x > ad.z) ? 0u : 2u) : ((ad.y > ad.z) ? 1u : 2u);
+  uint kx = kz == 2u ? 0u : kz + 1u;
+  uint ky = kx == 2u ? 0u : kx + 1u;
+  if (get_axis(d, kz) < 0.0f) {
+    uint t = kx;
+    kx = ky;
+    ky = t;
+  }
+  f.kx = kx;
+  f.ky = ky;
+  f.kz = kz;
+  float dz = get_axis(d, kz);
+  f.sx = get_axis(d, kx) / dz;
+  f.sy = get_axis(d, ky) / dz;
+  f.sz = 1.0f / dz;
+  return f;
+}
+
+// Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
+inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
+                               float* t_out, float* u_out, float* v_out) {
+  float3 A = v0 - f->org, B = v1 - f->org, C = v2 - f->org;
+  float Az = get_axis(A, f->kz), Bz = get_axis(B, f->kz), Cz = get_axis(C, f->kz);
+  float Ax = get_axis(A, f->kx) - f->sx * Az, Ay = get_axis(A, f->ky) - f->sy * Az;
+  float Bx = get_axis(B, f->kx) - f->sx * Bz, By = get_axis(B, f->ky) - f->sy * Bz;
+  float Cx = get_axis(C, f->kx) - f->sx * Cz, Cy = get_axis(C, f->ky) - f->sy * Cz;
+  float U = Cx * By - Cy * Bx;
+  float V = Ax * Cy - Ay * Cx;
+  float W = Bx * Ay - By * Ax;
+#ifdef PATHKD_HAS_FP64
+  // Exactly zero edge functions are re-evaluated in double, as the paper advises.
+  if (U == 0.0f || V == 0.0f || W == 0.0f) {
+    U = (float)((double)Cx * (double)By - (double)Cy * (double)Bx);
+    V = (float)((double)Ax * (double)Cy - (double)Ay * (double)Cx);
+    W = (float)((double)Bx * (double)Ay - (double)By * (double)Ax);
+  }
+#endif
+  if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
+  float det = U + V + W;
+  if (det == 0.0f) return false;
+  Az *= f->sz;
+  Bz *= f->sz;
+  Cz *= f->sz;
+  float T = U * Az + V * Bz + W * Cz;
+  float rcp = 1.0f / det;
+  float t = T * rcp;
+  if (!(t >= f->tmin && t <= t_best)) return false;
+  *t_out = t;
+  *u_out = V * rcp;
+  *v_out = W * rcp;
+  return true;
+}
+
+// Bound on the rounding error of t = (p - o) * inv_d, with a 4x margin.
+inline float crossing_slack(float p, float o, float inv_d, float t) {
+  return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
+}
+
+typedef struct {
+  uint ref;
+  float t0;
+  float t1;
+} TraceEntry;
+
+// Maps a global triangle id to (mesh, triangle within the mesh).
+inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_count, uint id) {
+  uint lo = 0, hi = mesh_count;
+  while (hi - lo > 1) {
+    uint mid = (lo + hi) / 2;
+    if (mesh_tri_first[mid] <= id) lo = mid; else hi = mid;
+  }
+  return (uint2)(lo, id - mesh_tri_first[lo]);
+}
+
+// rays: 8 floats each (org, tmin, dir, tmax). hits: 5 words each (t, prim,
+// u, v, mesh). any_hit != 0 stops at the first hit found.
+__kernel void trace_rays(__global const float* rays, uint ray_count, __global const KdNode* nodes,
+                         __global const uint* leaf_first, __global const uint* refs,
+                         __global const float* tris, __global const uint* sorted_ids,
+                         __global const uint* oversized, uint oversized_count, uint root,
+                         __global const Grid* grid, __global const uint* mesh_tri_first,
+                         uint mesh_count, uint tri_count, uint any_hit, __global uint* hits) {
+  uint ray = get_global_id(0);
+  if (ray >= ray_count) return;
+  float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
+  float3 o = r0.xyz, d = r1.xyz;
+  float tmin = r0.w, tmax = r1.w;
+  float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
+  uint best = kNoChild;
+  bool done = tri_count == 0 || !(tmin <= tmax);
+  RayFrame frame = make_ray_frame(o, d, tmin, tmax);
+  float3 inv_d = 1.0f / d;
+  float t_best = tmax;
+
+  // The always-tested list first: it lowers t_best for the traversal.
+  for (uint i = 0; i < oversized_count && !done; ++i) {
+    uint r = oversized[i];
+    float3 a, b, c;
+    load_triangle(tris, r, &a, &b, &c);
+    float t, u, v;
+    if (intersect_triangle(&frame, a, b, c, t_best, &t, &u, &v) &&
+        (best == kNoChild || t < best_t || sorted_ids[r] < sorted_ids[best])) {
+      best_t = t_best = t;
+      best_u = u;
+      best_v = v;
+      best = r;
+      if (any_hit) done = true;
+    }
+  }
+
+  // Clip to the root region.
+  float t0 = tmin, t1 = t_best;
+  for (uint a = 0; a < 3 && !done; ++a) {
+    float oa = get_axis(o, a), da = get_axis(d, a);
+    float lo = grid->bounds_lo[a], hi = grid->bounds_hi[a];
+    if (da == 0.0f) {
+      if (oa < lo || oa > hi) done = true;
+      continue;
+    }
+    float ia = get_axis(inv_d, a);
+    float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
+    float tn = fmin(ta, tb), tf = fmax(ta, tb);
+    t0 = fmax(t0, tn - crossing_slack(lo, oa, ia, tn));
+    t1 = fmin(t1, tf + crossing_slack(hi, oa, ia, tf));
+  }
+  if (!(t0 <= t1)) done = true;
+
+  TraceEntry stack[kStackSize];
+  uint top = 0;
+  if (!done) {
+    stack[0].ref = root;
+    stack[0].t0 = t0;
+    stack[0].t1 = t1;
+    top = 1;
+  }
+  while (top > 0 && !done) {
+    --top;
+    uint ref = stack[top].ref;
+    t0 = stack[top].t0;
+    t1 = fmin(stack[top].t1, t_best);
+    if (t0 > t1) continue;
+    while (!ref_is_leaf(ref)) {
+      KdNode node = nodes[ref_index(ref)];
+      uint axis = node_axis(node);
+      float p = node.plane;
+      float oa = get_axis(o, axis), da = get_axis(d, axis);
+      uint left = node_left(node), right = node.right;
+      if (da == 0.0f) {
+        if (oa < p) {
+          ref = left;
+        } else if (oa > p) {
+          ref = right;
+        } else {
+          stack[top].ref = right;
+          stack[top].t0 = t0;
+          stack[top].t1 = t1;
+          ++top;
+          ref = left;
+        }
+        continue;
+      }
+      float ia = get_axis(inv_d, axis);
+      float tp = (p - oa) * ia;
+      float slack = crossing_slack(p, oa, ia, tp);
+      uint first = da > 0.0f ? left : right;
+      uint second = da > 0.0f ? right : left;
+      if (tp - slack > t1) {
+        ref = first;
+      } else if (tp + slack < t0) {
+        ref = second;
+      } else {
+        stack[top].ref = second;
+        stack[top].t0 = fmax(t0, tp - slack);
+        stack[top].t1 = t1;
+        ++top;
+        ref = first;
+        t1 = fmin(t1, tp + slack);
+      }
+    }
+    uint leaf = ref_index(ref);
+    uint end = leaf_first[leaf + 1];
+    for (uint k = leaf_first[leaf]; k < end; ++k) {
+      uint r = refs[k];
+      float3 a, b, c;
+      load_triangle(tris, r, &a, &b, &c);
+      float t, u, v;
+      if (intersect_triangle(&frame, a, b, c, t_best, &t, &u, &v)) {
+        // Equal distances resolve to the smaller id, so results do not
+        // depend on the order references were written in.
+        if (best == kNoChild || t < best_t || sorted_ids[r] < sorted_ids[best]) {
+          best_t = t_best = t;
+          best_u = u;
+          best_v = v;
+          best = r;
+          if (any_hit) {
+            done = true;
+            break;
+          }
+        }
+      }
+    }
+  }
+
+  __global uint* out = hits + 5 * ray;
+  if (best == kNoChild) {
+    out[0] = as_uint(INFINITY);
+    out[1] = kNoChild;
+    out[2] = as_uint(0.0f);
+    out[3] = as_uint(0.0f);
+    out[4] = kNoChild;
+  } else {
+    uint2 mp = mesh_of_triangle(mesh_tri_first, mesh_count, sorted_ids[best]);
+    out[0] = as_uint(best_t);
+    out[1] = mp.y;
+    out[2] = as_uint(best_u);
+    out[3] = as_uint(best_v);
+    out[4] = mp.x;
+  }
+}
