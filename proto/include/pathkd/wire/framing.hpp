@@ -1,0 +1,94 @@
+// Length-prefix framing of the pathkd wire protocol.
+//
+// A message on the socket is a FlatBuffers size-prefixed buffer: a 4-byte
+// little-endian length N, then N bytes holding the Envelope. The decoder checks
+// N against the limit before allocating anything, so a hostile prefix costs
+// nothing. Socket code and tests drive the same decoder: sockets fill
+// next_buffer() in place (no copy), tests and the client feed() byte chunks.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace pathkd::wire {
+
+/// The protocol version Hello must carry.
+inline constexpr uint32_t kProtocolVersion = 1;
+/// Bytes of the length prefix.
+inline constexpr size_t kPrefixBytes = 4;
+/// Smallest body that can hold a FlatBuffers root offset and file identifier.
+inline constexpr uint32_t kMinMessageBytes = 8;
+/// Default largest body accepted, in bytes.
+inline constexpr uint32_t kDefaultMaxMessageBytes = 256u << 20;
+/// Largest body FlatBuffers itself can address (its verifier refuses more).
+inline constexpr uint32_t kMaxMessageBytesCeiling = 0x7FFFFFFFu;
+
+/// One received message: the 4-byte prefix followed by the body, exactly the
+/// size-prefixed FlatBuffer as sent. Uninitialized on allocation (a 32 MB ray
+/// batch is not zero-filled first); the storage is 16-byte aligned, so the
+/// FlatBuffers alignment of the size-prefixed buffer holds.
+class MessageBuffer {
+ public:
+  MessageBuffer() = default;
+  explicit MessageBuffer(size_t size);
+  uint8_t* data() { return data_.get(); }
+  const uint8_t* data() const { return data_.get(); }
+  size_t size() const { return size_; }
+  /// The body after the prefix.
+  std::span<const uint8_t> body() const;
+  std::span<const uint8_t> bytes() const { return {data_.get(), size_}; }
+
+ private:
+  std::unique_ptr<uint8_t[]> data_;
+  size_t size_ = 0;
+};
+
+/// Why a length prefix was refused.
+enum class PrefixError { kNone, kTooSmall, kTooLarge };
+
+/// Reads a little-endian length prefix.
+uint32_t read_prefix(const uint8_t* bytes);
+/// Writes a little-endian length prefix.
+void write_prefix(uint8_t* bytes, uint32_t length);
+
+/// Incremental decoder of length-prefixed messages.
+class FrameDecoder {
+ public:
+  /// Outcome of commit().
+  enum class Status { kNeedMore, kMessage, kBadPrefix };
+
+  explicit FrameDecoder(uint32_t max_message_bytes = kDefaultMaxMessageBytes);
+
+  /// Where the next bytes go; empty after a bad prefix.
+  std::span<uint8_t> next_buffer();
+  /// Marks the first n bytes of next_buffer() as filled. kMessage: a message
+  /// is complete, take it with take_message() before the next commit.
+  Status commit(size_t n);
+  /// The completed message; the decoder then waits for the next prefix.
+  MessageBuffer take_message();
+
+  /// Copies bytes in, appending every completed message to out. Returns false
+  /// once a prefix was refused (the stream cannot be resynchronized).
+  bool feed(std::span<const uint8_t> bytes, std::vector<MessageBuffer>& out);
+
+  PrefixError error() const { return error_; }
+  /// The refused length, after a bad prefix.
+  uint32_t refused_length() const { return refused_length_; }
+  uint32_t max_message_bytes() const { return max_message_bytes_; }
+
+ private:
+  uint32_t max_message_bytes_;
+  uint8_t prefix_[kPrefixBytes] = {};
+  size_t prefix_filled_ = 0;
+  MessageBuffer message_;
+  size_t body_filled_ = 0;
+  bool in_body_ = false;
+  bool complete_ = false;
+  PrefixError error_ = PrefixError::kNone;
+  uint32_t refused_length_ = 0;
+};
+
+}  // namespace pathkd::wire

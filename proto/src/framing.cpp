@@ -1,0 +1,85 @@
+#include "pathkd/wire/framing.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+namespace pathkd::wire {
+
+MessageBuffer::MessageBuffer(size_t size)
+    : data_(std::make_unique_for_overwrite<uint8_t[]>(size)), size_(size) {}
+
+std::span<const uint8_t> MessageBuffer::body() const {
+  if (size_ < kPrefixBytes) return {};
+  return {data_.get() + kPrefixBytes, size_ - kPrefixBytes};
+}
+
+uint32_t read_prefix(const uint8_t* bytes) {
+  return uint32_t(bytes[0]) | uint32_t(bytes[1]) << 8 | uint32_t(bytes[2]) << 16 |
+         uint32_t(bytes[3]) << 24;
+}
+
+void write_prefix(uint8_t* bytes, uint32_t length) {
+  for (int i = 0; i < 4; ++i) bytes[i] = uint8_t(length >> (8 * i));
+}
+
+FrameDecoder::FrameDecoder(uint32_t max_message_bytes)
+    : max_message_bytes_(std::min(max_message_bytes, kMaxMessageBytesCeiling)) {}
+
+std::span<uint8_t> FrameDecoder::next_buffer() {
+  if (error_ != PrefixError::kNone) return {};
+  if (complete_) throw std::logic_error("FrameDecoder: take_message() first");
+  if (!in_body_) return {prefix_ + prefix_filled_, kPrefixBytes - prefix_filled_};
+  return {message_.data() + kPrefixBytes + body_filled_,
+          message_.size() - kPrefixBytes - body_filled_};
+}
+
+FrameDecoder::Status FrameDecoder::commit(size_t n) {
+  if (error_ != PrefixError::kNone) return Status::kBadPrefix;
+  if (!in_body_) {
+    prefix_filled_ += n;
+    if (prefix_filled_ < kPrefixBytes) return Status::kNeedMore;
+    const uint32_t length = read_prefix(prefix_);
+    // Checked before allocating: the prefix alone must not cost memory.
+    if (length < kMinMessageBytes || length > max_message_bytes_) {
+      error_ = length < kMinMessageBytes ? PrefixError::kTooSmall : PrefixError::kTooLarge;
+      refused_length_ = length;
+      return Status::kBadPrefix;
+    }
+    message_ = MessageBuffer(kPrefixBytes + size_t(length));
+    std::memcpy(message_.data(), prefix_, kPrefixBytes);
+    prefix_filled_ = 0;
+    body_filled_ = 0;
+    in_body_ = true;
+    return Status::kNeedMore;
+  }
+  body_filled_ += n;
+  if (body_filled_ + kPrefixBytes < message_.size()) return Status::kNeedMore;
+  in_body_ = false;
+  complete_ = true;
+  return Status::kMessage;
+}
+
+MessageBuffer FrameDecoder::take_message() {
+  if (!complete_) throw std::logic_error("FrameDecoder: no complete message");
+  complete_ = false;
+  return std::move(message_);
+}
+
+bool FrameDecoder::feed(std::span<const uint8_t> bytes, std::vector<MessageBuffer>& out) {
+  while (!bytes.empty()) {
+    std::span<uint8_t> dst = next_buffer();
+    if (dst.empty()) return false;
+    const size_t n = std::min(dst.size(), bytes.size());
+    std::memcpy(dst.data(), bytes.data(), n);
+    bytes = bytes.subspan(n);
+    switch (commit(n)) {
+      case Status::kBadPrefix: return false;
+      case Status::kMessage: out.push_back(take_message()); break;
+      case Status::kNeedMore: break;
+    }
+  }
+  return error_ == PrefixError::kNone;
+}
+
+}  // namespace pathkd::wire

@@ -1,0 +1,157 @@
+#include "server.hpp"
+
+#include <condition_variable>
+#include <csignal>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <asio.hpp>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "service_context.hpp"
+#include "session.hpp"
+
+namespace pathkd::server {
+
+struct Server::Impl {
+  Impl(Engine& engine, ServerConfig config)
+      : config(std::move(config)),
+        context(engine, this->config),
+        work(asio::make_work_guard(io)),
+        acceptor(io),
+        signals(io) {}
+
+  void accept_next() {
+    acceptor.async_accept(asio::make_strand(io), [this](const std::error_code& ec,
+                                                        asio::ip::tcp::socket socket) {
+      if (ec) {
+        if (ec != asio::error::operation_aborted) {
+          spdlog::warn("accept failed: {}", ec.message());
+          accept_next();
+        }
+        return;
+      }
+      std::shared_ptr<Session> session;
+      {
+        std::lock_guard lock(mutex);
+        if (stopping) return;  // the socket closes as it goes out of scope
+        const uint64_t id = next_session++;
+        session = std::make_shared<Session>(std::move(socket), id, context, [this](uint64_t sid) {
+          std::lock_guard l(mutex);
+          sessions.erase(sid);
+          changed.notify_all();
+        });
+        sessions.emplace(id, session);
+      }
+      // start() runs on the session's strand, like every later handler.
+      asio::dispatch(session->executor(), [session] { session->start(); });
+      accept_next();
+    });
+  }
+
+  ServerConfig config;
+  ServiceContext context;
+  asio::io_context io;
+  asio::executor_work_guard<asio::io_context::executor_type> work;
+  asio::ip::tcp::acceptor acceptor;
+  asio::signal_set signals;
+  std::vector<std::thread> threads;
+  std::string endpoint;
+
+  std::mutex mutex;  // the fields below
+  std::condition_variable changed;
+  std::map<uint64_t, std::weak_ptr<Session>> sessions;
+  uint64_t next_session = 1;
+  bool stop_requested = false;
+  bool stopping = false;
+  bool stopped = false;
+};
+
+Server::Server(Engine& engine, ServerConfig config)
+    : impl_(std::make_unique<Impl>(engine, std::move(config))) {}
+
+Server::~Server() { stop(); }
+
+uint16_t Server::start() {
+  Impl& s = *impl_;
+  const auto address = asio::ip::make_address(s.config.host);
+  const asio::ip::tcp::endpoint endpoint(address, s.config.port);
+  s.acceptor.open(endpoint.protocol());
+  s.acceptor.set_option(asio::ip::tcp::acceptor::reuse_address(true));
+  s.acceptor.bind(endpoint);
+  s.acceptor.listen(asio::socket_base::max_listen_connections);
+  const uint16_t port = s.acceptor.local_endpoint().port();
+  s.endpoint = address.is_v6() ? fmt::format("[{}]:{}", s.config.host, port)
+                               : fmt::format("{}:{}", s.config.host, port);
+  if (s.config.handle_signals) {
+    s.signals.add(SIGINT);
+    s.signals.add(SIGTERM);
+    s.signals.async_wait([this](const std::error_code& ec, int signal) {
+      if (ec) return;
+      spdlog::info("signal {}: stopping", signal);
+      request_stop();
+    });
+  }
+  s.accept_next();
+  const uint32_t n = std::max<uint32_t>(1, s.config.io_threads);
+  for (uint32_t i = 0; i < n; ++i) s.threads.emplace_back([&s] { s.io.run(); });
+  spdlog::info("listening on {} (device: {})", s.endpoint, s.context.device);
+  return port;
+}
+
+std::string Server::endpoint() const { return impl_->endpoint; }
+
+void Server::wait() {
+  std::unique_lock lock(impl_->mutex);
+  impl_->changed.wait(lock, [&] { return impl_->stop_requested; });
+}
+
+void Server::request_stop() {
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->stop_requested = true;
+  }
+  impl_->changed.notify_all();
+}
+
+void Server::stop() {
+  Impl& s = *impl_;
+  std::vector<std::shared_ptr<Session>> open;
+  {
+    std::lock_guard lock(s.mutex);
+    if (s.stopped) return;
+    s.stopped = s.stopping = s.stop_requested = true;
+    for (auto& [id, weak] : s.sessions) {
+      if (auto session = weak.lock()) open.push_back(std::move(session));
+    }
+  }
+  s.changed.notify_all();
+  if (!s.threads.empty()) {
+    asio::post(s.io, [&s] {
+      std::error_code ec;
+      s.acceptor.close(ec);
+      s.signals.cancel(ec);
+    });
+    for (auto& session : open) session->stop();
+    open.clear();
+    // Sessions close on their strands; bounded, because a stuck one must not
+    // hang shutdown.
+    std::unique_lock lock(s.mutex);
+    s.changed.wait_for(lock, std::chrono::seconds(5), [&] { return s.sessions.empty(); });
+  }
+  // Running builds and traces finish; their replies find closed sessions.
+  s.context.builds.stop();
+  s.context.traces.stop();
+  s.work.reset();
+  s.io.stop();
+  for (auto& t : s.threads) t.join();
+  s.threads.clear();
+  spdlog::info("stopped");
+}
+
+StatsSnapshot Server::stats() const { return impl_->context.stats.snapshot(); }
+
+}  // namespace pathkd::server

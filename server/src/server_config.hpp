@@ -1,0 +1,54 @@
+// Everything pathkd-server can be told, with the defaults the README lists.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "pathkd/engine.hpp"
+#include "pathkd/wire/framing.hpp"
+
+namespace pathkd::server {
+
+/// Limits a client sees in Welcome; every one is checked before the work it bounds.
+struct ServiceLimits {
+  /// Largest length prefix accepted; checked before anything is allocated.
+  uint32_t max_message_bytes = wire::kDefaultMaxMessageBytes;
+  /// Rays in one TraceRays (8M rays are 256 MiB of request).
+  uint32_t max_rays_per_batch = 1u << 23;
+  /// Triangles of one scene, all meshes together (engine ceiling: kMaxTriangles).
+  uint32_t max_triangles_per_scene = 1u << 23;
+  /// Meshes of one scene.
+  uint32_t max_meshes_per_scene = 4096;
+  /// Scenes one connection may hold at once.
+  uint32_t max_scenes_per_connection = 16;
+  /// Unanswered requests after which the server stops reading a connection.
+  uint32_t max_pipelined_requests = 256;
+};
+
+struct ServerConfig {
+  /// Address to bind; loopback unless told otherwise.
+  std::string host = "127.0.0.1";
+  /// Port to bind; 0 picks a free one (Server::start returns it).
+  uint16_t port = 7878;
+  ServiceLimits limits;
+  /// When non-empty, Hello must carry exactly this token.
+  std::string auth_token;
+  /// Threads running socket I/O and request parsing.
+  uint32_t io_threads = 2;
+  /// Threads running scene builds (one scene's builds always run in order).
+  uint32_t build_threads = 1;
+  /// Threads running traces on built frames.
+  uint32_t trace_threads = 2;
+  /// A connection with no request in flight and no input for this long is closed.
+  double idle_timeout_s = 300;
+  /// A reply write that takes longer than this (a client not reading) closes the connection.
+  double write_timeout_s = 30;
+  /// Builds slower than this are logged as over budget (60 fps by default).
+  double frame_budget_ms = 1000.0 / 60.0;
+  /// Queued reply bytes of one connection after which the server stops reading it.
+  uint64_t max_queued_reply_bytes = 512ull << 20;
+  /// Catch SIGINT and SIGTERM and stop (the executable; tests leave it off).
+  bool handle_signals = false;
+};
+
+}  // namespace pathkd::server

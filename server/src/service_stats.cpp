@@ -1,0 +1,72 @@
+#include "service_stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pathkd::server {
+
+namespace {
+// Nearest-rank percentile of an unsorted copy.
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  size_t rank = size_t(std::ceil(p * double(v.size())));
+  rank = std::clamp<size_t>(rank, 1, v.size()) - 1;
+  std::nth_element(v.begin(), v.begin() + ptrdiff_t(rank), v.end());
+  return v[rank];
+}
+}  // namespace
+
+ServiceStats::ServiceStats() : start_(std::chrono::steady_clock::now()) {
+  build_ms_.reserve(kBuildWindow);
+}
+
+void ServiceStats::connection_opened() {
+  ++connections_accepted_;
+  ++connections_open_;
+}
+void ServiceStats::connection_closed() { --connections_open_; }
+void ServiceStats::scene_opened() { ++scenes_open_; }
+void ServiceStats::scene_closed() { --scenes_open_; }
+
+void ServiceStats::frame_built(double build_ms, bool over_budget) {
+  std::lock_guard lock(mutex_);
+  ++frames_built_;
+  if (over_budget) ++frames_over_budget_;
+  if (build_ms_.size() < kBuildWindow) {
+    build_ms_.push_back(build_ms);
+  } else {
+    build_ms_[build_next_] = build_ms;
+    build_next_ = (build_next_ + 1) % kBuildWindow;
+  }
+}
+
+void ServiceStats::rays_traced(uint64_t rays, double trace_ms) {
+  std::lock_guard lock(mutex_);
+  rays_traced_ += rays;
+  trace_ms_total_ += trace_ms;
+}
+
+void ServiceStats::error_sent(uint32_t code) {
+  std::lock_guard lock(mutex_);
+  ++errors_[code];
+}
+
+StatsSnapshot ServiceStats::snapshot() const {
+  StatsSnapshot s;
+  s.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  s.connections_accepted = connections_accepted_.load();
+  s.connections_open = uint64_t(std::max<int64_t>(0, connections_open_.load()));
+  s.scenes_open = uint64_t(std::max<int64_t>(0, scenes_open_.load()));
+  std::lock_guard lock(mutex_);
+  s.frames_built = frames_built_;
+  s.frames_over_budget = frames_over_budget_;
+  s.build_ms_p50 = percentile(build_ms_, 0.50);
+  s.build_ms_p99 = percentile(build_ms_, 0.99);
+  s.rays_traced = rays_traced_;
+  s.trace_ms_total = trace_ms_total_;
+  s.rays_per_second = trace_ms_total_ > 0 ? double(rays_traced_) / (trace_ms_total_ / 1000.0) : 0;
+  s.errors = errors_;
+  return s;
+}
+
+}  // namespace pathkd::server

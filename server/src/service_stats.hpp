@@ -1,0 +1,60 @@
+// Server-wide counters behind the Stats reply. Updated from every thread.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <vector>
+
+namespace pathkd::server {
+
+/// A copy of the counters at one moment.
+struct StatsSnapshot {
+  double uptime_s = 0;
+  uint64_t connections_accepted = 0;
+  uint64_t connections_open = 0;
+  uint64_t scenes_open = 0;
+  uint64_t frames_built = 0;
+  uint64_t frames_over_budget = 0;
+  double build_ms_p50 = 0;
+  double build_ms_p99 = 0;
+  uint64_t rays_traced = 0;
+  double trace_ms_total = 0;
+  double rays_per_second = 0;
+  std::map<uint32_t, uint64_t> errors;  ///< wire error code -> replies sent
+};
+
+class ServiceStats {
+ public:
+  /// Builds kept for the percentiles.
+  static constexpr size_t kBuildWindow = 4096;
+
+  ServiceStats();
+  void connection_opened();
+  void connection_closed();
+  void scene_opened();
+  void scene_closed();
+  void frame_built(double build_ms, bool over_budget);
+  void rays_traced(uint64_t rays, double trace_ms);
+  void error_sent(uint32_t code);
+  StatsSnapshot snapshot() const;
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+  std::atomic<uint64_t> connections_accepted_{0};
+  std::atomic<int64_t> connections_open_{0};
+  std::atomic<int64_t> scenes_open_{0};
+  mutable std::mutex mutex_;  // the fields below
+  uint64_t frames_built_ = 0;
+  uint64_t frames_over_budget_ = 0;
+  std::vector<double> build_ms_;  // ring of the last kBuildWindow builds
+  size_t build_next_ = 0;
+  uint64_t rays_traced_ = 0;
+  double trace_ms_total_ = 0;
+  std::map<uint32_t, uint64_t> errors_;
+};
+
+}  // namespace pathkd::server

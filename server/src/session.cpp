@@ -1,0 +1,205 @@
+#include "session.hpp"
+
+#include <chrono>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "request_handler.hpp"
+
+namespace pathkd::server {
+
+namespace {
+
+constexpr size_t kMaxBuffersPerWrite = 64;
+constexpr auto kLingerGrace = std::chrono::seconds(2);
+
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(s));
+}
+
+}  // namespace
+
+Session::Session(asio::ip::tcp::socket socket, uint64_t session_id, ServiceContext& context,
+                 OnClosed on_closed)
+    : socket_(std::move(socket)),
+      id_(session_id),
+      context_(context),
+      on_closed_(std::move(on_closed)),
+      decoder_(context.config.limits.max_message_bytes),
+      idle_timer_(socket_.get_executor()),
+      write_timer_(socket_.get_executor()) {
+  std::error_code ec;
+  const auto remote = socket_.remote_endpoint(ec);
+  peer_ = ec ? fmt::format("connection {}", id_)
+             : fmt::format("connection {} ({}:{})", id_, remote.address().to_string(),
+                           remote.port());
+}
+
+Session::~Session() = default;
+
+void Session::start() {
+  std::error_code ec;
+  // Small replies must not wait for Nagle's timer: latency is a target.
+  socket_.set_option(asio::ip::tcp::no_delay(true), ec);
+  std::weak_ptr<Session> weak = weak_from_this();
+  handler_ = std::make_shared<RequestHandler>(
+      context_, peer_, [weak](ReplyBuffer reply, bool close_after) {
+        if (auto self = weak.lock()) {
+          asio::post(self->socket_.get_executor(),
+                     [self, reply = std::move(reply), close_after]() mutable {
+                       self->deliver(std::move(reply), close_after);
+                     });
+        }
+      });
+  context_.stats.connection_opened();
+  spdlog::info("{}: accepted", peer_);
+  arm_idle_timer();
+  read_next();
+}
+
+void Session::stop() {
+  asio::post(socket_.get_executor(),
+             [self = shared_from_this()] { self->close("server shutting down"); });
+}
+
+bool Session::may_read() const {
+  return !closed_ && !lingering_ && !close_after_write_ && !handler_->closing() &&
+         handler_->unanswered() < context_.config.limits.max_pipelined_requests &&
+         queued_bytes_ < context_.config.max_queued_reply_bytes;
+}
+
+void Session::read_next() {
+  if (reading_ || !may_read()) return;
+  const std::span<uint8_t> buffer = decoder_.next_buffer();
+  reading_ = true;
+  asio::async_read(socket_, asio::buffer(buffer.data(), buffer.size()),
+                   [self = shared_from_this()](const std::error_code& ec, size_t n) {
+                     self->on_read(ec, n);
+                   });
+}
+
+void Session::on_read(const std::error_code& ec, size_t n) {
+  reading_ = false;
+  if (closed_) return;
+  if (ec) {
+    close(ec == asio::error::eof ? "closed by peer" : ec.message());
+    return;
+  }
+  switch (decoder_.commit(n)) {
+    case wire::FrameDecoder::Status::kNeedMore: break;
+    case wire::FrameDecoder::Status::kMessage:
+      arm_idle_timer();
+      handler_->handle(decoder_.take_message());
+      break;
+    case wire::FrameDecoder::Status::kBadPrefix:
+      handler_->handle_bad_prefix(decoder_.error(), decoder_.refused_length());
+      return;
+  }
+  read_next();
+}
+
+void Session::deliver(ReplyBuffer reply, bool close_after) {
+  if (closed_) return;
+  queued_bytes_ += reply.size();
+  writes_.push_back(std::move(reply));
+  if (close_after) close_after_write_ = true;
+  write_next();
+  // A reply may free a pipeline slot the reader was waiting for.
+  read_next();
+}
+
+void Session::write_next() {
+  if (writing_ || closed_) return;
+  if (writes_.empty()) {
+    if (close_after_write_ && !lingering_) linger_close("closed after an error reply");
+    return;
+  }
+  std::vector<asio::const_buffer> buffers;
+  in_flight_ = std::min(writes_.size(), kMaxBuffersPerWrite);
+  buffers.reserve(in_flight_);
+  for (size_t i = 0; i < in_flight_; ++i) buffers.emplace_back(writes_[i].data(), writes_[i].size());
+  writing_ = true;
+  const uint64_t generation = ++write_generation_;
+  write_timer_.expires_after(seconds(context_.config.write_timeout_s));
+  write_timer_.async_wait([self = shared_from_this(), generation](const std::error_code& ec) {
+    if (ec || self->closed_ || !self->writing_ || self->write_generation_ != generation) return;
+    spdlog::warn("{}: slow reader: a reply write took over {} s", self->peer_,
+                 self->context_.config.write_timeout_s);
+    self->close("write timeout");
+  });
+  asio::async_write(socket_, buffers,
+                    [self = shared_from_this()](const std::error_code& ec, size_t) {
+                      self->writing_ = false;
+                      self->write_timer_.cancel();
+                      if (self->closed_) return;
+                      if (ec) {
+                        self->close(ec.message());
+                        return;
+                      }
+                      for (size_t i = 0; i < self->in_flight_; ++i) {
+                        self->queued_bytes_ -= self->writes_.front().size();
+                        self->writes_.pop_front();
+                      }
+                      self->in_flight_ = 0;
+                      self->write_next();
+                      self->read_next();
+                    });
+}
+
+void Session::arm_idle_timer() {
+  idle_timer_.expires_after(seconds(context_.config.idle_timeout_s));
+  idle_timer_.async_wait([self = shared_from_this()](const std::error_code& ec) {
+    if (ec || self->closed_) return;
+    if (self->handler_->unanswered() == 0 && !self->writing_) {
+      spdlog::info("{}: idle for {} s", self->peer_, self->context_.config.idle_timeout_s);
+      self->close("idle timeout");
+    } else {
+      self->arm_idle_timer();  // busy, not idle: look again later
+    }
+  });
+}
+
+void Session::linger_close(const std::string& why) {
+  lingering_ = true;
+  linger_reason_ = why;
+  std::error_code ec;
+  socket_.shutdown(asio::ip::tcp::socket::shutdown_send, ec);
+  idle_timer_.expires_after(kLingerGrace);
+  idle_timer_.async_wait([self = shared_from_this()](const std::error_code& e) {
+    if (!e) self->close(self->linger_reason_);
+  });
+  discard_.resize(64 * 1024);
+  drain_input();
+}
+
+void Session::drain_input() {
+  socket_.async_read_some(asio::buffer(discard_),
+                          [self = shared_from_this()](const std::error_code& ec, size_t) {
+                            if (self->closed_) return;
+                            if (ec) {
+                              self->close(self->linger_reason_);
+                              return;
+                            }
+                            self->drain_input();
+                          });
+}
+
+void Session::close(const std::string& why) {
+  if (closed_) return;
+  closed_ = true;
+  spdlog::info("{}: closed ({})", peer_, why);
+  handler_->shutdown();
+  std::error_code ec;
+  socket_.shutdown(asio::ip::tcp::socket::shutdown_both, ec);
+  socket_.close(ec);
+  idle_timer_.cancel();
+  write_timer_.cancel();
+  writes_.clear();
+  queued_bytes_ = 0;
+  context_.stats.connection_closed();
+  if (on_closed_) on_closed_(id_);
+}
+
+}  // namespace pathkd::server

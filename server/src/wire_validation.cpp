@@ -1,0 +1,191 @@
+#include "wire_validation.hpp"
+
+#include <cmath>
+#include <string>
+#include <unordered_set>
+
+#include <fmt/format.h>
+
+#include "pathkd/wire/envelope.hpp"
+
+namespace pathkd::server {
+
+namespace {
+
+using wire::ErrorCode;
+
+Failure invalid(std::string message, int64_t element) {
+  return {ErrorCode::InvalidArgument, std::move(message), element};
+}
+
+// Index of the first non-finite float, or -1.
+int64_t first_non_finite(std::span<const float> v) {
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i])) return int64_t(i);
+  }
+  return -1;
+}
+
+}  // namespace
+
+std::span<const float> as_span(const flatbuffers::Vector<float>* v) {
+  if (!v) return {};
+  return {v->data(), v->size()};
+}
+
+std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimits& limits,
+                                   std::vector<MeshData>& out) {
+  const auto* meshes = m.meshes();
+  if (!meshes || meshes->size() == 0) return invalid("a scene needs at least one mesh", -1);
+  if (meshes->size() > limits.max_meshes_per_scene) {
+    return Failure{ErrorCode::LimitExceeded,
+                   fmt::format("{} meshes exceed the limit of {} per scene", meshes->size(),
+                               limits.max_meshes_per_scene),
+                   int64_t(limits.max_meshes_per_scene)};
+  }
+  // Totals first: nothing is copied for a scene over the limit.
+  uint64_t triangles = 0;
+  for (uint32_t i = 0; i < meshes->size(); ++i) {
+    const wire::Mesh* mesh = meshes->Get(i);
+    if (!mesh) return invalid(fmt::format("mesh {} is missing", i), i);
+    const uint64_t indices = mesh->indices() ? mesh->indices()->size() : 0;
+    if (indices % 3 != 0) {
+      return invalid(fmt::format("mesh {}: {} indices is not a multiple of 3", i, indices), i);
+    }
+    triangles += indices / 3;
+    if (triangles > limits.max_triangles_per_scene) {
+      return Failure{ErrorCode::LimitExceeded,
+                     fmt::format("mesh {}: the scene's triangles exceed the limit of {}", i,
+                                 limits.max_triangles_per_scene),
+                     i};
+    }
+    const uint64_t positions = mesh->positions() ? mesh->positions()->size() : 0;
+    if (positions % 3 != 0) {
+      return invalid(fmt::format("mesh {}: {} position floats is not a multiple of 3", i,
+                                 positions),
+                     i);
+    }
+    if (positions / 3 > kMaxVertices) {
+      return Failure{ErrorCode::LimitExceeded,
+                     fmt::format("mesh {}: {} vertices exceed the limit of {}", i, positions / 3,
+                                 kMaxVertices),
+                     i};
+    }
+    const uint32_t t = mesh->transform() ? mesh->transform()->size() : 0;
+    if (t != 0 && t != 12) {
+      return invalid(fmt::format("mesh {}: transform has {} floats, not 12", i, t), i);
+    }
+  }
+  out.clear();
+  out.reserve(meshes->size());
+  for (uint32_t i = 0; i < meshes->size(); ++i) {
+    const wire::Mesh* w = meshes->Get(i);
+    MeshData mesh;
+    if (w->indices()) mesh.indices.assign(w->indices()->begin(), w->indices()->end());
+    const auto positions = as_span(w->positions());
+    mesh.positions.assign(positions.begin(), positions.end());
+    if (w->transform() && w->transform()->size() == 12) {
+      for (uint32_t k = 0; k < 12; ++k) mesh.transform[k] = w->transform()->Get(k);
+    }
+    try {
+      validate_mesh(mesh, i);
+    } catch (const pathkd::Error& e) {
+      return failure_from(e);
+    }
+    out.push_back(std::move(mesh));
+  }
+  return std::nullopt;
+}
+
+std::optional<Failure> check_update(const wire::UpdateFrame& m,
+                                    std::span<const uint32_t> vertex_counts) {
+  const uint32_t meshes = uint32_t(vertex_counts.size());
+  std::unordered_set<uint32_t> seen;
+  if (const auto* list = m.positions()) {
+    for (uint32_t k = 0; k < list->size(); ++k) {
+      const wire::MeshPositions* p = list->Get(k);
+      if (!p) return invalid(fmt::format("positions entry {} is missing", k), k);
+      const uint32_t mesh = p->mesh();
+      if (mesh >= meshes) {
+        return invalid(fmt::format("positions entry {}: mesh {} out of range (scene has {})", k,
+                                   mesh, meshes),
+                       mesh);
+      }
+      if (!seen.insert(mesh).second) {
+        return invalid(fmt::format("positions entry {}: mesh {} named twice", k, mesh), mesh);
+      }
+      const auto values = as_span(p->positions());
+      if (values.size() != 3ull * vertex_counts[mesh]) {
+        return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
+                                   values.size(), 3ull * vertex_counts[mesh],
+                                   vertex_counts[mesh]),
+                       mesh);
+      }
+      if (const int64_t bad = first_non_finite(values); bad >= 0) {
+        return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh,
+                                   bad / 3),
+                       bad / 3);
+      }
+    }
+  }
+  seen.clear();
+  if (const auto* list = m.transforms()) {
+    for (uint32_t k = 0; k < list->size(); ++k) {
+      const wire::MeshTransform* t = list->Get(k);
+      if (!t) return invalid(fmt::format("transforms entry {} is missing", k), k);
+      const uint32_t mesh = t->mesh();
+      if (mesh >= meshes) {
+        return invalid(fmt::format("transforms entry {}: mesh {} out of range (scene has {})", k,
+                                   mesh, meshes),
+                       mesh);
+      }
+      if (!seen.insert(mesh).second) {
+        return invalid(fmt::format("transforms entry {}: mesh {} named twice", k, mesh), mesh);
+      }
+      const auto values = as_span(t->transform());
+      if (values.size() != 12) {
+        return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh,
+                                   values.size()),
+                       mesh);
+      }
+      if (first_non_finite(values) >= 0) {
+        return invalid(fmt::format("mesh {}: transform has a NaN or Inf entry", mesh), mesh);
+      }
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<Failure> check_ray_count(const wire::TraceRays& m, const ServiceLimits& limits) {
+  const uint64_t floats = m.rays() ? m.rays()->size() : 0;
+  if (floats % wire::kFloatsPerRay != 0) {
+    return invalid(fmt::format("{} ray floats is not a multiple of {}", floats,
+                               wire::kFloatsPerRay),
+                   int64_t(floats / wire::kFloatsPerRay));
+  }
+  if (floats / wire::kFloatsPerRay > limits.max_rays_per_batch) {
+    return Failure{ErrorCode::LimitExceeded,
+                   fmt::format("{} rays exceed the limit of {} per batch",
+                               floats / wire::kFloatsPerRay, limits.max_rays_per_batch),
+                   int64_t(limits.max_rays_per_batch)};
+  }
+  return std::nullopt;
+}
+
+std::optional<Failure> check_rays(std::span<const Ray> rays) {
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const Ray& r = rays[i];
+    const bool ok = std::isfinite(r.org[0]) && std::isfinite(r.org[1]) &&
+                    std::isfinite(r.org[2]) && std::isfinite(r.dir[0]) &&
+                    std::isfinite(r.dir[1]) && std::isfinite(r.dir[2]) && !std::isnan(r.tmin) &&
+                    !std::isnan(r.tmax);
+    if (!ok) {
+      return invalid(fmt::format("ray {} has a NaN or Inf origin or direction, or a NaN tmin/tmax",
+                                 i),
+                     int64_t(i));
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace pathkd::server
