@@ -15,6 +15,8 @@
 #define kHeaderRefs 2        // total leaf references
 #define kHeaderOversized 3   // triangles on the always-tested list
 #define kHeaderMaxDepth 4    // internal nodes on the deepest leaf path
+#define kHeaderNodes 5       // split nodes in use (the rest were collapsed)
+#define kHeaderLeafCount 6   // leaves in use
 #define kHeaderWords 8
 
 // The Morton grid (see engine/include/pathkd/tree_view.hpp, GridView).

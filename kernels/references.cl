@@ -3,9 +3,10 @@
 // box cut out by the planes on its path, and a triangle must be referenced by
 // every leaf whose closed region its surface touches, or rays miss it. Each
 // triangle descends the finished tree once to count its leaves and once to
-// write them; where its box straddles a plane, an exact triangle/box test
-// (separating axes, Akenine-Moller 2001) prunes the side it does not touch,
-// so a long diagonal triangle is not copied into every leaf of its box.
+// write them, following its bounding box; at each leaf an exact triangle/box
+// test (separating axes, Akenine-Moller 2001) drops the leaves its box
+// reaches but its surface does not, so a long diagonal triangle is not
+// copied into every leaf of its box.
 //
 // A triangle touching more than max_leaves leaves is kept on a separate list
 // that every ray tests, which bounds the references by max_leaves per
@@ -22,7 +23,11 @@ typedef struct {
 // add a reference, never lose one.
 inline bool triangle_touches_box(float3 a, float3 b, float3 c, Box box) {
   float3 lo = (float3)(box.lo[0], box.lo[1], box.lo[2]);
-  float3 half_size = 0.5f * ((float3)(box.hi[0], box.hi[1], box.hi[2]) - lo);
+  float3 hi = (float3)(box.hi[0], box.hi[1], box.hi[2]);
+  // A vertex inside the closed box settles it (exact comparisons); most
+  // triangles meet the leaves they touch with a vertex.
+  if (all(a >= lo && a <= hi) || all(b >= lo && b <= hi) || all(c >= lo && c <= hi)) return true;
+  float3 half_size = 0.5f * (hi - lo);
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
   // Box axes.
@@ -55,6 +60,15 @@ typedef struct {
   Box box;
 } DescentEntry;
 
+#define kPruneAfter 16u
+// Nodes one triangle's descent may visit before it is declared oversized:
+// bounds the build's work for any scene, not only its references.
+#define kNodeBudget 4096u
+#define kAborted 0xFFFFFFFFu
+// Leaves remembered per triangle by the count pass, so that the write pass
+// descends again only for triangles touching more.
+#define kInlineLeaves 4u
+
 inline Box root_box(__global const Grid* grid) {
   Box b;
   for (uint a = 0; a < 3; ++a) {
@@ -65,13 +79,15 @@ inline Box root_box(__global const Grid* grid) {
 }
 
 // Visits the leaves that triangle r touches, in a fixed order. Mode 0 counts
-// (incrementing leaf_count, stopping after max_leaves + 1), mode 1 undoes the
-// first `limit` increments of mode 0, mode 2 writes references.
-// Returns the number of leaves visited.
+// (incrementing leaf_count, stopping at the limit-th leaf) and remembers the
+// first kInlineLeaves leaves in `first_leaves`; mode 1 undoes the first
+// `limit` increments of mode 0; mode 2 writes references. Returns the number
+// of leaves visited, or kAborted when the limit or the node budget is hit;
+// *done is then the number of leaves already counted.
 inline uint descend(__global const float* tris, uint r, __global const KdNode* nodes, uint root,
                     __global const Grid* grid, uint mode, uint limit,
                     __global uint* leaf_count, __global const uint* leaf_first,
-                    __global uint* refs, uint* max_depth) {
+                    __global uint* refs, uint* max_depth, uint* done, uint* first_leaves) {
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
@@ -79,7 +95,7 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
   uint top = 0;
   uint ref = root, depth = 0;
   Box box = root_box(grid);
-  uint visited = 0;
+  uint visited = 0, straddles = 0, nodes_visited = 0;
   for (;;) {
     bool reached = true;
     while (!ref_is_leaf(ref)) {
@@ -88,38 +104,48 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
       float p = node.plane;
       bool go_left = get_axis(tlo, axis) <= p;
       bool go_right = get_axis(thi, axis) >= p;
-      Box left_box = box, right_box = box;
-      left_box.hi[axis] = p;
-      right_box.lo[axis] = p;
-      if (go_left && go_right) {
-        go_left = triangle_touches_box(a, b, c, left_box);
-        go_right = triangle_touches_box(a, b, c, right_box);
-      }
+      if (++nodes_visited > kNodeBudget) return kAborted;
       depth += 1;
+      if (go_left && go_right) {
+        // A large triangle's box can reach far more leaves than its surface:
+        // after a few straddles, prune the sides by the exact test too.
+        if (++straddles > kPruneAfter) {
+          Box left_box = box, right_box = box;
+          left_box.hi[axis] = p;
+          right_box.lo[axis] = p;
+          go_left = triangle_touches_box(a, b, c, left_box);
+          go_right = triangle_touches_box(a, b, c, right_box);
+        }
+      }
       if (go_left && go_right) {
         stack[top].ref = node.right;
         stack[top].depth = depth;
-        stack[top].box = right_box;
+        stack[top].box = box;
+        stack[top].box.lo[axis] = p;
         ++top;
         ref = node_left(node);
-        box = left_box;
+        box.hi[axis] = p;
       } else if (go_left) {
         ref = node_left(node);
-        box = left_box;
+        box.hi[axis] = p;
       } else if (go_right) {
         ref = node.right;
-        box = right_box;
+        box.lo[axis] = p;
       } else {
-        reached = false;  // only possible through rounding at a degenerate box
+        reached = false;  // the exact test found neither side (rounding at a degenerate box)
         break;
       }
     }
-    if (reached) {
+    // The exact test at every leaf: inner nodes are pruned by the box, which
+    // is cheaper and gives the same references.
+    if (reached && triangle_touches_box(a, b, c, box)) {
       uint leaf = ref_index(ref);
       *max_depth = max(*max_depth, depth);
+      *done = visited;
       if (mode == 0) {
-        if (visited == limit) return visited + 1;  // over the cap: stop counting
+        if (visited == limit) return kAborted;  // over the cap: stop counting
         atomic_inc(&leaf_count[leaf]);
+        if (visited < kInlineLeaves) first_leaves[visited] = leaf;
       } else if (mode == 1) {
         if (visited == limit) return visited;
         atomic_dec(&leaf_count[leaf]);
@@ -129,6 +155,7 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
         refs[leaf_first[leaf] + slot] = r;
       }
       visited += 1;
+      *done = visited;
     }
     if (top == 0) return visited;
     --top;
@@ -139,23 +166,29 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
 }
 
 // Counts each triangle's leaves into leaf_count; tri_leaves[r] = the count, or
-// kOversized when the triangle goes on the always-tested list.
+// kOversized when the triangle goes on the always-tested list. The first
+// kInlineLeaves leaves go to inline_leaves[kInlineLeaves r ...].
 __kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, uint max_leaves,
                                __global uint* leaf_count, __global uint* tri_leaves,
-                               __global uint* header) {
+                               __global uint* inline_leaves, __global uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
   uint root = header[kHeaderRoot];
-  uint max_depth = 0;
-  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, 0, 0, &max_depth);
-  if (count > max_leaves) {
-    uint ignored = 0;
-    descend(tris, r, nodes, root, grid, 1, max_leaves, leaf_count, 0, 0, &ignored);
+  uint max_depth = 0, counted = 0;
+  uint first[kInlineLeaves];
+  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, 0, 0, &max_depth,
+                       &counted, first);
+  if (count == kAborted) {
+    uint ignored = 0, undone = 0;
+    if (counted > 0) {
+      descend(tris, r, nodes, root, grid, 1, counted, leaf_count, 0, 0, &ignored, &undone, first);
+    }
     tri_leaves[r] = kOversized;
     atomic_inc(&header[kHeaderOversized]);
   } else {
     tri_leaves[r] = count;
+    for (uint i = 0; i < min(count, kInlineLeaves); ++i) inline_leaves[kInlineLeaves * r + i] = first[i];
   }
   atomic_max(&header[kHeaderMaxDepth], max_depth);
 }
@@ -164,15 +197,24 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
 // the oversized triangles into their list.
 __kernel void write_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, __global const uint* tri_leaves,
-                               __global uint* leaf_count, __global const uint* leaf_first,
-                               __global uint* refs, __global uint* oversized,
-                               __global uint* oversized_cursor, __global const uint* header) {
+                               __global const uint* inline_leaves, __global uint* leaf_count,
+                               __global const uint* leaf_first, __global uint* refs,
+                               __global uint* oversized, __global uint* oversized_cursor,
+                               __global const uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
-  if (tri_leaves[r] == kOversized) {
+  uint count = tri_leaves[r];
+  if (count == kOversized) {
     oversized[atomic_inc(oversized_cursor)] = r;
-    return;
+  } else if (count <= kInlineLeaves) {
+    for (uint i = 0; i < count; ++i) {
+      uint leaf = inline_leaves[kInlineLeaves * r + i];
+      refs[leaf_first[leaf] + atomic_dec(&leaf_count[leaf]) - 1u] = r;
+    }
+  } else {
+    uint ignored = 0, written = 0;
+    uint first[kInlineLeaves];
+    descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs,
+            &ignored, &written, first);
   }
-  uint ignored = 0;
-  descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs, &ignored);
 }

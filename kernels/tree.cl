@@ -35,17 +35,28 @@ __kernel void unique_count(__global const ulong* keys, uint n, uint chunk, uint 
   sums[g] = count;
 }
 
-// Writes the distinct codes in order; *leaf_count is the scan total.
+// Writes the distinct codes in order and where each run starts in the sorted
+// keys (trunk_start); the scan total is the number of distinct codes.
 __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                             uint id_bits, __global const uint* offsets, __global ulong* codes) {
+                             uint id_bits, __global const uint* offsets, __global ulong* codes,
+                             __global uint* trunk_start) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint out = offsets[g];
   for (uint i = begin; i < end; ++i) {
     ulong c = key_code(keys[i], id_bits);
-    if (i == 0 || c != key_code(keys[i - 1], id_bits)) codes[out++] = c;
+    if (i == 0 || c != key_code(keys[i - 1], id_bits)) {
+      codes[out] = c;
+      trunk_start[out] = i;
+      ++out;
+    }
   }
+}
+
+// Triangles (by centroid) in the runs [l, r].
+inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, uint l, uint r) {
+  return (r + 1 < count ? trunk_start[r + 1] : n) - trunk_start[l];
 }
 
 // The run of codes around [lo, hi] that agree with codes[lo] above bit `bit`:
@@ -86,45 +97,68 @@ inline float split_plane(__global const Grid* grid, __global const uint* extract
   return clamp(p, grid->bounds_lo[a], grid->bounds_hi[a]);
 }
 
-// One work-item per leaf k; item k also handles split node k (k < count - 1).
-__kernel void link_nodes(__global const ulong* codes, __global const uint* header_in,
-                         __global const Grid* grid, __global const uint* extract,
-                         __global KdNode* nodes, __global uint* header) {
+// One work-item per split node k: its plane and the run of leaves [l, r] it
+// covers, stored for link_nodes.
+__kernel void node_ranges(__global const ulong* codes, __global const uint* header,
+                          __global const Grid* grid, __global const uint* extract,
+                          __global KdNode* nodes, __global uint2* ranges) {
   uint k = get_global_id(0);
-  uint count = header_in[kHeaderLeaves];
+  uint count = header[kHeaderLeaves];
+  if (k + 1 >= count) return;
+  uint bit = highest_differing_bit(codes[k], codes[k + 1]);
+  nodes[k].plane = split_plane(grid, extract, codes[k + 1], bit);
+  ranges[k] = (uint2)(run_begin(codes, k, bit), run_end(codes, k + 1, count, bit));
+}
+
+// One work-item per leaf k; item k also handles split node k (k < count - 1).
+// A split node whose runs hold at most max_leaf_size triangles is collapsed
+// into one leaf, numbered by its first run: smaller trees, and far fewer
+// references, since a leaf per triangle makes nearly every triangle straddle.
+__kernel void link_nodes(__global const ulong* codes, __global const uint2* ranges,
+                         __global const uint* trunk_start, uint n, uint max_leaf_size,
+                         __global const Grid* grid, __global KdNode* nodes,
+                         __global uint* header) {
+  uint k = get_global_id(0);
+  uint count = header[kHeaderLeaves];
   if (k >= count) return;
   if (count == 1) {
     header[kHeaderRoot] = 1u;  // leaf 0
+    atomic_inc(&header[kHeaderLeafCount]);
     return;
   }
-  // Two passes: the leaf k (range [k, k]) and the split node k (range [l, r]).
   for (uint pass = 0; pass < 2; ++pass) {
     uint l, r, ref;
     if (pass == 0) {
       l = r = k;
-      ref = (k << 1) | 1u;
+      ref = (k << 1) | 1u;  // the leaf of run k
     } else {
       if (k + 1 >= count) break;
-      uint bit = highest_differing_bit(codes[k], codes[k + 1]);
-      nodes[k].plane = split_plane(grid, extract, codes[k + 1], bit);
-      l = run_begin(codes, k, bit);
-      r = run_end(codes, k + 1, count, bit);
-      ref = k << 1;
+      uint2 range = ranges[k];
+      l = range.x;
+      r = range.y;
+      bool collapsed = triangles_in(trunk_start, count, n, l, r) <= max_leaf_size;
+      ref = collapsed ? ((l << 1) | 1u) : (k << 1);
     }
     bool has_left = l > 0, has_right = r + 1 < count;
-    if (!has_left && !has_right) {
-      header[kHeaderRoot] = ref;
-      continue;
-    }
-    uint bit_left = has_left ? highest_differing_bit(codes[l - 1], codes[l]) : 64u;
-    uint bit_right = has_right ? highest_differing_bit(codes[r], codes[r + 1]) : 64u;
-    // The lower candidate (smaller bit) is the nearest essential ancestor.
-    if (bit_right < bit_left) {
-      // Parent is split node r: this node lies on its left side.
-      nodes[r].axis_left = ((uint)grid->axis_of_bit[bit_right] << 30) | ref;
+    uint parent = 0;
+    bool as_left = false;
+    if (has_left || has_right) {
+      uint bit_left = has_left ? highest_differing_bit(codes[l - 1], codes[l]) : 64u;
+      uint bit_right = has_right ? highest_differing_bit(codes[r], codes[r + 1]) : 64u;
+      // The lower candidate (smaller bit) is the nearest essential ancestor.
+      as_left = bit_right < bit_left;
+      parent = as_left ? r : l - 1;
+      uint2 pr = ranges[parent];
+      if (triangles_in(trunk_start, count, n, pr.x, pr.y) <= max_leaf_size) continue;  // inside a leaf
+      if (as_left) {
+        nodes[parent].axis_left = ((uint)grid->axis_of_bit[bit_right] << 30) | ref;
+      } else {
+        nodes[parent].right = ref;
+      }
     } else {
-      nodes[l - 1].right = ref;
+      header[kHeaderRoot] = ref;
     }
+    atomic_inc(&header[ref_is_leaf(ref) ? kHeaderLeafCount : kHeaderNodes]);
   }
 }
 

@@ -5,6 +5,8 @@
 // size the frame's buffers exactly.
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "scene_impl.hpp"
@@ -45,6 +47,16 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
   stats.triangles = tri_count;
   const uint32_t n = tri_count;
   uint64_t frame_bytes = 0;
+  // PATHKD_PROFILE=1: finish the queue after each stage and print its time.
+  static const bool profile = [] { const char* e = std::getenv("PATHKD_PROFILE"); return e && *e == '1'; }();
+  auto stage_start = start;
+  auto stage = [&](const char* name) {
+    if (!profile) return;
+    queue.finish();
+    auto now = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "pathkd: %-12s %8.3f ms\n", name, std::chrono::duration<double, std::milli>(now - stage_start).count());
+    stage_start = now;
+  };
   auto frame_buffer = [&](size_t bytes) { return buffer(bytes, &frame_bytes); };
 
   try {
@@ -73,6 +85,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     set_args(k.triangle_bounds_partial, world_pos, tri_vertices, n, chunk, partials);
     enqueue(queue, k.triangle_bounds_partial, blocks, 1);
 
+    stage("bounds");
     // 2. Grid and Morton keys.
     set_args(k.grid_setup, partials, blocks, code_budget, id_bits, frame->grid_buffer);
     enqueue(queue, k.grid_setup, 1, 1);
@@ -81,6 +94,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     set_args(k.morton_keys, world_pos, tri_vertices, n, frame->grid_buffer, deposit, keys_a);
     enqueue(queue, k.morton_keys, n);
 
+    stage("morton");
     // 3. Radix sort of the code bits only.
     const uint32_t radix = 1u << config.radix_bits;
     cl::Buffer* in = &keys_a;
@@ -96,6 +110,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     cl::Buffer& sorted = *in;
     cl::Buffer& codes = *out;  // free now: holds the distinct codes
 
+    stage("sort");
     // 4. Leaves (distinct codes) and the Morton-ordered triangles.
     const uint32_t zero = 0;
     queue.enqueueFillBuffer(header, zero, 0, detail::kHeaderWords * 4);
@@ -103,7 +118,8 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     enqueue(queue, k.unique_count, blocks, 1);
     set_args(k.scan_block_sums, block_sums, blocks, header, uint32_t(detail::kHeaderLeaves));
     enqueue(queue, k.scan_block_sums, 1, 1);
-    set_args(k.unique_compact, sorted, n, chunk, blocks, id_bits, block_sums, codes);
+    cl::Buffer& trunk_start = tri_leaves;  // free until the reference count
+    set_args(k.unique_compact, sorted, n, chunk, blocks, id_bits, block_sums, codes, trunk_start);
     enqueue(queue, k.unique_compact, blocks, 1);
     frame->sorted_tris = frame_buffer(size_t(n) * 36);
     frame->sorted_ids = frame_buffer(size_t(n) * 4);
@@ -118,15 +134,22 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
     const uint32_t leaves = head[detail::kHeaderLeaves];
 
+    stage("unique");
     // 5. Split nodes and parent links, every node at once.
     frame->nodes = frame_buffer(size_t(leaves - 1) * sizeof(detail::DeviceNode));
-    set_args(k.link_nodes, codes, header, frame->grid_buffer, extract, frame->nodes, header);
+    cl::Buffer& ranges = sorted;  // the sorted keys are dead after the gather
+    set_args(k.node_ranges, codes, header, frame->grid_buffer, extract, frame->nodes, ranges);
+    enqueue(queue, k.node_ranges, leaves);
+    set_args(k.link_nodes, codes, ranges, trunk_start, n, config.max_leaf_size, frame->grid_buffer,
+             frame->nodes, header);
     enqueue(queue, k.link_nodes, leaves);
 
+    stage("links");
     // 6. References: count, scan, write.
     queue.enqueueFillBuffer(leaf_count, zero, 0, size_t(leaves) * 4);
+    cl::Buffer& inline_leaves = key_storage;  // 4 uints per triangle; keys and codes are dead now
     set_args(k.count_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer,
-             config.max_leaves_per_triangle, leaf_count, tri_leaves, header);
+             config.max_leaves_per_triangle, leaf_count, tri_leaves, inline_leaves, header);
     enqueue(queue, k.count_references, n);
     frame->leaf_first = frame_buffer((size_t(leaves) + 1) * 4);
     exclusive_scan(leaf_count, frame->leaf_first, leaves, frame->leaf_first, leaves);
@@ -134,22 +157,26 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     queue.enqueueReadBuffer(frame->leaf_first, CL_FALSE, size_t(leaves) * 4, 4, &total_refs);
     queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
     const uint32_t oversized = head[detail::kHeaderOversized];
+    stage("count refs");
     frame->refs = frame_buffer(size_t(total_refs) * 4);
     frame->oversized = frame_buffer(size_t(oversized) * 4);
     queue.enqueueFillBuffer(cursor, zero, 0, 4);
     set_args(k.write_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer, tri_leaves,
-             leaf_count, frame->leaf_first, frame->refs, frame->oversized, cursor, header);
+             inline_leaves, leaf_count, frame->leaf_first, frame->refs, frame->oversized, cursor, header);
     enqueue(queue, k.write_references, n);
     queue.enqueueReadBuffer(frame->grid_buffer, CL_TRUE, 0, sizeof(detail::DeviceGrid), &frame->grid);
 
+    stage("write refs");
     frame->root = head[detail::kHeaderRoot];
-    stats.nodes = leaves - 1;
-    stats.leaves = leaves;
+    stats.nodes = head[detail::kHeaderNodes];
+    stats.leaves = head[detail::kHeaderLeafCount];
+    frame->node_slots = leaves - 1;
+    frame->leaf_slots = leaves;
     stats.max_depth = head[detail::kHeaderMaxDepth];
     stats.references = total_refs;
     stats.oversized = oversized;
     for (int a = 0; a < 3; ++a) stats.code_bits[a] = frame->grid.bits[a];
-    stats.tree_bytes = uint64_t(stats.nodes) * sizeof(detail::DeviceNode) + (uint64_t(leaves) + 1) * 4 +
+    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) + (uint64_t(leaves) + 1) * 4 +
                        uint64_t(total_refs) * 4 + uint64_t(oversized) * 4;
     stats.triangle_bytes = uint64_t(n) * 40;
     stats.peak_build_bytes = persistent_bytes + frame_bytes;

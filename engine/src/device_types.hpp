@@ -36,6 +36,8 @@ enum HeaderWord : uint32_t {
   kHeaderRefs = 2,
   kHeaderOversized = 3,
   kHeaderMaxDepth = 4,
+  kHeaderNodes = 5,
+  kHeaderLeafCount = 6,
   kHeaderWords = 8,
 };
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,8 @@ struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
   uint32_t root = 0;
+  uint32_t node_slots = 0;   // split node entries (some unused: collapsed into leaves)
+  uint32_t leaf_slots = 0;   // leaf entries, one per distinct code (some unused)
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
@@ -58,7 +61,9 @@ void set_args(cl::Kernel& kernel, const Args&... args) {
 
 /// Enqueues `kernel` over `count` work-items in groups of `group` (the kernels
 /// ignore the padding items past `count`).
-inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, size_t group = 64) {
+inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, size_t group = 0) {
+  static const size_t default_group = std::getenv("PATHKD_GROUP") ? std::atoi(std::getenv("PATHKD_GROUP")) : 64;
+  if (group == 0) group = default_group;
   if (count == 0) return;
   queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(round_up(count, group)),
                              cl::NDRange(group));

@@ -1,5 +1,6 @@
 // Frame: tracing a built tree, and copying it back for tests and tools.
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -38,7 +39,8 @@ void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits
     detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.refs, f.sorted_tris,
                      f.sorted_ids, f.oversized, f.stats.oversized, f.root, f.grid_buffer,
                      f.mesh_tri_first, f.mesh_count, f.stats.triangles, any, hit_buffer);
-    detail::enqueue(queue, kernel, count);
+    static const size_t group = std::getenv("PATHKD_TRACE_GROUP") ? std::atoi(std::getenv("PATHKD_TRACE_GROUP")) : 64;
+    detail::enqueue(queue, kernel, count, group);
     static_assert(sizeof(Hit) == detail::kHitWords * 4);
     queue.enqueueReadBuffer(hit_buffer, CL_TRUE, 0, size_t(count) * sizeof(Hit), hits.data());
   } catch (const cl::Error& e) {
@@ -73,13 +75,13 @@ HostTree Frame::download() const {
     tree.root = f.root;
     if (n == 0) return tree;
 
-    std::vector<detail::DeviceNode> nodes(f.stats.nodes);
+    std::vector<detail::DeviceNode> nodes(f.node_slots);
     if (!nodes.empty()) queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
     tree.nodes.reserve(nodes.size());
     for (const auto& d : nodes) {
       tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
     }
-    tree.leaf_first.resize(size_t(f.stats.leaves) + 1);
+    tree.leaf_first.resize(size_t(f.leaf_slots) + 1);
     queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4, tree.leaf_first.data());
     std::vector<uint32_t> ids(n);
     queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, ids.data());

@@ -1,5 +1,6 @@
 // Scene: validation at the edge, then the meshes' topology and positions on
 // the device. The build pipeline itself is in build_pipeline.cpp.
+#include <algorithm>
 #include <string>
 
 #include "pathkd/engine.hpp"
@@ -19,6 +20,9 @@ void check_config(const BuildConfig& config) {
   if (config.radix_bits < 1 || config.radix_bits > 12) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.radix_bits must be within 1..12, not " +
                                                  std::to_string(config.radix_bits));
+  }
+  if (config.max_leaf_size < 1) {
+    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaf_size must be >= 1");
   }
   if (config.max_leaves_per_triangle < 1) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaves_per_triangle must be >= 1");
@@ -96,8 +100,16 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     const uint32_t blocks = block_count(n);
     const uint32_t radix = 1u << config.radix_bits;
     partials = buffer(size_t(blocks) * 12 * 4, &persistent_bytes);
-    keys_a = buffer(size_t(n) * 8, &persistent_bytes);
-    keys_b = buffer(size_t(n) * 8, &persistent_bytes);
+    // Both key arrays live in one allocation: once the tree is linked the keys
+    // are dead and the whole of it holds 4 leaf ids per triangle for the
+    // reference passes. The second half starts on an aligned offset, as
+    // sub-buffers require.
+    const size_t key_bytes = std::max<size_t>(size_t(n) * 8, 4);
+    const size_t half = detail::round_up(key_bytes, 4096);
+    key_storage = buffer(2 * half, &persistent_bytes);
+    cl_buffer_region first{0, key_bytes}, second{half, key_bytes};
+    keys_a = key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &first);
+    keys_b = key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &second);
     histogram = buffer(size_t(radix) * blocks * 4, &persistent_bytes);
     block_sums = buffer(256 * 4, &persistent_bytes);
     deposit = buffer(3 * 3 * 256 * 8, &persistent_bytes);
@@ -124,6 +136,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     k.block_scan = cl::Kernel(scan, "block_scan");
     k.unique_count = cl::Kernel(tree, "unique_count");
     k.unique_compact = cl::Kernel(tree, "unique_compact");
+    k.node_ranges = cl::Kernel(tree, "node_ranges");
     k.link_nodes = cl::Kernel(tree, "link_nodes");
     k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");

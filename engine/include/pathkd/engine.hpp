@@ -97,6 +97,9 @@ struct BuildConfig {
   /// A triangle whose surface overlaps more leaves than this is not copied into
   /// them but kept on a short list tested by every ray (bounds references).
   uint32_t max_leaves_per_triangle = 16;
+  /// A subtree holding at most this many triangles (by centroid) becomes one
+  /// leaf. Runs of equal codes larger than this stay one leaf regardless.
+  uint32_t max_leaf_size = 4;
   /// Radix sort digit width in bits (8 or 11 are sensible).
   uint32_t radix_bits = 8;
   /// Keep the sorted Morton keys in the Frame so download() returns them (tests).
@@ -106,8 +109,8 @@ struct BuildConfig {
 /// Figures of one built frame.
 struct TreeStats {
   uint32_t triangles = 0;
-  uint32_t nodes = 0;            ///< internal (split) nodes
-  uint32_t leaves = 0;           ///< leaves (one per distinct Morton code)
+  uint32_t nodes = 0;            ///< internal (split) nodes in the tree
+  uint32_t leaves = 0;           ///< leaves in the tree
   uint32_t max_depth = 0;        ///< internal nodes on the longest root-to-leaf path
   uint64_t references = 0;       ///< leaf references, all leaves together
   uint32_t oversized = 0;        ///< triangles on the always-tested list

@@ -33,8 +33,12 @@ struct HostTree {
     uint32_t left;   ///< child reference
     uint32_t right;  ///< child reference
   };
-  std::vector<Node> nodes;            ///< internal nodes
-  std::vector<uint32_t> leaf_first;   ///< leaf k's references are refs[leaf_first[k] .. leaf_first[k+1])
+  /// Split node slots, one per adjacent pair of distinct codes. Slots inside
+  /// a collapsed subtree are unused: walk from `root` to see the tree.
+  std::vector<Node> nodes;
+  /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]); one slot
+  /// per distinct code, unused slots are empty.
+  std::vector<uint32_t> leaf_first;
   std::vector<uint32_t> refs;         ///< global triangle ids
   std::vector<uint32_t> oversized;    ///< global ids tested by every ray
   uint32_t root = 0;                  ///< child reference of the root
