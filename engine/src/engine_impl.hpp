@@ -2,7 +2,6 @@
 #pragma once
 
 #include <cstdint>
-#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -61,9 +60,7 @@ void set_args(cl::Kernel& kernel, const Args&... args) {
 
 /// Enqueues `kernel` over `count` work-items in groups of `group` (the kernels
 /// ignore the padding items past `count`).
-inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, size_t group = 0) {
-  static const size_t default_group = std::getenv("PATHKD_GROUP") ? std::atoi(std::getenv("PATHKD_GROUP")) : 64;
-  if (group == 0) group = default_group;
+inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, size_t group = 64) {
   if (count == 0) return;
   queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(round_up(count, group)),
                              cl::NDRange(group));

@@ -1,6 +1,5 @@
 // Frame: tracing a built tree, and copying it back for tests and tools.
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -39,8 +38,7 @@ void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits
     detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.refs, f.sorted_tris,
                      f.sorted_ids, f.oversized, f.stats.oversized, f.root, f.grid_buffer,
                      f.mesh_tri_first, f.mesh_count, f.stats.triangles, any, hit_buffer);
-    static const size_t group = std::getenv("PATHKD_TRACE_GROUP") ? std::atoi(std::getenv("PATHKD_TRACE_GROUP")) : 64;
-    detail::enqueue(queue, kernel, count, group);
+    detail::enqueue(queue, kernel, count);
     static_assert(sizeof(Hit) == detail::kHitWords * 4);
     queue.enqueueReadBuffer(hit_buffer, CL_TRUE, 0, size_t(count) * sizeof(Hit), hits.data());
   } catch (const cl::Error& e) {
