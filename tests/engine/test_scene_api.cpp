@@ -1,0 +1,166 @@
+// Scene and Frame behaviour: rebuild determinism, several meshes with device
+// transforms (hits name mesh and triangle), per-frame updates, immutable frames,
+// concurrent tracing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <thread>
+
+#include "test_util.hpp"
+
+namespace pathkd::test {
+namespace {
+
+bool same_hits(const std::vector<Hit>& a, const std::vector<Hit>& b, std::string* first) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const bool same = a[i].prim == b[i].prim && a[i].mesh == b[i].mesh &&
+                      std::memcmp(&a[i].t, &b[i].t, 4) == 0 && std::memcmp(&a[i].u, &b[i].u, 4) == 0 &&
+                      std::memcmp(&a[i].v, &b[i].v, 4) == 0;
+    if (!same) {
+      *first = "ray " + std::to_string(i) + ": " + describe_hit(a[i]) + " vs " + describe_hit(b[i]);
+      return false;
+    }
+  }
+  return true;
+}
+
+Transform rotation_z(double angle, double scale, V3 t) {
+  const float c = float(scale * std::cos(angle)), s = float(scale * std::sin(angle));
+  return {c, -s, 0, float(t.x), s, c, 0, float(t.y), 0, 0, float(scale), float(t.z)};
+}
+
+TEST(SceneApi, Counts) {
+  std::vector<MeshData> m = {random_soup(1, 10).meshes[0], MeshData{}, random_soup(2, 7).meshes[0]};
+  Scene s(engine(), m);
+  EXPECT_EQ(s.mesh_count(), 3u);
+  EXPECT_EQ(s.triangle_count(), 17u);
+  EXPECT_EQ(s.vertex_count(0), 30u);
+  EXPECT_EQ(s.vertex_count(1), 0u);
+  EXPECT_EQ(s.vertex_count(2), 21u);
+}
+
+TEST(SceneApi, RebuildDeterminism) {
+  const TestScene s = random_soup(77, 20000, {1.0f, 0.001f, 0.05f});
+  BuildConfig cfg;
+  cfg.keep_keys = true;
+  Scene a(engine(), s.meshes, cfg), b(engine(), s.meshes, cfg);
+  auto f1 = a.build(), f2 = a.build(), f3 = b.build();
+  const std::vector<Ray> rays = mixed_rays(77, 500, s);
+  for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
+    const std::vector<Hit> h1 = f1->trace(rays, mode), h2 = f2->trace(rays, mode), h3 = f3->trace(rays, mode);
+    std::string first;
+    EXPECT_TRUE(same_hits(h1, h2, &first)) << "two builds of one scene differ: " << first;
+    EXPECT_TRUE(same_hits(h1, h3, &first)) << "builds of two equal scenes differ: " << first;
+    EXPECT_TRUE(same_hits(h1, f1->trace(rays, mode), &first)) << "tracing twice differs: " << first;
+  }
+  const HostTree t1 = f1->download(), t2 = f2->download();
+  EXPECT_TRUE(t1.sorted_keys == t2.sorted_keys);
+  ASSERT_EQ(t1.nodes.size(), t2.nodes.size());
+  for (size_t i = 0; i < t1.nodes.size(); ++i) {
+    ASSERT_TRUE(t1.nodes[i].axis == t2.nodes[i].axis && t1.nodes[i].plane == t2.nodes[i].plane &&
+                t1.nodes[i].left == t2.nodes[i].left && t1.nodes[i].right == t2.nodes[i].right)
+        << "node " << i << " differs between rebuilds";
+  }
+  EXPECT_TRUE(t1.leaf_first == t2.leaf_first);
+  EXPECT_EQ(f1->stats().references, f2->stats().references);
+}
+
+TEST(SceneApi, MultipleMeshesWithTransforms) {
+  // Four meshes: identity, translated, rotated + scaled, and an empty one in between; the
+  // oracle applies the transforms in double and maps global ids back to (mesh, prim).
+  std::vector<MeshData> m;
+  m.push_back(random_soup(11, 800).meshes[0]);
+  m.push_back(random_soup(12, 600).meshes[0]);
+  m[1].transform = rotation_z(0.0, 1.0, {1.5, 0.0, 0.0});
+  m.push_back(MeshData{});
+  m.push_back(random_soup(13, 700).meshes[0]);
+  m[3].transform = rotation_z(0.6, 2.0, {0.5, 1.0, -0.5});
+  const TestScene s{"four meshes with transforms", m};
+  BuildConfig cfg;
+  cfg.keep_keys = true;
+  Built b = build(s, cfg);
+  const OracleScene os = make_oracle_scene(s.meshes);
+  TreeCheckOptions o;
+  o.config = cfg;
+  expect_tree_ok(*b.frame, os, o, s.name);
+  Oracle oracle(os);
+  const std::vector<Ray> rays = mixed_rays(14, 300, s);
+  expect_hits_match_both(*b.frame, oracle, rays, s.name);
+  // Every mesh with triangles is hit somewhere, and names its own triangles.
+  const std::vector<Hit> hits = b.frame->trace(rays, TraceMode::kClosest);
+  uint32_t per_mesh[4] = {0, 0, 0, 0};
+  for (const Hit& h : hits) {
+    if (h.prim != kInvalidId && h.mesh < 4) ++per_mesh[h.mesh];
+  }
+  EXPECT_GT(per_mesh[0], 0u);
+  EXPECT_GT(per_mesh[1], 0u);
+  EXPECT_EQ(per_mesh[2], 0u);
+  EXPECT_GT(per_mesh[3], 0u);
+}
+
+TEST(SceneApi, UpdatesRebuildAndOldFramesStay) {
+  std::vector<MeshData> m = {random_soup(21, 1000).meshes[0], random_soup(22, 1000).meshes[0]};
+  Scene scene(engine(), m);
+  auto frame0 = scene.build();
+  const TestScene s0{"frame 0", m};
+  const Oracle oracle0(make_oracle_scene(m));
+  const std::vector<Ray> rays = mixed_rays(23, 200, s0);
+  // Animate: move mesh 1's vertices and transform mesh 0, several frames.
+  Rng rng(24);
+  std::vector<MeshData> cur = m;
+  for (int frame = 1; frame <= 4; ++frame) {
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    for (float& p : cur[1].positions) p += float(std::uniform_real_distribution<double>(-0.02, 0.02)(rng));
+    scene.set_positions(1, cur[1].positions);
+    cur[0].transform = rotation_z(0.1 * frame, 1.0, {0.05 * frame, 0, 0});
+    scene.set_transform(0, cur[0].transform);
+    auto f = scene.build();
+    const TestScene sf{"frame " + std::to_string(frame), cur};
+    const Oracle oracle(make_oracle_scene(cur));
+    expect_hits_match_both(*f, oracle, rays, sf.name);
+  }
+  // Frame 0 still traces frame 0's geometry.
+  expect_hits_match_both(*frame0, oracle0, rays, "frame 0 after four rebuilds");
+}
+
+TEST(SceneApi, ConcurrentTraceMatchesSerial) {
+  const TestScene s = random_soup(31, 5000);
+  Built b = build(s);
+  const std::vector<Ray> rays = mixed_rays(32, 1000, s);
+  const std::vector<Hit> serial = b.frame->trace(rays, TraceMode::kClosest);
+  std::vector<Hit> h1, h2;
+  std::thread t1([&] { h1 = b.frame->trace(rays, TraceMode::kClosest); });
+  std::thread t2([&] { h2 = b.frame->trace(rays, TraceMode::kClosest); });
+  t1.join();
+  t2.join();
+  std::string first;
+  EXPECT_TRUE(same_hits(serial, h1, &first)) << first;
+  EXPECT_TRUE(same_hits(serial, h2, &first)) << first;
+}
+
+TEST(SceneApi, TraceWhileRebuilding) {
+  // A frame is immutable: tracing it while the scene rebuilds (in another thread) is unaffected.
+  std::vector<MeshData> m = {random_soup(41, 3000).meshes[0]};
+  Scene scene(engine(), m);
+  auto frame = scene.build();
+  const std::vector<Ray> rays = mixed_rays(42, 500, {"soup", m});
+  const std::vector<Hit> before = frame->trace(rays, TraceMode::kClosest);
+  std::thread builder([&] {
+    std::vector<float> p = m[0].positions;
+    for (int k = 0; k < 5; ++k) {
+      for (float& x : p) x += 0.01f;
+      scene.set_positions(0, p);
+      scene.build();
+    }
+  });
+  std::vector<Hit> during;
+  for (int k = 0; k < 5; ++k) during = frame->trace(rays, TraceMode::kClosest);
+  builder.join();
+  std::string first;
+  EXPECT_TRUE(same_hits(before, during, &first)) << first;
+}
+
+}  // namespace
+}  // namespace pathkd::test

@@ -1,0 +1,158 @@
+// Stage checks of the build pipeline against host recomputations: the Morton
+// grid and keys, the sort, the tree's shape and planes, the radix tree over the
+// sorted codes, and exhaustive leaf references (tree_check.hpp).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "test_util.hpp"
+
+namespace pathkd::test {
+namespace {
+
+BuildConfig keys_config() {
+  BuildConfig c;
+  c.keep_keys = true;
+  return c;
+}
+
+TreeCheckOptions options_for(const BuildConfig& config, uint32_t triangles) {
+  TreeCheckOptions o;
+  o.config = config;
+  o.exhaustive_refs = triangles <= 12000;
+  return o;
+}
+
+class SoupStages : public ::testing::TestWithParam<std::tuple<uint64_t, uint32_t>> {};
+
+TEST_P(SoupStages, KeysSortTreeAndReferences) {
+  const auto [seed, n] = GetParam();
+  SoupConfig sc;
+  sc.shared_vertices = seed % 2 == 0;
+  const TestScene s = random_soup(seed, n, sc);
+  SCOPED_TRACE(s.name);
+  const BuildConfig cfg = keys_config();
+  Built b = build(s, cfg);
+  EXPECT_EQ(b.frame->stats().triangles, n);
+  HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, n), s.name);
+  EXPECT_FALSE(tree.sorted_keys.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, SoupStages,
+                         ::testing::Combine(::testing::Values<uint64_t>(1, 2, 3, 4, 5),
+                                            ::testing::Values<uint32_t>(1, 2, 64, 1000, 2000)),
+                         [](const auto& info) {
+                           return "seed" + std::to_string(std::get<0>(info.param)) + "_n" +
+                                  std::to_string(std::get<1>(info.param));
+                         });
+
+TEST(Stages, LargeSoupKeysAndTree) {
+  const TestScene s = random_soup(101, 100000, {1.0f, 0.0005f, 0.02f});
+  SCOPED_TRACE(s.name);
+  const BuildConfig cfg = keys_config();
+  Built b = build(s, cfg);
+  TreeCheckOptions o = options_for(cfg, s.triangles());
+  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), o, s.name);
+}
+
+class AdversarialStages : public ::testing::TestWithParam<NamedScene> {};
+
+TEST_P(AdversarialStages, KeysSortTreeAndReferences) {
+  const TestScene s = GetParam().make();
+  SCOPED_TRACE(s.name);
+  const BuildConfig cfg = keys_config();
+  Built b = build(s, cfg);
+  EXPECT_EQ(b.frame->stats().triangles, s.triangles());
+  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, s.triangles()), s.name);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, AdversarialStages, ::testing::ValuesIn(adversarial_scenes()),
+                         named_scene_name);
+
+TEST(Stages, FlatAxisGetsNoCodeBits) {
+  // BuildConfig: "fewer [bits] are used when ... an axis is flat". A scene of zero z extent
+  // cannot use z bits.
+  TestScene s = random_soup(5, 500);
+  for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 3.0f;
+  Built b = build(s, keys_config());
+  const HostTree tree = b.frame->download();
+  EXPECT_EQ(tree.grid.bits[2], 0u) << "bits x/y/z " << tree.grid.bits[0] << "/" << tree.grid.bits[1]
+                                   << "/" << tree.grid.bits[2];
+  EXPECT_GT(tree.grid.bits[0] + tree.grid.bits[1], 0u);
+}
+
+TEST(Stages, LongThinSceneGivesMoreBitsToTheLongAxis) {
+  // DESIGN "The grid": bits per axis follow the scene's extents.
+  SoupConfig sc;
+  TestScene s = random_soup(6, 2000, sc);
+  for (size_t i = 0; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] *= 1000.0f;
+  Built b = build(s, keys_config());
+  const HostTree tree = b.frame->download();
+  EXPECT_GT(tree.grid.bits[0], tree.grid.bits[1]);
+  EXPECT_GT(tree.grid.bits[0], tree.grid.bits[2]);
+  TreeCheckOptions o = options_for(keys_config(), 2000);
+  const TreeReport r = check_tree(tree, b.frame->stats(), make_oracle_scene(s.meshes), o);
+  EXPECT_TRUE(r.ok()) << r.text();
+}
+
+TEST(Stages, FewCodeBitsForceEqualCodes) {
+  // 9 code bits: 512 cells for 2000 triangles, so many triangles share codes.
+  const TestScene s = random_soup(7, 2000);
+  BuildConfig cfg = keys_config();
+  cfg.max_code_bits = 9;
+  Built b = build(s, cfg);
+  const HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 2000),
+                                       s.name + " max_code_bits 9");
+  EXPECT_LE(tree.grid.code_bits, 9u);
+  EXPECT_LT(b.frame->stats().leaves, 2000u);
+  Oracle oracle(make_oracle_scene(s.meshes));
+  const std::vector<Ray> rays = mixed_rays(7, 150, s);
+  expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_code_bits 9");
+}
+
+TEST(Stages, ReferenceBoundIsHonoured) {
+  // With at most 1 leaf per triangle, every straddling triangle goes to the oversized list.
+  const TestScene s = random_soup(8, 1500, {1.0f, 0.01f, 0.3f});
+  BuildConfig cfg = keys_config();
+  cfg.max_leaves_per_triangle = 1;
+  Built b = build(s, cfg);
+  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500),
+                 s.name + " max_leaves_per_triangle 1");
+  EXPECT_GT(b.frame->stats().oversized, 0u);
+  Oracle oracle(make_oracle_scene(s.meshes));
+  const std::vector<Ray> rays = mixed_rays(8, 150, s);
+  expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_leaves_per_triangle 1");
+}
+
+TEST(Stages, SortIndependentOfRadixDigitWidth) {
+  const TestScene s = random_soup(9, 5000);
+  BuildConfig c8 = keys_config(), c11 = keys_config();
+  c8.radix_bits = 8;
+  c11.radix_bits = 11;
+  Built b8 = build(s, c8), b11 = build(s, c11);
+  const HostTree t8 = b8.frame->download(), t11 = b11.frame->download();
+  ASSERT_EQ(t8.sorted_keys.size(), 5000u);
+  EXPECT_TRUE(t8.sorted_keys == t11.sorted_keys) << "radix_bits 8 and 11 sort differently";
+  EXPECT_TRUE(std::is_sorted(t11.sorted_keys.begin(), t11.sorted_keys.end()));
+}
+
+TEST(Stages, StatsAreConsistent) {
+  const TestScene s = random_soup(10, 3000);
+  Built b = build(s, keys_config());
+  const TreeStats& st = b.frame->stats();
+  const HostTree tree = b.frame->download();
+  EXPECT_EQ(st.triangles, 3000u);
+  EXPECT_EQ(st.nodes, tree.nodes.size());
+  EXPECT_EQ(st.leaves + 1, tree.leaf_first.size());
+  EXPECT_EQ(st.references, tree.refs.size());
+  EXPECT_EQ(st.oversized, tree.oversized.size());
+  EXPECT_DOUBLE_EQ(st.refs_per_triangle(), double(st.references + st.oversized) / 3000.0);
+  EXPECT_GE(st.refs_per_triangle(), 1.0);
+  EXPECT_GT(st.tree_bytes, 0u);
+  EXPECT_GE(st.peak_build_bytes, st.tree_bytes);
+  EXPECT_GT(st.build_ms, 0.0);
+  EXPECT_EQ(b.scene->triangle_count(), 3000u);
+}
+
+}  // namespace
+}  // namespace pathkd::test

@@ -1,0 +1,186 @@
+// Helpers shared by the engine tests; see test_util.hpp.
+#include "test_util.hpp"
+
+#include <cctype>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#ifdef PATHKD_HAVE_MESHIO
+#include "pathkd/mesh_io.hpp"
+#else
+#include <zlib.h>
+#endif
+
+namespace pathkd::test {
+
+Engine& engine() {
+  static Engine e;
+  return e;
+}
+
+Built build(const TestScene& scene, const BuildConfig& config) {
+  Built b;
+  b.config = config;
+  b.scene = std::make_unique<Scene>(engine(), scene.meshes, config);
+  b.frame = b.scene->build();
+  return b;
+}
+
+Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
+                             TraceMode mode, const std::string& what, double max_excused) {
+  std::vector<Hit> hits = frame.trace(rays, mode);
+  const Comparison c = oracle.compare(rays, hits, mode);
+  const char* mode_name = mode == TraceMode::kClosest ? "closest" : "any";
+  std::ostringstream os;
+  for (const std::string& r : c.reports) os << "\n  " << r;
+  EXPECT_EQ(c.failures, 0u) << what << " [" << mode_name << "]: " << c.summary() << os.str();
+  // Excuses are for rare edge-grazing rays: if they are common the test would prove little.
+  EXPECT_LE(double(c.excused), max_excused * double(c.rays) + 2) << what << " [" << mode_name << "]: too many excused rays, "
+                                         << c.summary();
+  return c;
+}
+
+void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
+                            const std::string& what, double max_excused) {
+  expect_hits_match(frame, oracle, rays, TraceMode::kClosest, what, max_excused);
+  expect_hits_match(frame, oracle, rays, TraceMode::kAny, what, max_excused);
+}
+
+HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene, const TreeCheckOptions& options,
+                        const std::string& what) {
+  HostTree tree = frame.download();
+  const TreeReport r = check_tree(tree, frame.stats(), scene, options);
+  EXPECT_TRUE(r.ok()) << what << ": " << r.text();
+  return tree;
+}
+
+std::string shared_data_dir() {
+#ifdef PATHKD_SHARED_DATA
+  const std::string dir = PATHKD_SHARED_DATA;
+  std::error_code ec;
+  if (std::filesystem::is_directory(dir, ec)) return dir;
+#endif
+  return {};
+}
+
+#ifdef PATHKD_HAVE_MESHIO
+MeshData load_test_mesh(const std::string& path) { return load_mesh(path); }
+#else
+namespace {
+
+std::string read_maybe_gzipped(const std::string& path) {
+  gzFile f = gzopen(path.c_str(), "rb");
+  if (!f) throw std::runtime_error("cannot open " + path);
+  std::string out;
+  char buf[1 << 16];
+  int n;
+  while ((n = gzread(f, buf, sizeof buf)) > 0) out.append(buf, size_t(n));
+  gzclose(f);
+  return out;
+}
+
+void add_fan(MeshData& m, const std::vector<uint32_t>& poly) {
+  for (size_t i = 1; i + 1 < poly.size(); ++i) {
+    m.indices.insert(m.indices.end(), {poly[0], poly[i], poly[i + 1]});
+  }
+}
+
+}  // namespace
+
+/// Minimal readers for the test meshes only (v/f OBJ, ASCII PLY with x y z first).
+MeshData load_test_mesh(const std::string& path) {
+  const std::string text = read_maybe_gzipped(path);
+  std::istringstream in(text);
+  MeshData m;
+  std::string line;
+  if (path.find(".obj") != std::string::npos) {
+    while (std::getline(in, line)) {
+      std::istringstream ls(line);
+      std::string tag;
+      ls >> tag;
+      if (tag == "v") {
+        float x, y, z;
+        ls >> x >> y >> z;
+        m.positions.insert(m.positions.end(), {x, y, z});
+      } else if (tag == "f") {
+        std::vector<uint32_t> poly;
+        std::string tok;
+        while (ls >> tok) poly.push_back(uint32_t(std::stoul(tok.substr(0, tok.find('/'))) - 1));
+        add_fan(m, poly);
+      }
+    }
+    return m;
+  }
+  size_t vertices = 0, faces = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("element vertex", 0) == 0) vertices = std::stoul(line.substr(15));
+    if (line.rfind("element face", 0) == 0) faces = std::stoul(line.substr(13));
+    if (line.rfind("end_header", 0) == 0) break;
+  }
+  for (size_t i = 0; i < vertices && std::getline(in, line); ++i) {
+    std::istringstream ls(line);
+    float x, y, z;
+    ls >> x >> y >> z;
+    m.positions.insert(m.positions.end(), {x, y, z});
+  }
+  for (size_t i = 0; i < faces && std::getline(in, line); ++i) {
+    std::istringstream ls(line);
+    size_t count;
+    ls >> count;
+    std::vector<uint32_t> poly(count);
+    for (uint32_t& v : poly) ls >> v;
+    add_fan(m, poly);
+  }
+  return m;
+}
+#endif
+
+const std::vector<NamedScene>& adversarial_scenes() {
+  static const std::vector<NamedScene> scenes = {
+      {"EmptyScene", [] { return empty_scene(); }},
+      {"EmptyMesh", [] { return empty_mesh_scene(); }},
+      {"OneTriangle", [] { return one_triangle(); }},
+      {"TenThousandCopies", [] { return copies_of_one_triangle(10000); }, 0.5},
+      {"OneFinestCell", [] { return one_finest_cell(7); }, 0.2},
+      {"BoxGridOnPlanes", [] { return box_grid(8); }, 0.3},
+      {"ZeroAreaAndNeedles", [] { return degenerate_triangles(11); }, 0.3},
+      {"TeapotInStadium", [] { return teapot_in_stadium(13); }, 0.2},
+      {"OffsetBy1e6", [] { return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f); }},
+      {"ScaledTo1e-6", [] { return scaled_scene(random_soup(19, 1500), 1e-6f); }},
+      {"FlatScene", [] {
+         TestScene s = random_soup(23, 1500);
+         for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 0.25f;
+         s.name = "flat soup (z = 0.25)";
+         return s;
+       }, 0.5},
+  };
+  return scenes;
+}
+
+std::string named_scene_name(const ::testing::TestParamInfo<NamedScene>& info) {
+  std::string n = info.param.name;
+  for (char& c : n) {
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  }
+  return n;
+}
+
+std::vector<Ray> shorten_to_half(std::span<const Ray> rays, std::span<const Hit> hits) {
+  std::vector<Ray> out;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    if (hits[i].prim == kInvalidId || !(hits[i].t > 0)) continue;
+    Ray r = rays[i];
+    r.tmax = 0.5f * hits[i].t;
+    out.push_back(r);
+    r.tmin = 0.5f * hits[i].t;  // and one that starts half-way (the hit stays inside)
+    r.tmax = rays[i].tmax;
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace pathkd::test

@@ -1,0 +1,66 @@
+// Helpers shared by the engine tests: one Engine per process, building a
+// TestScene, comparing traced hits with the oracle, checking a downloaded tree,
+// and the shared test meshes.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "oracle.hpp"
+#include "pathkd/engine.hpp"
+#include "pathkd/tree_view.hpp"
+#include "scenes.hpp"
+#include "tree_check.hpp"
+
+namespace pathkd::test {
+
+/// The process's engine (programs are built once per process).
+Engine& engine();
+
+/// A scene built once.
+struct Built {
+  std::unique_ptr<Scene> scene;
+  std::shared_ptr<const Frame> frame;
+  BuildConfig config;
+};
+/// Makes a Scene from `scene` and builds it.
+Built build(const TestScene& scene, const BuildConfig& config = {});
+
+/// Traces `rays` in `mode` and checks every hit with the oracle; failures are reported with
+/// `what` (which should name the scene and seed). At most `max_excused` of the rays may be
+/// excused (edge-grazing): more would mean the test proves little. Returns the comparison.
+Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
+                             TraceMode mode, const std::string& what, double max_excused = 0.05);
+/// Both modes.
+void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
+                            const std::string& what, double max_excused = 0.05);
+/// Downloads the frame's tree and runs check_tree; failures reported with `what`.
+HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene, const TreeCheckOptions& options,
+                        const std::string& what);
+
+/// The folder of the shared meshes (PATHKD_SHARED_DATA), or empty when it does not exist.
+std::string shared_data_dir();
+/// Loads a mesh file (pathkd_meshio when built, else a minimal OBJ / ASCII PLY reader).
+MeshData load_test_mesh(const std::string& path);
+
+/// A named adversarial scene of issue 2 (name is a valid test-name suffix).
+struct NamedScene {
+  std::string name;
+  TestScene (*make)();
+  /// Fraction of rays that may be excused: higher for scenes made of edge cases.
+  double max_excused = 0.05;
+};
+/// Every adversarial scene of issue 2, plus a flat scene.
+const std::vector<NamedScene>& adversarial_scenes();
+/// gtest name generator for NamedScene parameters.
+std::string named_scene_name(const ::testing::TestParamInfo<NamedScene>& info);
+
+/// Every ray with tmin 0 replaced by a copy whose tmax is 0.5 * the hit distance (to test windows).
+std::vector<Ray> shorten_to_half(std::span<const Ray> rays, std::span<const Hit> hits);
+
+}  // namespace pathkd::test

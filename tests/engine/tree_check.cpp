@@ -1,0 +1,604 @@
+// Host-side tree checks; see tree_check.hpp.
+#include "tree_check.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cfloat>
+#include <cmath>
+#include <sstream>
+#include <unordered_set>
+
+namespace pathkd::test {
+
+namespace {
+
+V3 vertex(const HostTree& tree, size_t tri, int i) {
+  const float* p = &tree.triangles[9 * tri + 3 * i];
+  return {p[0], p[1], p[2]};
+}
+
+Tri triangle(const HostTree& tree, size_t tri) {
+  return {vertex(tree, tri, 0), vertex(tree, tri, 1), vertex(tree, tri, 2)};
+}
+
+std::string box_text(const Box& b) {
+  std::ostringstream os;
+  os.precision(9);
+  os << "[" << b.lo.x << " " << b.lo.y << " " << b.lo.z << "]-[" << b.hi.x << " " << b.hi.y << " "
+     << b.hi.z << "]";
+  return os.str();
+}
+
+std::string tri_text(const Tri& t) {
+  std::ostringstream os;
+  os.precision(9);
+  for (const V3& v : t) os << "(" << v.x << " " << v.y << " " << v.z << ")";
+  return os.str();
+}
+
+/// A walk of the tree from its root: each leaf's region, the in-order sequence of nodes and
+/// leaves, depths; robust against malformed trees (bad indices, cycles).
+struct Walk {
+  struct Item {
+    bool leaf;
+    uint32_t index;
+  };
+  std::vector<Item> in_order;
+  std::vector<Box> leaf_region;  // by leaf index
+  std::vector<uint32_t> node_seen, leaf_seen;
+  uint32_t max_depth = 0;
+  bool malformed = false;
+};
+
+Walk walk(const HostTree& tree, TreeReport& report) {
+  Walk w;
+  const uint32_t leaves = tree.leaf_first.empty() ? 0 : uint32_t(tree.leaf_first.size() - 1);
+  w.leaf_region.resize(leaves);
+  w.node_seen.assign(tree.nodes.size(), 0);
+  w.leaf_seen.assign(leaves, 0);
+  Box root;
+  for (int a = 0; a < 3; ++a) {
+    root.lo[a] = tree.bounds_lo[a];
+    root.hi[a] = tree.bounds_hi[a];
+  }
+  // Recursive in-order walk with an explicit bound on depth (a cycle cannot run forever).
+  struct Frame {
+    uint32_t ref;
+    Box region;
+    uint32_t depth;
+    int state;  // 0: enter, 1: left done
+  };
+  std::vector<Frame> stack{{tree.root, root, 0, 0}};
+  while (!stack.empty()) {
+    Frame& f = stack.back();
+    const uint32_t index = child_index(f.ref);
+    if (child_is_leaf(f.ref)) {
+      if (index >= leaves) {
+        report.error("child ref " + std::to_string(f.ref) + " names leaf " + std::to_string(index) +
+                     " of " + std::to_string(leaves));
+        w.malformed = true;
+      } else {
+        if (w.leaf_seen[index]++ == 0) w.leaf_region[index] = f.region;
+        w.in_order.push_back({true, index});
+      }
+      w.max_depth = std::max(w.max_depth, f.depth);
+      stack.pop_back();
+      continue;
+    }
+    if (index >= tree.nodes.size()) {
+      report.error("child ref " + std::to_string(f.ref) + " names node " + std::to_string(index) +
+                   " of " + std::to_string(tree.nodes.size()));
+      w.malformed = true;
+      stack.pop_back();
+      continue;
+    }
+    const HostTree::Node& n = tree.nodes[index];
+    if (f.state == 0) {
+      if (w.node_seen[index]++ > 0) {
+        report.error("node " + std::to_string(index) + " is reached twice");
+        w.malformed = true;
+        stack.pop_back();
+        continue;
+      }
+      if (f.depth >= 200) {
+        report.error("tree deeper than 200 internal nodes (cycle?) at node " + std::to_string(index));
+        w.malformed = true;
+        stack.pop_back();
+        continue;
+      }
+      if (n.axis > 2) {
+        report.error("node " + std::to_string(index) + " has axis " + std::to_string(n.axis));
+        w.malformed = true;
+        stack.pop_back();
+        continue;
+      }
+      f.state = 1;
+      Box left = f.region;
+      left.hi[int(n.axis)] = std::min(left.hi[int(n.axis)], double(n.plane));
+      const uint32_t depth = f.depth + 1;
+      stack.push_back({n.left, left, depth, 0});
+    } else {
+      w.in_order.push_back({false, index});
+      Box right = f.region;
+      right.lo[int(n.axis)] = std::max(right.lo[int(n.axis)], double(n.plane));
+      const uint32_t depth = f.depth + 1;
+      const uint32_t ref = n.right;
+      stack.pop_back();
+      stack.push_back({ref, right, depth, 0});
+    }
+  }
+  return w;
+}
+
+/// Engine's quantized coordinate of axis `a` encoded in `code`.
+uint64_t decode_axis(const GridView& g, uint64_t code, uint32_t axis) {
+  uint64_t q = 0;
+  for (uint32_t b = 0; b < g.code_bits && b < 64; ++b) {
+    if (g.axis_of_bit[b] == axis && ((code >> b) & 1u)) q |= uint64_t(1) << g.level_of_bit[b];
+  }
+  return q;
+}
+
+double float_ulp(double x) {
+  const float f = float(std::fabs(x));
+  return double(std::nextafter(f, INFINITY)) - double(f);
+}
+
+}  // namespace
+
+void TreeReport::error(const std::string& message) {
+  ++error_count;
+  if (errors.size() < 12) errors.push_back(message);
+}
+
+std::string TreeReport::text() const {
+  std::ostringstream os;
+  os << error_count << " tree errors";
+  for (const std::string& e : errors) os << "\n  " << e;
+  if (error_count > errors.size()) os << "\n  ... and " << error_count - errors.size() << " more";
+  return os.str();
+}
+
+void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport& report) {
+  if (tree.triangles.size() != 9 * scene.tris.size()) {
+    report.error("HostTree::triangles holds " + std::to_string(tree.triangles.size()) +
+                 " floats, expected 9 * " + std::to_string(scene.tris.size()));
+    return;
+  }
+  for (size_t t = 0; t < scene.tris.size(); ++t) {
+    for (int i = 0; i < 3; ++i) {
+      const V3 e = vertex(tree, t, i), o = scene.tris[t][i];
+      for (int a = 0; a < 3; ++a) {
+        const double tol = 1e-6 * std::max(scene.transform_magnitude[t], std::fabs(o[a]));
+        if (!(std::fabs(e[a] - o[a]) <= tol)) {
+          std::ostringstream os;
+          os.precision(9);
+          os << "triangle " << t << " (mesh " << scene.mesh_of[t] << " prim " << scene.prim_of[t]
+             << ") vertex " << i << " axis " << a << ": engine " << e[a] << ", expected " << o[a];
+          report.error(os.str());
+          break;
+        }
+      }
+    }
+  }
+}
+
+void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
+                         const TreeCheckOptions& options, TreeReport& report) {
+  const GridView& g = tree.grid;
+  const uint32_t n = stats.triangles;
+  if (n == 0) return;
+  if (g.code_bits != g.bits[0] + g.bits[1] + g.bits[2]) {
+    report.error("grid code_bits " + std::to_string(g.code_bits) + " != sum of bits");
+  }
+  if (g.code_bits > options.config.max_code_bits) {
+    report.error("grid code_bits " + std::to_string(g.code_bits) + " > max_code_bits " +
+                 std::to_string(options.config.max_code_bits));
+  }
+  if (g.code_bits + g.id_bits > 64) report.error("code_bits + id_bits > 64");
+  if (g.id_bits < 64 && (uint64_t(1) << g.id_bits) < n) {
+    report.error("id_bits " + std::to_string(g.id_bits) + " cannot hold " + std::to_string(n) +
+                 " triangle ids");
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (stats.code_bits[a] != g.bits[a]) {
+      report.error("stats.code_bits[" + std::to_string(a) + "] " + std::to_string(stats.code_bits[a]) +
+                   " != grid.bits " + std::to_string(g.bits[a]));
+    }
+    if (g.bits[a] > 0 && !(g.cell[a] > 0 && std::isfinite(g.cell[a]))) {
+      report.error("grid cell[" + std::to_string(a) + "] = " + std::to_string(g.cell[a]));
+    }
+    if (!std::isfinite(g.origin[a])) report.error("grid origin not finite");
+  }
+  // Each axis's bits hold its levels 0 .. bits-1 once, higher code bits holding higher levels.
+  {
+    int64_t last_level[3] = {-1, -1, -1};
+    uint32_t count[3] = {0, 0, 0};
+    for (uint32_t b = 0; b < g.code_bits && b < 64; ++b) {
+      const uint32_t a = g.axis_of_bit[b];
+      if (a > 2) {
+        report.error("axis_of_bit[" + std::to_string(b) + "] = " + std::to_string(a));
+        return;
+      }
+      if (int64_t(g.level_of_bit[b]) != last_level[a] + 1) {
+        report.error("code bit " + std::to_string(b) + " holds level " +
+                     std::to_string(g.level_of_bit[b]) + " of axis " + std::to_string(a) +
+                     ", expected level " + std::to_string(last_level[a] + 1));
+      }
+      last_level[a] = g.level_of_bit[b];
+      ++count[a];
+    }
+    for (int a = 0; a < 3; ++a) {
+      if (count[a] != g.bits[a]) report.error("axis " + std::to_string(a) + " has the wrong bit count");
+    }
+  }
+  if (!options.config.keep_keys) return;
+  const std::vector<uint64_t>& keys = tree.sorted_keys;
+  if (keys.size() != n) {
+    report.error("sorted_keys holds " + std::to_string(keys.size()) + " keys, expected " +
+                 std::to_string(n));
+    return;
+  }
+  const uint64_t id_mask = g.id_bits >= 64 ? ~uint64_t(0) : (uint64_t(1) << g.id_bits) - 1;
+  std::vector<uint8_t> seen(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    if (i > 0 && !(keys[i - 1] < keys[i])) {
+      report.error("sorted_keys not strictly increasing at " + std::to_string(i));
+    }
+    const uint64_t id = keys[i] & id_mask;
+    if (id >= n) {
+      report.error("key " + std::to_string(i) + " holds id " + std::to_string(id));
+      continue;
+    }
+    if (seen[id]++) report.error("triangle id " + std::to_string(id) + " appears twice in the keys");
+    const uint64_t code = g.id_bits >= 64 ? 0 : keys[i] >> g.id_bits;
+    if (g.code_bits < 64 && (code >> g.code_bits) != 0) {
+      report.error("key " + std::to_string(i) + " has code bits above code_bits");
+    }
+    if (tree.triangles.size() < 9 * size_t(n)) continue;
+    const Tri t = triangle(tree, id);
+    for (uint32_t a = 0; a < 3; ++a) {
+      const double c = (t[0][int(a)] + t[1][int(a)] + t[2][int(a)]) / 3.0;
+      const uint64_t q = decode_axis(g, code, a);
+      if (g.bits[a] == 0) continue;
+      const uint64_t qmax = (uint64_t(1) << g.bits[a]) - 1;
+      const double origin = g.origin[a], cell = g.cell[a];
+      const double lo = q == 0 ? -INFINITY : origin + double(q) * cell;
+      const double hi = q >= qmax ? INFINITY : origin + double(q + 1) * cell;
+      const double host_q = std::clamp(std::floor((c - origin) / cell), 0.0, double(qmax));
+      if (uint64_t(host_q) == q) continue;
+      // A mismatch is tolerated only at a cell boundary, within 1e-6 relative.
+      const double tol = 1e-6 * std::max({std::fabs(c), std::fabs(origin),
+                                          std::fabs(origin + cell * double(qmax + 1))});
+      if (c >= lo - tol && c <= hi + tol) {
+        ++report.tolerated_code_mismatches;
+      } else {
+        std::ostringstream os;
+        os.precision(12);
+        os << "triangle " << id << " axis " << a << ": centroid " << c << " quantizes to "
+           << host_q << " on the host, engine code says " << q << " (cell [" << lo << ", " << hi
+           << "])";
+        report.error(os.str());
+      }
+    }
+  }
+}
+
+void check_structure(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
+                     TreeReport& report) {
+  const uint32_t n = stats.triangles;
+  if (tree.triangles.size() != 9 * size_t(n)) {
+    report.error("triangles holds " + std::to_string(tree.triangles.size()) + " floats for " +
+                 std::to_string(n) + " triangles");
+  }
+  if (stats.references != tree.refs.size()) {
+    report.error("stats.references " + std::to_string(stats.references) + " != refs.size() " +
+                 std::to_string(tree.refs.size()));
+  }
+  if (stats.oversized != tree.oversized.size()) {
+    report.error("stats.oversized " + std::to_string(stats.oversized) + " != oversized.size() " +
+                 std::to_string(tree.oversized.size()));
+  }
+  if (n == 0) {
+    if (!tree.refs.empty() || !tree.oversized.empty()) report.error("empty scene with references");
+    return;
+  }
+  const uint32_t leaves = tree.leaf_first.empty() ? 0 : uint32_t(tree.leaf_first.size() - 1);
+  if (leaves != stats.leaves) {
+    report.error("leaf_first has " + std::to_string(tree.leaf_first.size()) + " entries for " +
+                 std::to_string(stats.leaves) + " leaves");
+  }
+  if (tree.nodes.size() != stats.nodes) {
+    report.error("nodes.size() " + std::to_string(tree.nodes.size()) + " != stats.nodes " +
+                 std::to_string(stats.nodes));
+  }
+  if (leaves == 0) {
+    report.error("no leaves for " + std::to_string(n) + " triangles");
+    return;
+  }
+  if (tree.nodes.size() + 1 != leaves) {
+    report.error(std::to_string(tree.nodes.size()) + " internal nodes for " +
+                 std::to_string(leaves) + " leaves: not a proper binary tree");
+  }
+  if (tree.leaf_first[0] != 0 || tree.leaf_first.back() != tree.refs.size()) {
+    report.error("leaf_first does not span refs");
+  }
+  for (uint32_t k = 0; k < leaves; ++k) {
+    if (tree.leaf_first[k] > tree.leaf_first[k + 1]) {
+      report.error("leaf_first decreases at leaf " + std::to_string(k));
+      return;
+    }
+  }
+  if (tree.leaf_first.back() > tree.refs.size()) return;
+  // Root bounds hold every triangle.
+  for (size_t i = 0; i + 2 < tree.triangles.size(); i += 3) {
+    for (int a = 0; a < 3; ++a) {
+      if (!(tree.triangles[i + a] >= tree.bounds_lo[a] && tree.triangles[i + a] <= tree.bounds_hi[a])) {
+        report.error("vertex of triangle " + std::to_string(i / 9) + " outside the root bounds");
+        i = tree.triangles.size();
+        break;
+      }
+    }
+  }
+  Walk w = walk(tree, report);
+  for (uint32_t k = 0; k < tree.nodes.size(); ++k) {
+    if (w.node_seen[k] == 0) {
+      report.error("node " + std::to_string(k) + " is not reached from the root");
+      break;
+    }
+  }
+  for (uint32_t k = 0; k < leaves; ++k) {
+    if (w.leaf_seen[k] != 1) {
+      report.error("leaf " + std::to_string(k) + " is reached " + std::to_string(w.leaf_seen[k]) +
+                   " times");
+      break;
+    }
+  }
+  if (w.max_depth > 64) report.error("depth " + std::to_string(w.max_depth) + " > 64");
+  if (!w.malformed && w.max_depth != stats.max_depth) {
+    report.error("stats.max_depth " + std::to_string(stats.max_depth) + " != walked depth " +
+                 std::to_string(w.max_depth));
+  }
+  // Planes inside their node's closed region: recompute regions top-down.
+  if (!w.malformed) {
+    struct Item {
+      uint32_t ref;
+      Box region;
+    };
+    Box root;
+    for (int a = 0; a < 3; ++a) {
+      root.lo[a] = tree.bounds_lo[a];
+      root.hi[a] = tree.bounds_hi[a];
+    }
+    std::vector<Item> stack{{tree.root, root}};
+    while (!stack.empty()) {
+      Item it = stack.back();
+      stack.pop_back();
+      if (child_is_leaf(it.ref)) continue;
+      const HostTree::Node& nd = tree.nodes[child_index(it.ref)];
+      const int a = int(nd.axis);
+      if (!(nd.plane >= it.region.lo[a] && nd.plane <= it.region.hi[a])) {
+        std::ostringstream os;
+        os.precision(9);
+        os << "node " << child_index(it.ref) << " plane " << nd.plane << " (axis " << a
+           << ") outside its region " << box_text(it.region);
+        report.error(os.str());
+      }
+      Box l = it.region, r = it.region;
+      l.hi[a] = std::min(l.hi[a], double(nd.plane));
+      r.lo[a] = std::max(r.lo[a], double(nd.plane));
+      stack.push_back({nd.left, l});
+      stack.push_back({nd.right, r});
+    }
+  }
+  // References: ids in range, no duplicates in a leaf, bounded per triangle, oversized unreferenced.
+  std::vector<uint32_t> per_tri(n, 0);
+  for (uint32_t k = 0; k < leaves; ++k) {
+    std::vector<uint32_t> ids(tree.refs.begin() + tree.leaf_first[k],
+                              tree.refs.begin() + tree.leaf_first[k + 1]);
+    std::sort(ids.begin(), ids.end());
+    for (size_t i = 0; i < ids.size(); ++i) {
+      if (ids[i] >= n) {
+        report.error("leaf " + std::to_string(k) + " references triangle " + std::to_string(ids[i]));
+        continue;
+      }
+      if (i > 0 && ids[i] == ids[i - 1]) {
+        report.error("leaf " + std::to_string(k) + " references triangle " + std::to_string(ids[i]) +
+                     " twice");
+        continue;
+      }
+      ++per_tri[ids[i]];
+    }
+  }
+  std::vector<uint8_t> is_oversized(n, 0);
+  for (uint32_t id : tree.oversized) {
+    if (id >= n) {
+      report.error("oversized id " + std::to_string(id) + " out of range");
+      continue;
+    }
+    if (is_oversized[id]++) report.error("oversized id " + std::to_string(id) + " listed twice");
+  }
+  for (uint32_t t = 0; t < n; ++t) {
+    if (is_oversized[t] && per_tri[t] > 0) {
+      report.error("oversized triangle " + std::to_string(t) + " is also referenced by " +
+                   std::to_string(per_tri[t]) + " leaves");
+    }
+    if (!is_oversized[t] && per_tri[t] == 0) {
+      report.error("triangle " + std::to_string(t) + " is referenced by no leaf and not oversized");
+    }
+    if (per_tri[t] > options.config.max_leaves_per_triangle) {
+      report.error("triangle " + std::to_string(t) + " is referenced by " +
+                   std::to_string(per_tri[t]) + " leaves > max_leaves_per_triangle " +
+                   std::to_string(options.config.max_leaves_per_triangle));
+    }
+  }
+}
+
+void check_radix_tree(const HostTree& tree, const TreeStats& stats, TreeReport& report) {
+  const uint32_t n = stats.triangles;
+  const GridView& g = tree.grid;
+  if (n == 0 || tree.sorted_keys.size() != n || g.id_bits >= 64) return;
+  std::vector<uint64_t> codes;
+  for (uint64_t k : tree.sorted_keys) {
+    const uint64_t c = k >> g.id_bits;
+    if (codes.empty() || codes.back() != c) codes.push_back(c);
+  }
+  if (stats.leaves != codes.size()) {
+    report.error(std::to_string(stats.leaves) + " leaves for " + std::to_string(codes.size()) +
+                 " distinct codes");
+    return;
+  }
+  TreeReport scratch;
+  Walk w = walk(tree, scratch);
+  if (w.malformed || w.in_order.size() != 2 * codes.size() - 1) return;  // check_structure reports
+  std::unordered_set<uint64_t> oversized(tree.oversized.begin(), tree.oversized.end());
+  const uint64_t id_mask = (uint64_t(1) << g.id_bits) - 1;
+  size_t key = 0;
+  for (size_t pos = 0; pos < w.in_order.size(); ++pos) {
+    const Walk::Item& item = w.in_order[pos];
+    const size_t k = pos / 2;
+    if ((pos % 2 == 0) != item.leaf) {
+      report.error("in-order position " + std::to_string(pos) + " is not alternating leaf/node");
+      return;
+    }
+    if (item.leaf) {
+      // Leaf k references every triangle whose code is codes[k].
+      std::unordered_set<uint32_t> refs(tree.refs.begin() + tree.leaf_first[item.index],
+                                        tree.refs.begin() + tree.leaf_first[item.index + 1]);
+      for (; key < n && (tree.sorted_keys[key] >> g.id_bits) == codes[k]; ++key) {
+        const uint32_t id = uint32_t(tree.sorted_keys[key] & id_mask);
+        if (!refs.count(id) && !oversized.count(id)) {
+          report.error("leaf " + std::to_string(item.index) + " (distinct code " + std::to_string(k) +
+                       ") does not reference triangle " + std::to_string(id) + " of that code");
+        }
+      }
+      continue;
+    }
+    const uint64_t x = codes[k] ^ codes[k + 1];
+    const uint32_t bit = 63 - uint32_t(std::countl_zero(x));
+    const uint32_t axis = g.axis_of_bit[bit];
+    const uint32_t level = g.level_of_bit[bit];
+    const uint64_t q = (decode_axis(g, codes[k + 1], axis) >> level) << level;
+    const double expected = double(g.origin[axis]) + double(q) * double(g.cell[axis]);
+    const HostTree::Node& nd = tree.nodes[item.index];
+    const double tol = 4 * float_ulp(std::max(std::fabs(expected), std::fabs(double(g.origin[axis])))) +
+                       1e-6 * double(g.cell[axis]);
+    if (nd.axis != axis || !(std::fabs(double(nd.plane) - expected) <= tol)) {
+      std::ostringstream os;
+      os.precision(10);
+      os << "node " << item.index << " (between distinct codes " << k << " and " << k + 1
+         << ", bit " << bit << "): axis " << nd.axis << " plane " << nd.plane << ", expected axis "
+         << axis << " plane " << expected;
+      report.error(os.str());
+    }
+  }
+}
+
+bool triangle_box_overlap(const Tri& tri, const Box& box) {
+  const V3 c = 0.5 * (box.lo + box.hi);
+  const V3 h = 0.5 * (box.hi - box.lo);
+  const V3 v[3] = {tri[0] - c, tri[1] - c, tri[2] - c};
+  // Box axes.
+  for (int a = 0; a < 3; ++a) {
+    const double mn = std::min({v[0][a], v[1][a], v[2][a]});
+    const double mx = std::max({v[0][a], v[1][a], v[2][a]});
+    if (mn > h[a] || mx < -h[a]) return false;
+  }
+  auto separated = [&](V3 axis) {
+    const double p0 = dot(v[0], axis), p1 = dot(v[1], axis), p2 = dot(v[2], axis);
+    const double r = h.x * std::fabs(axis.x) + h.y * std::fabs(axis.y) + h.z * std::fabs(axis.z);
+    return std::min({p0, p1, p2}) > r || std::max({p0, p1, p2}) < -r;
+  };
+  // Triangle normal.
+  const V3 e[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
+  if (separated(cross(e[0], e[1]))) return false;
+  // Edge x box axis.
+  const V3 unit[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  for (const V3& ed : e) {
+    for (const V3& u : unit) {
+      if (separated(cross(ed, u))) return false;
+    }
+  }
+  return true;
+}
+
+void check_references(const HostTree& tree, const TreeCheckOptions& options, TreeReport& report) {
+  const size_t n = tree.triangles.size() / 9;
+  if (n == 0 || tree.leaf_first.size() < 2) return;
+  TreeReport scratch;
+  Walk w = walk(tree, scratch);
+  if (w.malformed) return;
+  Box root;
+  double magnitude = 0;
+  for (int a = 0; a < 3; ++a) {
+    root.lo[a] = tree.bounds_lo[a];
+    root.hi[a] = tree.bounds_hi[a];
+    magnitude = std::max({magnitude, std::fabs(root.lo[a]), std::fabs(root.hi[a])});
+  }
+  const double shrink = options.shrink_rel * (root.diagonal() + magnitude);
+  std::vector<Tri> tris(n);
+  std::vector<Box> boxes(n);
+  for (size_t t = 0; t < n; ++t) {
+    tris[t] = triangle(tree, t);
+    for (const V3& v : tris[t]) boxes[t].grow(v);
+  }
+  std::vector<uint8_t> is_oversized(n, 0);
+  for (uint32_t id : tree.oversized) {
+    if (id < n) is_oversized[id] = 1;
+  }
+  std::vector<uint8_t> in_leaf(n, 0);
+  for (uint32_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
+    if (w.leaf_seen[k] == 0) continue;
+    Box region = w.leaf_region[k];
+    bool empty_volume = false;
+    for (int a = 0; a < 3; ++a) {
+      if (region.hi[a] - region.lo[a] > 2 * shrink) {
+        region.lo[a] += shrink;
+        region.hi[a] -= shrink;
+      } else if (root.hi[a] - root.lo[a] > 2 * shrink) {
+        empty_volume = true;  // a slab of no volume: its points belong to its neighbours too
+      }
+    }
+    if (empty_volume) continue;
+    ++report.leaves_checked;
+    for (uint32_t i = tree.leaf_first[k]; i < tree.leaf_first[k + 1]; ++i) {
+      if (tree.refs[i] < n) in_leaf[tree.refs[i]] = 1;
+    }
+    for (size_t t = 0; t < n; ++t) {
+      const Box& b = boxes[t];
+      if (b.lo.x > region.hi.x || b.hi.x < region.lo.x || b.lo.y > region.hi.y ||
+          b.hi.y < region.lo.y || b.lo.z > region.hi.z || b.hi.z < region.lo.z) {
+        continue;
+      }
+      if (!triangle_box_overlap(tris[t], region)) continue;
+      ++report.exact_overlap_pairs;
+      if (!in_leaf[t] && !is_oversized[t]) {
+        report.error("leaf " + std::to_string(k) + " region " + box_text(w.leaf_region[k]) +
+                     " overlaps triangle " + std::to_string(t) + " " + tri_text(tris[t]) +
+                     " but does not reference it");
+      }
+    }
+    for (uint32_t i = tree.leaf_first[k]; i < tree.leaf_first[k + 1]; ++i) {
+      if (tree.refs[i] < n) in_leaf[tree.refs[i]] = 0;
+    }
+  }
+}
+
+TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const OracleScene& scene,
+                      const TreeCheckOptions& options) {
+  TreeReport report;
+  check_triangles(tree, scene, report);
+  check_grid_and_keys(tree, stats, options, report);
+  check_structure(tree, stats, options, report);
+  if (options.config.keep_keys) check_radix_tree(tree, stats, report);
+  if (options.exhaustive_refs) check_references(tree, options, report);
+  return report;
+}
+
+std::vector<std::pair<uint32_t, float>> tree_planes(const HostTree& tree) {
+  std::vector<std::pair<uint32_t, float>> planes;
+  for (const HostTree::Node& n : tree.nodes) planes.emplace_back(n.axis, n.plane);
+  return planes;
+}
+
+}  // namespace pathkd::test

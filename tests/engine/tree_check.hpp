@@ -1,0 +1,70 @@
+// Host-side checks of a downloaded tree (HostTree) against the build's
+// documented invariants and host recomputations: the Morton grid and keys, the
+// sort, the tree's shape, its planes, the radix tree over the sorted codes, and
+// the leaves' triangle references.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "oracle.hpp"
+#include "pathkd/engine.hpp"
+#include "pathkd/tree_view.hpp"
+
+namespace pathkd::test {
+
+/// Knobs of the tree checks.
+struct TreeCheckOptions {
+  /// Test every (leaf, triangle) pair for exact overlap (small scenes only: leaves * triangles).
+  bool exhaustive_refs = true;
+  /// Leaf regions shrink by this times (scene diagonal + largest coordinate) before the overlap
+  /// test, so that a triangle merely touching a region's boundary is not required there.
+  double shrink_rel = 1e-9;
+  /// The build's BuildConfig (bounds on code bits and on references per triangle).
+  BuildConfig config;
+  /// Errors kept verbatim; the rest are only counted.
+  size_t max_reports = 12;
+};
+
+/// Findings of the checks.
+struct TreeReport {
+  std::vector<std::string> errors;  ///< the first errors
+  uint64_t error_count = 0;
+  uint64_t tolerated_code_mismatches = 0;  ///< codes off by float rounding at a cell boundary
+  uint64_t exact_overlap_pairs = 0;        ///< (leaf, triangle) pairs that overlap exactly
+  uint64_t leaves_checked = 0;
+  bool ok() const { return error_count == 0; }
+  void error(const std::string& message);
+  /// All errors kept, one per line, and the count.
+  std::string text() const;
+};
+
+/// World-space triangles of the download against the oracle's (transforms applied in double).
+void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport& report);
+/// GridView fields, and (with keep_keys) the sorted keys: strictly sorted, ids a permutation,
+/// each code equal to the host's quantization of the triangle's centroid.
+void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
+                         const TreeCheckOptions& options, TreeReport& report);
+/// Shape (a proper binary tree reaching every node and leaf once, depth <= 64 and equal to
+/// stats.max_depth), planes inside their node's closed region, counts, reference bounds.
+void check_structure(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
+                     TreeReport& report);
+/// With keep_keys: the tree is the binary radix tree over the distinct sorted codes (in-order,
+/// node k splits codes k and k + 1 at their highest differing bit, at that cell boundary), and
+/// leaf k references every triangle whose code is the k-th distinct code.
+void check_radix_tree(const HostTree& tree, const TreeStats& stats, TreeReport& report);
+/// Every triangle whose surface overlaps a leaf's (shrunk) region is referenced by that leaf or
+/// is on the oversized list; exact triangle-box overlap in double.
+void check_references(const HostTree& tree, const TreeCheckOptions& options, TreeReport& report);
+/// All of the above (references only when options.exhaustive_refs).
+TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const OracleScene& scene,
+                      const TreeCheckOptions& options);
+
+/// Exact (double) overlap of a triangle and a closed box (Akenine-Moller's separating axes).
+bool triangle_box_overlap(const Tri& tri, const Box& box);
+
+/// The (axis, plane) of every internal node, for rays and quads on planes.
+std::vector<std::pair<uint32_t, float>> tree_planes(const HostTree& tree);
+
+}  // namespace pathkd::test
