@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "hits_builder.hpp"
 #include "pathkd/wire/envelope.hpp"
 #include "wire_validation.hpp"
 
@@ -353,13 +354,13 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
   try {
     // The engine writes its hits straight into the reply: no copy of a
     // million-ray result.
-    flatbuffers::FlatBufferBuilder fbb(rays.size() * sizeof(Hit) + 256);
+    HitsBuilder fbb(rays.size() * sizeof(Hit) + 256);
     flatbuffers::Offset<flatbuffers::Vector<const wire::Hit*>> hits;
     flatbuffers::Offset<flatbuffers::Vector<uint8_t>> occluded;
     const auto t0 = Clock::now();
     if (mode == TraceMode::kClosest) {
       wire::Hit* out = nullptr;
-      hits = fbb.CreateUninitializedVectorOfStructs<wire::Hit>(rays.size(), &out);
+      hits = fbb.reserve_structs<wire::Hit>(rays.size(), &out);
       frame->trace(rays, mode, std::span<Hit>(reinterpret_cast<Hit*>(out), rays.size()));
     } else {
       const std::vector<Hit> result = frame->trace(rays, mode);

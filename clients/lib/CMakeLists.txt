@@ -1,0 +1,10 @@
+# pathkd_client: the client library of pathkd-server (POSIX sockets; the
+# wire types come from pathkd_proto). The tools and the server tests use it.
+add_library(pathkd_client STATIC
+  src/requests.cpp
+  src/replies.cpp
+  src/connection.cpp
+)
+target_include_directories(pathkd_client PUBLIC include)
+target_link_libraries(pathkd_client PUBLIC pathkd_proto)
+target_compile_options(pathkd_client PRIVATE -Wall -Wextra)

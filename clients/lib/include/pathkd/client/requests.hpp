@@ -1,0 +1,50 @@
+// Encoders of the client's requests. Each returns the finished size-prefixed
+// buffer, exactly the bytes to write to the socket.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <flatbuffers/flatbuffers.h>
+
+#include "pathkd/engine.hpp"
+#include "pathkd/wire/framing.hpp"
+
+namespace pathkd::client {
+
+using RequestBuffer = flatbuffers::DetachedBuffer;
+
+/// New positions of one mesh: 3 floats per vertex, the mesh's vertex count.
+struct MeshPositions {
+  uint32_t mesh = 0;
+  std::span<const float> positions;
+};
+
+/// New transform of one (rigidly moving) mesh.
+struct MeshTransform {
+  uint32_t mesh = 0;
+  Transform transform = kIdentityTransform;
+};
+
+/// What changed in a frame; meshes not named keep their positions and transform.
+struct FrameUpdate {
+  std::vector<MeshPositions> positions;
+  std::vector<MeshTransform> transforms;
+};
+
+RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
+                           std::string_view auth_token = {},
+                           uint32_t protocol_version = wire::kProtocolVersion);
+RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
+                                  uint64_t first_frame = 0);
+RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t frame,
+                                  const FrameUpdate& update);
+/// min_frame: trace that frame or a later one (0: the latest built).
+RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
+                           TraceMode mode = TraceMode::kClosest, uint64_t min_frame = 0);
+RequestBuffer encode_stats(uint64_t request_id);
+RequestBuffer encode_drop_scene(uint64_t request_id, uint64_t scene);
+
+}  // namespace pathkd::client

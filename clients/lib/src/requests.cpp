@@ -1,0 +1,94 @@
+#include "pathkd/client/requests.hpp"
+
+#include <cstring>
+
+#include "pathkd/wire/envelope.hpp"
+
+namespace pathkd::client {
+
+namespace {
+
+RequestBuffer finish(flatbuffers::FlatBufferBuilder& fbb, uint64_t request_id,
+                     wire::Message type, flatbuffers::Offset<void> message) {
+  auto envelope = wire::CreateEnvelope(fbb, request_id, type, message);
+  wire::FinishSizePrefixedEnvelopeBuffer(fbb, envelope);
+  return fbb.Release();
+}
+
+flatbuffers::Offset<flatbuffers::Vector<float>> floats(flatbuffers::FlatBufferBuilder& fbb,
+                                                       std::span<const float> v) {
+  return fbb.CreateVector(v.data(), v.size());
+}
+
+}  // namespace
+
+RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
+                           std::string_view auth_token, uint32_t protocol_version) {
+  flatbuffers::FlatBufferBuilder fbb(128 + client_name.size() + auth_token.size());
+  auto name = fbb.CreateString(client_name.data(), client_name.size());
+  flatbuffers::Offset<flatbuffers::String> token;
+  if (!auth_token.empty()) token = fbb.CreateString(auth_token.data(), auth_token.size());
+  auto msg = wire::CreateHello(fbb, protocol_version, name, token);
+  return finish(fbb, request_id, wire::Message::Hello, msg.Union());
+}
+
+RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
+                                  uint64_t first_frame) {
+  size_t bytes = 256;
+  for (const auto& m : meshes) bytes += 4 * (m.indices.size() + m.positions.size()) + 128;
+  flatbuffers::FlatBufferBuilder fbb(bytes);
+  std::vector<flatbuffers::Offset<wire::Mesh>> list;
+  list.reserve(meshes.size());
+  for (const auto& m : meshes) {
+    auto indices = fbb.CreateVector(m.indices);
+    auto positions = fbb.CreateVector(m.positions);
+    flatbuffers::Offset<flatbuffers::Vector<float>> transform;
+    if (m.transform != kIdentityTransform) transform = floats(fbb, m.transform);
+    list.push_back(wire::CreateMesh(fbb, indices, positions, transform));
+  }
+  auto msg = wire::CreateCreateScene(fbb, fbb.CreateVector(list), first_frame);
+  return finish(fbb, request_id, wire::Message::CreateScene, msg.Union());
+}
+
+RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t frame,
+                                  const FrameUpdate& update) {
+  size_t bytes = 256 + 64 * update.transforms.size();
+  for (const auto& p : update.positions) bytes += 4 * p.positions.size() + 64;
+  flatbuffers::FlatBufferBuilder fbb(bytes);
+  std::vector<flatbuffers::Offset<wire::MeshPositions>> positions;
+  for (const auto& p : update.positions) {
+    positions.push_back(wire::CreateMeshPositions(fbb, p.mesh, floats(fbb, p.positions)));
+  }
+  std::vector<flatbuffers::Offset<wire::MeshTransform>> transforms;
+  for (const auto& t : update.transforms) {
+    transforms.push_back(wire::CreateMeshTransform(fbb, t.mesh, floats(fbb, t.transform)));
+  }
+  auto msg = wire::CreateUpdateFrame(
+      fbb, scene, frame, positions.empty() ? 0 : fbb.CreateVector(positions),
+      transforms.empty() ? 0 : fbb.CreateVector(transforms));
+  return finish(fbb, request_id, wire::Message::UpdateFrame, msg.Union());
+}
+
+RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
+                           TraceMode mode, uint64_t min_frame) {
+  flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 256);
+  float* out = nullptr;
+  auto values = fbb.CreateUninitializedVector<float>(rays.size() * wire::kFloatsPerRay, &out);
+  // Ray is exactly 8 floats (envelope.hpp): one copy into the message.
+  if (!rays.empty()) std::memcpy(out, rays.data(), rays.size_bytes());
+  auto msg = wire::CreateTraceRays(fbb, scene, values, wire::to_wire(mode), min_frame);
+  return finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
+}
+
+RequestBuffer encode_stats(uint64_t request_id) {
+  flatbuffers::FlatBufferBuilder fbb(64);
+  return finish(fbb, request_id, wire::Message::Stats, wire::CreateStats(fbb).Union());
+}
+
+RequestBuffer encode_drop_scene(uint64_t request_id, uint64_t scene) {
+  flatbuffers::FlatBufferBuilder fbb(64);
+  auto msg = wire::CreateDropScene(fbb, scene);
+  return finish(fbb, request_id, wire::Message::DropScene, msg.Union());
+}
+
+}  // namespace pathkd::client

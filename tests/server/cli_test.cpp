@@ -1,0 +1,151 @@
+// The pathkd-server executable: --help, port 0 reporting, auth token file,
+// and SIGTERM/SIGINT shutdown with a client connected.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "pathkd/client/connection.hpp"
+
+#ifndef PATHKD_SERVER_EXE
+#error "PATHKD_SERVER_EXE must name the server executable"
+#endif
+
+namespace {
+
+// A child pathkd-server whose stdout is read for the "listening on" line.
+class Child {
+ public:
+  explicit Child(std::vector<std::string> args) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      std::vector<char*> argv;
+      std::string exe = PATHKD_SERVER_EXE;
+      argv.push_back(exe.data());
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(exe.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    out_ = out[0];
+  }
+  ~Child() {
+    if (pid_ > 0 && !reaped_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (out_ >= 0) close(out_);
+  }
+  // Reads stdout until a line starting with `prefix`; "" on EOF or timeout.
+  std::string wait_line(const std::string& prefix, int timeout_ms = 30000) {
+    std::string line;
+    for (;;) {
+      pollfd p{out_, POLLIN, 0};
+      if (poll(&p, 1, timeout_ms) <= 0) return "";
+      char ch;
+      if (read(out_, &ch, 1) != 1) return "";
+      if (ch != '\n') {
+        line += ch;
+        continue;
+      }
+      if (line.rfind(prefix, 0) == 0) return line;
+      line.clear();
+    }
+  }
+  // Exit status after `sig`, or -1 when it did not exit within the timeout.
+  int stop(int sig, int timeout_ms = 15000) {
+    kill(pid_, sig);
+    return wait_exit(timeout_ms);
+  }
+  int wait_exit(int timeout_ms = 15000) {
+    for (int waited = 0; waited < timeout_ms; waited += 10) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        reaped_ = true;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      usleep(10000);
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int out_ = -1;
+  bool reaped_ = false;
+};
+
+uint16_t port_of(const std::string& line) {
+  return uint16_t(std::stoi(line.substr(line.rfind(':') + 1)));
+}
+
+TEST(Cli, HelpExitsZero) {
+  Child child({"--help"});
+  EXPECT_NE(child.wait_line("  --listen"), "");
+  EXPECT_EQ(child.wait_exit(), 0);
+}
+
+TEST(Cli, BadListenAddressIsRefused) {
+  Child child({"--listen", "nowhere"});
+  EXPECT_EQ(child.wait_exit(), 2);
+}
+
+TEST(Cli, PortZeroIsReportedAndSigtermStopsCleanlyWithAClientConnected) {
+  Child child({"--listen", "127.0.0.1:0", "--log-level", "warn"});
+  const std::string line = child.wait_line("listening on ");
+  ASSERT_NE(line, "") << "no 'listening on' line";
+  const uint16_t port = port_of(line);
+  EXPECT_GT(port, 0);
+  pathkd::client::ConnectOptions options;
+  options.receive_timeout_ms = 30000;
+  pathkd::client::Connection c("127.0.0.1", port, options);
+  const auto welcome = c.hello("cli-test");
+  EXPECT_EQ(welcome.protocol_version, 1u);
+  EXPECT_EQ(child.stop(SIGTERM), 0);
+  EXPECT_THROW(c.read_reply(), pathkd::client::ConnectionError);
+}
+
+TEST(Cli, SigintStopsCleanly) {
+  Child child({"--listen", "127.0.0.1:0", "--log-level", "warn"});
+  ASSERT_NE(child.wait_line("listening on "), "");
+  EXPECT_EQ(child.stop(SIGINT), 0);
+}
+
+TEST(Cli, AuthTokenFileIsEnforced) {
+  char path[] = "/tmp/pathkd-token-XXXXXX";
+  const int fd = mkstemp(path);
+  ASSERT_GE(fd, 0);
+  const std::string token = "tok-123\n";
+  ASSERT_EQ(write(fd, token.data(), token.size()), ssize_t(token.size()));
+  close(fd);
+  Child child({"--listen", "127.0.0.1:0", "--log-level", "error", "--auth-token-file", path});
+  const std::string line = child.wait_line("listening on ");
+  ASSERT_NE(line, "");
+  pathkd::client::ConnectOptions options;
+  options.receive_timeout_ms = 30000;
+  {
+    pathkd::client::Connection c("127.0.0.1", port_of(line), options);
+    EXPECT_THROW(c.hello("x", "wrong"), pathkd::client::ServerError);
+  }
+  {
+    pathkd::client::Connection c("127.0.0.1", port_of(line), options);
+    EXPECT_NO_THROW(c.hello("x", "tok-123"));  // the file's trailing newline is not part of it
+  }
+  EXPECT_EQ(child.stop(SIGTERM), 0);
+  unlink(path);
+}
+
+}  // namespace
