@@ -10,6 +10,7 @@
 
 #include "pathkd/engine.hpp"
 #include "pathkd/wire/framing.hpp"
+#include "pathkd/wire/pathkd_generated.h"  // wire::ErrorCode, to compare ServerError::code()
 
 namespace pathkd::client {
 
