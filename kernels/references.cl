@@ -60,10 +60,10 @@ typedef struct {
   Box box;
 } DescentEntry;
 
-#define kPruneAfter 16u
+#define kPruneAfter 4u
 // Nodes one triangle's descent may visit before it is declared oversized:
 // bounds the build's work for any scene, not only its references.
-#define kNodeBudget 4096u
+#define kNodeBudget 512u
 #define kAborted 0xFFFFFFFFu
 // Leaves remembered per triangle by the count pass, so that the write pass
 // descends again only for triangles touching more.

@@ -99,7 +99,7 @@ struct BuildConfig {
   uint32_t max_leaves_per_triangle = 16;
   /// A subtree holding at most this many triangles (by centroid) becomes one
   /// leaf. Runs of equal codes larger than this stay one leaf regardless.
-  uint32_t max_leaf_size = 4;
+  uint32_t max_leaf_size = 8;
   /// Radix sort digit width in bits (8 or 11 are sensible).
   uint32_t radix_bits = 8;
   /// Keep the sorted Morton keys in the Frame so download() returns them (tests).

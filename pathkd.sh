@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# pathkd's two entry points for a fresh Debian machine:
+#   ./pathkd.sh run    install, build, start the server, replay the embedded animation
+#   ./pathkd.sh test   install, build, run every test (CTest)
+# Both install the Debian packages they need (as root, or through sudo).
+set -euo pipefail
+cd "$(dirname "$0")"
+
+BUILD_DIR="${PATHKD_BUILD_DIR:-build}"
+PACKAGES=(
+  cmake g++ make pkg-config
+  pocl-opencl-icd clinfo ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers
+  libasio-dev libflatbuffers-dev flatbuffers-compiler
+  libtinygltf-dev nlohmann-json3-dev libstb-dev
+  libspdlog-dev libcli11-dev zlib1g-dev
+  libgtest-dev libembree-dev python3-matplotlib
+  assimp-testmodels libassimp-dev
+)
+
+log() { printf '[pathkd] %s\n' "$*" >&2; }
+
+install_packages() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if ((${#missing[@]} == 0)); then return; fi
+  log "installing Debian packages: ${missing[*]}"
+  local sudo=""
+  if [[ $(id -u) -ne 0 ]]; then sudo="sudo"; fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+build() {
+  log "configuring and building in $BUILD_DIR/"
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$BUILD_DIR" -j "$(nproc)"
+}
+
+run_main_job() {
+  local seconds="${PATHKD_RUN_SECONDS:-10}"
+  local port_file
+  port_file="$(mktemp)"
+  log "starting pathkd-server on a free loopback port"
+  "$BUILD_DIR/server/pathkd-server" --listen 127.0.0.1:0 --log-level info >"$port_file" 2>&1 &
+  local server=$!
+  trap 'kill "$server" 2>/dev/null || true; rm -f "$port_file"' EXIT
+  local address=""
+  for _ in $(seq 1 200); do
+    address=$(sed -n 's/.*listening on \([0-9.]*:[0-9]*\).*/\1/p' "$port_file" | head -n 1)
+    [[ -n "$address" ]] && break
+    kill -0 "$server" 2>/dev/null || { cat "$port_file" >&2; log "server failed to start"; exit 1; }
+    sleep 0.1
+  done
+  [[ -n "$address" ]] || { cat "$port_file" >&2; log "server did not report its port"; exit 1; }
+  log "server at $address; replaying the embedded animation for ${seconds}s"
+  "$BUILD_DIR/clients/replay/pathkd-replay" --server "$address" --seconds "$seconds" "$@"
+  kill -INT "$server"
+  wait "$server" || true
+}
+
+case "${1:-}" in
+  run)
+    shift
+    install_packages
+    build
+    run_main_job "$@"
+    ;;
+  test)
+    shift
+    install_packages
+    build
+    log "running the tests"
+    ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" "$@"
+    ;;
+  *)
+    echo "usage: ./pathkd.sh run [pathkd-replay flags]   |   ./pathkd.sh test [ctest flags]" >&2
+    exit 2
+    ;;
+esac
