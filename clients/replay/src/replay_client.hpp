@@ -1,0 +1,63 @@
+// One replaying connection: creates a scene from an animated model, then each
+// frame evaluates the animation, sends the deformed positions (rigid meshes as
+// transforms only) and a ray batch traced at that frame, and times the replies.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pathkd/anim/model.hpp"
+
+namespace pathkd::replay {
+
+/// What a replay does; one per run, shared by its clients.
+struct ReplayConfig {
+  std::string host = "127.0.0.1";
+  uint16_t port = 7878;
+  uint32_t width = 256;        ///< primary rays per frame: width x height (0: none)
+  uint32_t height = 256;
+  uint32_t random_rays = 0;    ///< random rays per frame through the scene bounds
+  double fps = 0;              ///< frames per second per client; 0: as fast as possible
+  uint64_t frames = 0;         ///< frames per client after the first (0: no limit)
+  double seconds = 0;          ///< run time (0: no limit)
+  uint32_t pipeline = 2;       ///< frames in flight when running as fast as possible
+  bool any_hit = false;        ///< trace in any-hit mode instead of closest hit
+  std::optional<uint32_t> animation;  ///< clip; nullopt: the rest pose
+};
+
+/// Figures of the last second, summed over clients (the progress line).
+struct Progress {
+  std::mutex mutex;
+  uint64_t frames = 0;
+  double build_ms_sum = 0;
+  double frame_ms_sum = 0;
+  double query_ms_sum = 0;
+  uint64_t total_frames = 0;
+};
+
+/// What one client measured.
+struct ClientResult {
+  uint64_t frames = 0;              ///< frames built after the first
+  uint64_t rays = 0;                ///< rays traced
+  uint64_t hits = 0;                ///< rays that hit (closest) or were occluded (any)
+  uint64_t misordered = 0;          ///< replies out of order or for the wrong frame
+  uint64_t error_replies = 0;       ///< Error replies
+  double elapsed_s = 0;             ///< from the first UpdateFrame to the last reply
+  double create_ms = 0;             ///< CreateScene round trip (first build included)
+  std::vector<double> build_ms;     ///< FrameBuilt.build_ms, server-observed
+  std::vector<double> frame_ms;     ///< UpdateFrame sent -> FrameBuilt received
+  std::vector<double> query_ms;     ///< TraceRays sent -> Hits received
+  std::string error;                ///< why the client stopped early, if it did
+};
+
+/// Runs one client to the end of the configured frames or seconds, or until
+/// `stop` is set. Never throws: failures end up in ClientResult::error.
+ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& config,
+                               uint32_t client_index, Progress& progress,
+                               const std::atomic<bool>& stop);
+
+}  // namespace pathkd::replay

@@ -1,0 +1,105 @@
+#include "replay_summary.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "latency_stats.hpp"
+
+namespace pathkd::replay {
+
+Summary summarize(const std::vector<ClientResult>& results) {
+  Summary s;
+  s.clients = static_cast<uint32_t>(results.size());
+  std::vector<double> build, frame, query;
+  uint64_t rays = 0, hits = 0;
+  double fps_sum = 0;
+  s.fps_min_client = results.empty() ? 0 : 1e300;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const ClientResult& r = results[i];
+    s.frames += r.frames;
+    s.elapsed_s = std::max(s.elapsed_s, r.elapsed_s);
+    const double fps = r.elapsed_s > 0 ? r.frames / r.elapsed_s : 0;
+    fps_sum += fps;
+    s.fps_min_client = std::min(s.fps_min_client, fps);
+    build.insert(build.end(), r.build_ms.begin(), r.build_ms.end());
+    frame.insert(frame.end(), r.frame_ms.begin(), r.frame_ms.end());
+    query.insert(query.end(), r.query_ms.begin(), r.query_ms.end());
+    rays += r.rays;
+    hits += r.hits;
+    s.misordered += r.misordered;
+    s.error_replies += r.error_replies;
+    if (!r.error.empty()) s.errors.push_back("client " + std::to_string(i) + ": " + r.error);
+  }
+  s.fps = results.empty() ? 0 : fps_sum / results.size();
+  s.build_ms_p50 = percentile(build, 0.50);
+  s.build_ms_p99 = percentile(build, 0.99);
+  s.frame_latency_ms_p50 = percentile(frame, 0.50);
+  s.frame_latency_ms_p95 = percentile(frame, 0.95);
+  s.frame_latency_ms_p99 = percentile(frame, 0.99);
+  s.query_latency_ms_p50 = percentile(query, 0.50);
+  s.query_latency_ms_p95 = percentile(query, 0.95);
+  s.query_latency_ms_p99 = percentile(query, 0.99);
+  s.rays_per_second = s.elapsed_s > 0 ? rays / s.elapsed_s : 0;
+  s.hit_fraction = rays ? double(hits) / rays : 0;
+  return s;
+}
+
+void print_summary(const Summary& s, std::ostream& out) {
+  char line[512];
+  out << "pathkd-replay summary\n";
+  out << "  scene            " << s.scene << (s.animation.empty() ? "" : " / " + s.animation) << ", "
+      << s.triangles << " triangles (" << s.deformed_meshes << " deformed, " << s.rigid_meshes
+      << " rigid meshes)\n";
+  std::snprintf(line, sizeof line, "  clients          %u, %u rays per frame\n", s.clients, s.rays_per_frame);
+  out << line;
+  std::snprintf(line, sizeof line, "  frames           %llu in %.2f s\n",
+                static_cast<unsigned long long>(s.frames), s.elapsed_s);
+  out << line;
+  std::snprintf(line, sizeof line, "  fps              %.1f per client (slowest %.1f)\n", s.fps, s.fps_min_client);
+  out << line;
+  std::snprintf(line, sizeof line, "  build_ms         p50 %.2f  p99 %.2f\n", s.build_ms_p50, s.build_ms_p99);
+  out << line;
+  std::snprintf(line, sizeof line, "  frame_latency_ms p50 %.2f  p95 %.2f  p99 %.2f\n",
+                s.frame_latency_ms_p50, s.frame_latency_ms_p95, s.frame_latency_ms_p99);
+  out << line;
+  std::snprintf(line, sizeof line, "  query_latency_ms p50 %.2f  p95 %.2f  p99 %.2f\n",
+                s.query_latency_ms_p50, s.query_latency_ms_p95, s.query_latency_ms_p99);
+  out << line;
+  std::snprintf(line, sizeof line, "  rays_per_second  %.3g (hit fraction %.3f)\n", s.rays_per_second, s.hit_fraction);
+  out << line;
+  std::snprintf(line, sizeof line, "  replies          %llu misordered, %llu errors\n",
+                static_cast<unsigned long long>(s.misordered), static_cast<unsigned long long>(s.error_replies));
+  out << line;
+  for (const std::string& e : s.errors) out << "  stopped early    " << e << "\n";
+}
+
+nlohmann::json summary_json(const Summary& s) {
+  return {
+      {"scene", s.scene},
+      {"animation", s.animation},
+      {"triangles", s.triangles},
+      {"deformed_meshes", s.deformed_meshes},
+      {"rigid_meshes", s.rigid_meshes},
+      {"clients", s.clients},
+      {"rays_per_frame", s.rays_per_frame},
+      {"frames", s.frames},
+      {"elapsed_s", s.elapsed_s},
+      {"fps", s.fps},
+      {"fps_min_client", s.fps_min_client},
+      {"build_ms_p50", s.build_ms_p50},
+      {"build_ms_p99", s.build_ms_p99},
+      {"frame_latency_ms_p50", s.frame_latency_ms_p50},
+      {"frame_latency_ms_p95", s.frame_latency_ms_p95},
+      {"frame_latency_ms_p99", s.frame_latency_ms_p99},
+      {"query_latency_ms_p50", s.query_latency_ms_p50},
+      {"query_latency_ms_p95", s.query_latency_ms_p95},
+      {"query_latency_ms_p99", s.query_latency_ms_p99},
+      {"rays_per_second", s.rays_per_second},
+      {"hit_fraction", s.hit_fraction},
+      {"misordered", s.misordered},
+      {"error_replies", s.error_replies},
+      {"errors", s.errors},
+  };
+}
+
+}  // namespace pathkd::replay
