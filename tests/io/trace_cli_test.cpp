@@ -71,6 +71,7 @@ struct Triangle {
 struct OracleHit {
   bool hit = false;
   double t = 0, u = 0, v = 0, edge = 0;
+  double cosine = 0;  // |cos| of the angle between the ray and the triangle's normal
 };
 
 OracleHit intersect(const Triangle& tri, const RayRecord& ray) {
@@ -99,6 +100,9 @@ OracleHit intersect(const Triangle& tri, const RayRecord& ray) {
   h.v = dot(d, qv) * inv;
   h.t = dot(e2, qv) * inv;
   h.edge = std::min({h.u, h.v, 1 - h.u - h.v});
+  double n[3];
+  cross(e1, e2, n);
+  h.cosine = std::fabs(det) / (std::sqrt(dot(d, d)) * std::sqrt(dot(n, n)));
   h.hit = h.edge >= 0 && h.t >= ray.tmin && h.t <= ray.tmax;
   return h;
 }
@@ -173,9 +177,11 @@ std::vector<RayRecord> make_rays(uint32_t seed, const Scene& scene, int count) {
       target[a] = t.p[0][a] + b1 * (t.p[1][a] - t.p[0][a]) + b2 * (t.p[2][a] - t.p[0][a]);
     }
     const bool random_direction = i % 5 == 4;
+    // Unnormalized on purpose: the target lies at t = 1 / scale.
+    const double scale = 0.5 + unit(rng);
     for (int a = 0; a < 3; ++a) {
       r.org[a] = float(o[a]);
-      r.dir[a] = float(random_direction ? unit(rng) - 0.5 : (target[a] - o[a]) * (0.5 + unit(rng)));
+      r.dir[a] = float(random_direction ? unit(rng) - 0.5 : (target[a] - o[a]) * scale);
     }
     r.tmin = 0;
     r.tmax = kInf;
@@ -270,8 +276,11 @@ TEST(TraceCli, ClosestHitsMatchBruteForceAndStatsDescribeTheRun) {
       ++tolerated;
       continue;
     }
-    EXPECT_NEAR(got.u, want.hit.u, 1e-4);
-    EXPECT_NEAR(got.v, want.hit.v, 1e-4);
+    // Float barycentrics lose accuracy as 1 / |cos| of the angle between ray
+    // and normal (the 2D edge functions of a grazing ray nearly cancel).
+    const double uv_tolerance = 1e-4 / std::max(want.hit.cosine, 1e-3);
+    EXPECT_NEAR(got.u, want.hit.u, uv_tolerance) << "cos " << want.hit.cosine;
+    EXPECT_NEAR(got.v, want.hit.v, uv_tolerance) << "cos " << want.hit.cosine;
   }
   // The scene and rays are made so that both outcomes are common.
   EXPECT_GT(oracle_hits, rays.size() / 2);
