@@ -27,7 +27,6 @@ target_link_libraries(pathkd-server PRIVATE pathkd_server_core CLI11::CLI11)
 target_compile_options(pathkd-server PRIVATE -Wall -Wextra)
 
 # Service overhead against in-process engine calls (prints figures).
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tools/overhead.cpp")
-  add_executable(pathkd-server-overhead tools/overhead.cpp)
-  target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client)
-endif()
+add_executable(pathkd-server-overhead tools/overhead.cpp)
+target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client CLI11::CLI11)
+target_compile_options(pathkd-server-overhead PRIVATE -Wall -Wextra)
