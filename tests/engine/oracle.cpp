@@ -366,9 +366,14 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
   if (std::isfinite(t)) {
     const V3 x = ctx.o + t * ctx.d;
     const double dist = point_triangle_distance(x, p.a, p.b, p.c, p.degenerate);
-    if (dist > tol_d + margin) {
+    // A float engine's t is accurate to the float margin times the triangle's conditioning
+    // (longest edge / smallest height; large for needles seen from afar).
+    const double h_min = std::min({p.h[0], p.h[1], p.h[2]});
+    const double kappa = h_min > 0 ? std::min(1e4, p.size / h_min) : 1e4;
+    const double tol_point = tol_d + margin * kappa;
+    if (dist > tol_point) {
       why << "point at reported t " << t << " lies " << dist << " from tri " << g
-          << " (tolerance " << tol_d + margin << "); ";
+          << " (tolerance " << tol_point << "); ";
     }
     const double bm = 1e-5;
     if (!(hit.u >= -bm && hit.v >= -bm && hit.u + hit.v <= 1 + bm)) {
@@ -376,7 +381,7 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
     } else if (!p.degenerate && !r.parallel) {
       const V3 y = (1.0 - hit.u - hit.v) * p.a + double(hit.u) * p.b + double(hit.v) * p.c;
       const double gap = length(y - x);
-      if (gap > tol_d + margin + r.t_unc * ctx.d_len) {
+      if (gap > tol_point + r.t_unc * ctx.d_len) {
         why << "barycentric point (u " << hit.u << " v " << hit.v << ") lies " << gap
             << " from the point at t (oracle u " << r.u << " v " << r.v << "); ";
       }

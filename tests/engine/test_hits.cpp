@@ -87,6 +87,38 @@ TEST(Hits, TeapotRaysNearTheTeapot) {
   EXPECT_GT(b.frame->stats().oversized, 0u) << "the huge triangle should be on the oversized list";
 }
 
+TEST(Hits, PointTrianglesAreNeverHit) {
+  // Zero-area triangles whose three vertices coincide have no surface a ray can cross at a
+  // definite point; among ordinary triangles, rays far from them must not report them.
+  TestScene s = random_soup(51, 200);
+  MeshData points;
+  Rng rng(52);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (int k = 0; k < 200; ++k) {
+    const float x = u(rng), y = u(rng), z = u(rng);
+    points.positions.insert(points.positions.end(), {x, y, z});
+    const uint32_t i = uint32_t(k);
+    points.indices.insert(points.indices.end(), {i, i, i});
+  }
+  s.meshes.push_back(points);
+  Built b = build(s);
+  const std::vector<Ray> rays = make_rays(RayKind::kInside, 53, 3000, s);
+  for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
+    const std::vector<Hit> hits = b.frame->trace(rays, mode);
+    size_t point_hits = 0;
+    std::string first;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      if (hits[i].mesh == 1 && point_hits++ == 0) {
+        first = describe_ray(rays[i]) + " -> " + describe_hit(hits[i]);
+      }
+    }
+    EXPECT_EQ(point_hits, 0u) << (mode == TraceMode::kClosest ? "closest" : "any") << ": "
+                              << point_hits << " rays report a point triangle, e.g. " << first;
+  }
+  Oracle oracle(make_oracle_scene(s.meshes));
+  expect_hits_match_both(*b.frame, oracle, rays, "soup + 200 point triangles");
+}
+
 TEST(Hits, TrianglesOnSplitPlanes) {
   // Build the box grid, then add axis-aligned quads lying exactly on its split planes (inside
   // its bounds, so the grid stays the same), rebuild, and trace rays that start on those

@@ -142,8 +142,11 @@ TEST(Stages, StatsAreConsistent) {
   const TreeStats& st = b.frame->stats();
   const HostTree tree = b.frame->download();
   EXPECT_EQ(st.triangles, 3000u);
-  EXPECT_EQ(st.nodes, tree.nodes.size());
-  EXPECT_EQ(st.leaves + 1, tree.leaf_first.size());
+  uint32_t nodes = 0, leaves = 0;
+  count_reachable(tree, &nodes, &leaves);
+  EXPECT_EQ(st.nodes, nodes);
+  EXPECT_EQ(st.leaves, leaves);
+  EXPECT_EQ(tree.nodes.size() + 1, tree.leaf_first.size() - 1);
   EXPECT_EQ(st.references, tree.refs.size());
   EXPECT_EQ(st.oversized, tree.oversized.size());
   EXPECT_DOUBLE_EQ(st.refs_per_triangle(), double(st.references + st.oversized) / 3000.0);

@@ -51,16 +51,30 @@ std::vector<Ray> interior_rays(uint64_t seed, size_t count, const TestScene& s,
   return rays;
 }
 
-/// Counts escapes; reports the first few with their rays.
+/// What the oracle says about a leaked ray: its closest definite hit.
+std::string oracle_view(const Oracle& oracle, const Ray& ray) {
+  const OracleHit h = oracle.closest(ray);
+  if (h.tri == kInvalidId) return " (oracle: no definite hit, " + std::to_string(h.ambiguous) + " ambiguous)";
+  return " (oracle: tri " + std::to_string(h.tri) + " t " + std::to_string(h.t) + " u " +
+         std::to_string(h.u) + " v " + std::to_string(h.v) + ", " + std::to_string(h.ambiguous) +
+         " ambiguous)";
+}
+
+/// Counts escapes; reports the first few with their rays and the oracle's view of them.
 void expect_no_leaks(const Frame& frame, std::span<const Ray> rays, TraceMode mode,
                      const std::string& what, bool (*plausible)(const Ray&, const Hit&, const void*),
-                     const void* ctx) {
+                     const void* ctx, const Oracle& oracle) {
   const std::vector<Hit> hits = frame.trace(rays, mode);
   uint64_t leaks = 0, implausible = 0;
+  uint64_t leaks_by_kind[3] = {0, 0, 0};
   std::string first;
   for (size_t i = 0; i < rays.size(); ++i) {
     if (hits[i].prim == kInvalidId) {
-      if (leaks++ < 5) first += "\n  leak: ray " + std::to_string(i) + " " + describe_ray(rays[i]);
+      ++leaks_by_kind[i % 3];
+      if (leaks++ < 5) {
+        first += "\n  leak: ray " + std::to_string(i) + " " + describe_ray(rays[i]) +
+                 oracle_view(oracle, rays[i]);
+      }
     } else if (mode == TraceMode::kClosest && !plausible(rays[i], hits[i], ctx)) {
       if (implausible++ < 5) {
         first += "\n  implausible hit: ray " + std::to_string(i) + " " + describe_ray(rays[i]) +
@@ -68,7 +82,9 @@ void expect_no_leaks(const Frame& frame, std::span<const Ray> rays, TraceMode mo
       }
     }
   }
-  EXPECT_EQ(leaks, 0u) << what << ": " << leaks << " of " << rays.size() << " rays escaped" << first;
+  EXPECT_EQ(leaks, 0u) << what << ": " << leaks << " of " << rays.size() << " rays escaped ("
+                       << leaks_by_kind[0] << " random, " << leaks_by_kind[1] << " through vertices, "
+                       << leaks_by_kind[2] << " through edges; ray index % 3)" << first;
   EXPECT_EQ(implausible, 0u) << what << ": " << implausible << " hits off the surface" << first;
 }
 
@@ -107,10 +123,11 @@ TEST(Watertight, Icosphere) {
   SphereCtx ctx{{0.3, -0.2, 0.1}, 1.0, 0.9};
   const TestScene s = icosphere(5, 1.0f, ctx.centre);  // 20,480 triangles
   Built b = build(s);
+  const Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = interior_rays(1, 400000, s, sphere_origin, &ctx);
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", sphere_plausible, &ctx);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", sphere_plausible, &ctx, oracle);
   const std::vector<Ray> any = interior_rays(2, 200000, s, sphere_origin, &ctx);
-  expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", sphere_plausible, &ctx);
+  expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", sphere_plausible, &ctx, oracle);
 }
 
 TEST(Watertight, IcosphereWithDeviceTransform) {
@@ -132,6 +149,7 @@ TEST(Watertight, IcosphereWithDeviceTransform) {
   TestScene s = icosphere(4, 1.0f);
   s.meshes[0].transform = ctx.xf;
   Built b = build(s);
+  const Oracle oracle(make_oracle_scene(s.meshes));
   // Rays are made in object space (origins inside, aimed at vertices and edges) and mapped to
   // world space with the same transform, so they still pass through the world-space vertices.
   const SphereCtx object{{0, 0, 0}, 1.0, 0.9};
@@ -143,7 +161,7 @@ TEST(Watertight, IcosphereWithDeviceTransform) {
     const V3 d = apply_xf(lin, V3{ray.dir[0], ray.dir[1], ray.dir[2]});
     ray = ray_from(o, d);
   }
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " transformed", sphere_plausible, &ctx);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " transformed", sphere_plausible, &ctx, oracle);
 }
 
 struct BoxCtx {
@@ -184,19 +202,25 @@ TEST(Watertight, ClosedBoxOnGridPlanes) {
   // Bounds [0, 4]^3 with n = 16: every face and lattice line lies on a power-of-two grid plane.
   BoxCtx ctx{{0, 0, 0}, {4, 4, 4}, 16};
   const TestScene s = closed_box(ctx.n, ctx.lo, ctx.hi);
-  Built b = build(s);
+  Built b = build(s, {.keep_keys = true});
+  const OracleScene os = make_oracle_scene(s.meshes);
+  const Oracle oracle(os);
+  TreeCheckOptions o;
+  o.config = b.config;
+  expect_tree_ok(*b.frame, os, o, s.name);
   const std::vector<Ray> rays = interior_rays(4, 300000, s, box_origin, &ctx);
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", box_plausible, &ctx);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", box_plausible, &ctx, oracle);
   const std::vector<Ray> any = interior_rays(5, 100000, s, box_origin, &ctx);
-  expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", box_plausible, &ctx);
+  expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", box_plausible, &ctx, oracle);
 }
 
 TEST(Watertight, ClosedBoxOddSizes) {
   BoxCtx ctx{{-1.3, 0.7, 2.1}, {0.9, 5.2, 2.6}, 9};
   const TestScene s = closed_box(ctx.n, ctx.lo, ctx.hi);
   Built b = build(s);
+  const Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = interior_rays(6, 100000, s, box_origin, &ctx);
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name, box_plausible, &ctx);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name, box_plausible, &ctx, oracle);
 }
 
 }  // namespace

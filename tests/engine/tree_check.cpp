@@ -144,6 +144,38 @@ double float_ulp(double x) {
   return double(std::nextafter(f, INFINITY)) - double(f);
 }
 
+Box root_box(const HostTree& tree) {
+  Box root;
+  for (int a = 0; a < 3; ++a) {
+    root.lo[a] = tree.bounds_lo[a];
+    root.hi[a] = tree.bounds_hi[a];
+  }
+  return root;
+}
+
+/// The absolute shrink for leaf regions.
+double shrink_amount(const HostTree& tree, double shrink_rel) {
+  const Box root = root_box(tree);
+  double magnitude = 0;
+  for (int a = 0; a < 3; ++a) magnitude = std::max({magnitude, std::fabs(root.lo[a]), std::fabs(root.hi[a])});
+  return shrink_rel * (root.diagonal() + magnitude);
+}
+
+/// A leaf region shrunk by `shrink`; false when it has no volume in a non-flat axis (every point
+/// of such a slab belongs to a neighbouring leaf too).
+bool shrunk_region(Box region, const Box& root, double shrink, Box* out) {
+  for (int a = 0; a < 3; ++a) {
+    if (region.hi[a] - region.lo[a] > 2 * shrink) {
+      region.lo[a] += shrink;
+      region.hi[a] -= shrink;
+    } else if (root.hi[a] - root.lo[a] > 2 * shrink) {
+      return false;
+    }
+  }
+  *out = region;
+  return true;
+}
+
 }  // namespace
 
 void TreeReport::error(const std::string& message) {
@@ -258,7 +290,10 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
     if (tree.triangles.size() < 9 * size_t(n)) continue;
     const Tri t = triangle(tree, id);
     for (uint32_t a = 0; a < 3; ++a) {
-      const double c = (t[0][int(a)] + t[1][int(a)] + t[2][int(a)]) / 3.0;
+      // The position quantized is the triangle's bounding-box centre (kernels/morton.cl).
+      const int ax = int(a);
+      const double c = 0.5 * (std::min({t[0][ax], t[1][ax], t[2][ax]}) +
+                              std::max({t[0][ax], t[1][ax], t[2][ax]}));
       const uint64_t q = decode_axis(g, code, a);
       if (g.bits[a] == 0) continue;
       const uint64_t qmax = (uint64_t(1) << g.bits[a]) - 1;
@@ -303,22 +338,16 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     if (!tree.refs.empty() || !tree.oversized.empty()) report.error("empty scene with references");
     return;
   }
+  // Slots: one leaf slot per distinct code, one node slot per adjacent pair of them; the tree
+  // reached from the root may use fewer (collapsed subtrees).
   const uint32_t leaves = tree.leaf_first.empty() ? 0 : uint32_t(tree.leaf_first.size() - 1);
-  if (leaves != stats.leaves) {
-    report.error("leaf_first has " + std::to_string(tree.leaf_first.size()) + " entries for " +
-                 std::to_string(stats.leaves) + " leaves");
-  }
-  if (tree.nodes.size() != stats.nodes) {
-    report.error("nodes.size() " + std::to_string(tree.nodes.size()) + " != stats.nodes " +
-                 std::to_string(stats.nodes));
-  }
   if (leaves == 0) {
-    report.error("no leaves for " + std::to_string(n) + " triangles");
+    report.error("no leaf slots for " + std::to_string(n) + " triangles");
     return;
   }
   if (tree.nodes.size() + 1 != leaves) {
-    report.error(std::to_string(tree.nodes.size()) + " internal nodes for " +
-                 std::to_string(leaves) + " leaves: not a proper binary tree");
+    report.error(std::to_string(tree.nodes.size()) + " node slots for " + std::to_string(leaves) +
+                 " leaf slots (expected one fewer)");
   }
   if (tree.leaf_first[0] != 0 || tree.leaf_first.back() != tree.refs.size()) {
     report.error("leaf_first does not span refs");
@@ -341,17 +370,31 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     }
   }
   Walk w = walk(tree, report);
-  for (uint32_t k = 0; k < tree.nodes.size(); ++k) {
-    if (w.node_seen[k] == 0) {
-      report.error("node " + std::to_string(k) + " is not reached from the root");
-      break;
-    }
-  }
+  uint32_t reached_nodes = 0, reached_leaves = 0;
+  for (uint32_t k = 0; k < tree.nodes.size(); ++k) reached_nodes += w.node_seen[k] > 0;
   for (uint32_t k = 0; k < leaves; ++k) {
-    if (w.leaf_seen[k] != 1) {
+    if (w.leaf_seen[k] > 1) {
       report.error("leaf " + std::to_string(k) + " is reached " + std::to_string(w.leaf_seen[k]) +
                    " times");
-      break;
+    }
+    if (w.leaf_seen[k] == 0 && tree.leaf_first[k] != tree.leaf_first[k + 1]) {
+      report.error("unreached leaf slot " + std::to_string(k) + " holds " +
+                   std::to_string(tree.leaf_first[k + 1] - tree.leaf_first[k]) + " references");
+    }
+    reached_leaves += w.leaf_seen[k] > 0;
+  }
+  if (!w.malformed) {
+    if (reached_nodes != stats.nodes) {
+      report.error("stats.nodes " + std::to_string(stats.nodes) + " != nodes reached from the root " +
+                   std::to_string(reached_nodes));
+    }
+    if (reached_leaves != stats.leaves) {
+      report.error("stats.leaves " + std::to_string(stats.leaves) +
+                   " != leaves reached from the root " + std::to_string(reached_leaves));
+    }
+    if (reached_nodes + 1 != reached_leaves) {
+      report.error(std::to_string(reached_nodes) + " nodes and " + std::to_string(reached_leaves) +
+                   " leaves reached: not a proper binary tree");
     }
   }
   if (w.max_depth > 64) report.error("depth " + std::to_string(w.max_depth) + " > 64");
@@ -434,63 +477,110 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
   }
 }
 
-void check_radix_tree(const HostTree& tree, const TreeStats& stats, TreeReport& report) {
+void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
+                      TreeReport& report) {
+  const BuildConfig& config = options.config;
+  const double shrink = shrink_amount(tree, options.shrink_rel);
   const uint32_t n = stats.triangles;
   const GridView& g = tree.grid;
   if (n == 0 || tree.sorted_keys.size() != n || g.id_bits >= 64) return;
   std::vector<uint64_t> codes;
-  for (uint64_t k : tree.sorted_keys) {
-    const uint64_t c = k >> g.id_bits;
-    if (codes.empty() || codes.back() != c) codes.push_back(c);
+  std::vector<uint32_t> first_key;  // first key index of each distinct code, plus n
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint64_t c = tree.sorted_keys[i] >> g.id_bits;
+    if (codes.empty() || codes.back() != c) {
+      codes.push_back(c);
+      first_key.push_back(i);
+    }
   }
-  if (stats.leaves != codes.size()) {
-    report.error(std::to_string(stats.leaves) + " leaves for " + std::to_string(codes.size()) +
-                 " distinct codes");
+  first_key.push_back(n);
+  if (tree.leaf_first.size() != codes.size() + 1) {
+    report.error(std::to_string(tree.leaf_first.size() - 1) + " leaf slots for " +
+                 std::to_string(codes.size()) + " distinct codes");
     return;
   }
   TreeReport scratch;
   Walk w = walk(tree, scratch);
-  if (w.malformed || w.in_order.size() != 2 * codes.size() - 1) return;  // check_structure reports
+  if (w.malformed || w.in_order.size() % 2 == 0) return;  // check_structure reports
   std::unordered_set<uint64_t> oversized(tree.oversized.begin(), tree.oversized.end());
   const uint64_t id_mask = (uint64_t(1) << g.id_bits) - 1;
-  size_t key = 0;
-  for (size_t pos = 0; pos < w.in_order.size(); ++pos) {
-    const Walk::Item& item = w.in_order[pos];
-    const size_t k = pos / 2;
-    if ((pos % 2 == 0) != item.leaf) {
+  // Expected (axis, plane) of the split between distinct codes a and a + 1.
+  auto split_of = [&](size_t a, uint32_t* axis, double* plane, uint32_t* bit) {
+    const uint64_t x = codes[a] ^ codes[a + 1];
+    *bit = 63 - uint32_t(std::countl_zero(x));
+    *axis = g.axis_of_bit[*bit];
+    const uint32_t level = g.level_of_bit[*bit];
+    const uint64_t q = (decode_axis(g, codes[a + 1], *axis) >> level) << level;
+    *plane = double(g.origin[*axis]) + double(q) * double(g.cell[*axis]);
+  };
+  // In-order, the tree alternates leaf, node, leaf, ...; each leaf covers a run of distinct
+  // codes, and the node after it splits the run's last code from the next one. Inside a
+  // collapsed run every split is below its neighbours' bits, so the node's pair is the first
+  // later pair with the node's axis and plane.
+  size_t next_code = 0;  // first distinct code of the current leaf's run
+  for (size_t pos = 0; pos < w.in_order.size(); pos += 2) {
+    const Walk::Item& leaf = w.in_order[pos];
+    if (!leaf.leaf || (pos + 1 < w.in_order.size() && w.in_order[pos + 1].leaf)) {
       report.error("in-order position " + std::to_string(pos) + " is not alternating leaf/node");
       return;
     }
-    if (item.leaf) {
-      // Leaf k references every triangle whose code is codes[k].
-      std::unordered_set<uint32_t> refs(tree.refs.begin() + tree.leaf_first[item.index],
-                                        tree.refs.begin() + tree.leaf_first[item.index + 1]);
-      for (; key < n && (tree.sorted_keys[key] >> g.id_bits) == codes[k]; ++key) {
-        const uint32_t id = uint32_t(tree.sorted_keys[key] & id_mask);
-        if (!refs.count(id) && !oversized.count(id)) {
-          report.error("leaf " + std::to_string(item.index) + " (distinct code " + std::to_string(k) +
-                       ") does not reference triangle " + std::to_string(id) + " of that code");
+    size_t last = codes.size() - 1;  // last distinct code of this leaf's run
+    if (pos + 1 < w.in_order.size()) {
+      const HostTree::Node& nd = tree.nodes[w.in_order[pos + 1].index];
+      bool found = false;
+      for (size_t a = next_code; a + 1 < codes.size(); ++a) {
+        uint32_t axis, bit;
+        double plane;
+        split_of(a, &axis, &plane, &bit);
+        const double tol = 4 * float_ulp(std::max(std::fabs(plane), std::fabs(double(g.origin[axis])))) +
+                           1e-6 * double(g.cell[axis]);
+        if (axis == nd.axis && std::fabs(double(nd.plane) - plane) <= tol) {
+          last = a;
+          found = true;
+          break;
         }
       }
-      continue;
+      if (!found) {
+        std::ostringstream os;
+        os.precision(10);
+        uint32_t axis = 0, bit = 0;
+        double plane = 0;
+        if (next_code + 1 < codes.size()) split_of(next_code, &axis, &plane, &bit);
+        os << "node " << w.in_order[pos + 1].index << " (axis " << nd.axis << ", plane " << nd.plane
+           << ") after distinct code " << next_code
+           << " matches no later split of adjacent codes; the next pair splits axis " << axis
+           << " at " << plane << " (bit " << bit << ")";
+        report.error(os.str());
+        return;
+      }
     }
-    const uint64_t x = codes[k] ^ codes[k + 1];
-    const uint32_t bit = 63 - uint32_t(std::countl_zero(x));
-    const uint32_t axis = g.axis_of_bit[bit];
-    const uint32_t level = g.level_of_bit[bit];
-    const uint64_t q = (decode_axis(g, codes[k + 1], axis) >> level) << level;
-    const double expected = double(g.origin[axis]) + double(q) * double(g.cell[axis]);
-    const HostTree::Node& nd = tree.nodes[item.index];
-    const double tol = 4 * float_ulp(std::max(std::fabs(expected), std::fabs(double(g.origin[axis])))) +
-                       1e-6 * double(g.cell[axis]);
-    if (nd.axis != axis || !(std::fabs(double(nd.plane) - expected) <= tol)) {
-      std::ostringstream os;
-      os.precision(10);
-      os << "node " << item.index << " (between distinct codes " << k << " and " << k + 1
-         << ", bit " << bit << "): axis " << nd.axis << " plane " << nd.plane << ", expected axis "
-         << axis << " plane " << expected;
-      report.error(os.str());
+    // The leaf references every triangle whose code lies in its run.
+    std::unordered_set<uint32_t> refs(tree.refs.begin() + tree.leaf_first[leaf.index],
+                                      tree.refs.begin() + tree.leaf_first[leaf.index + 1]);
+    const uint32_t run_tris = first_key[last + 1] - first_key[next_code];
+    if (last > next_code && run_tris > config.max_leaf_size) {
+      report.error("leaf " + std::to_string(leaf.index) + " covers distinct codes " +
+                   std::to_string(next_code) + ".." + std::to_string(last) + " holding " +
+                   std::to_string(run_tris) + " triangles > max_leaf_size " +
+                   std::to_string(config.max_leaf_size));
     }
+    // (A triangle's box centre need not lie on the triangle: only those whose surface overlaps
+    // the leaf's region are required.)
+    Box region;
+    const bool solid = shrunk_region(w.leaf_region[leaf.index], root_box(tree), shrink, &region);
+    for (uint32_t key = first_key[next_code]; solid && key < first_key[last + 1]; ++key) {
+      const uint32_t id = uint32_t(tree.sorted_keys[key] & id_mask);
+      if (!refs.count(id) && !oversized.count(id) && triangle_box_overlap(triangle(tree, id), region)) {
+        report.error("leaf " + std::to_string(leaf.index) + " (distinct codes " +
+                     std::to_string(next_code) + ".." + std::to_string(last) +
+                     ") does not reference triangle " + std::to_string(id) + " of its codes");
+      }
+    }
+    next_code = last + 1;
+  }
+  if (next_code != codes.size()) {
+    report.error("the tree's leaves cover " + std::to_string(next_code) + " of " +
+                 std::to_string(codes.size()) + " distinct codes");
   }
 }
 
@@ -528,14 +618,8 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
   TreeReport scratch;
   Walk w = walk(tree, scratch);
   if (w.malformed) return;
-  Box root;
-  double magnitude = 0;
-  for (int a = 0; a < 3; ++a) {
-    root.lo[a] = tree.bounds_lo[a];
-    root.hi[a] = tree.bounds_hi[a];
-    magnitude = std::max({magnitude, std::fabs(root.lo[a]), std::fabs(root.hi[a])});
-  }
-  const double shrink = options.shrink_rel * (root.diagonal() + magnitude);
+  const Box root = root_box(tree);
+  const double shrink = shrink_amount(tree, options.shrink_rel);
   std::vector<Tri> tris(n);
   std::vector<Box> boxes(n);
   for (size_t t = 0; t < n; ++t) {
@@ -549,17 +633,8 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
   std::vector<uint8_t> in_leaf(n, 0);
   for (uint32_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
     if (w.leaf_seen[k] == 0) continue;
-    Box region = w.leaf_region[k];
-    bool empty_volume = false;
-    for (int a = 0; a < 3; ++a) {
-      if (region.hi[a] - region.lo[a] > 2 * shrink) {
-        region.lo[a] += shrink;
-        region.hi[a] -= shrink;
-      } else if (root.hi[a] - root.lo[a] > 2 * shrink) {
-        empty_volume = true;  // a slab of no volume: its points belong to its neighbours too
-      }
-    }
-    if (empty_volume) continue;
+    Box region;
+    if (!shrunk_region(w.leaf_region[k], root, shrink, &region)) continue;
     ++report.leaves_checked;
     for (uint32_t i = tree.leaf_first[k]; i < tree.leaf_first[k + 1]; ++i) {
       if (tree.refs[i] < n) in_leaf[tree.refs[i]] = 1;
@@ -584,13 +659,56 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
   }
 }
 
+void check_centroid_leaves(const HostTree& tree, TreeReport& report) {
+  const size_t n = tree.triangles.size() / 9;
+  if (n == 0 || tree.leaf_first.size() < 2) return;
+  TreeReport scratch;
+  if (walk(tree, scratch).malformed) return;
+  std::unordered_set<uint32_t> oversized(tree.oversized.begin(), tree.oversized.end());
+  std::vector<uint32_t> stack;
+  for (uint32_t t = 0; t < n; ++t) {
+    if (oversized.count(t)) continue;
+    const Tri tri = triangle(tree, t);
+    const V3 c = (1.0 / 3.0) * (tri[0] + tri[1] + tri[2]);
+    bool found = false;
+    stack.assign(1, tree.root);
+    while (!stack.empty() && !found) {
+      const uint32_t ref = stack.back();
+      stack.pop_back();
+      if (child_is_leaf(ref)) {
+        const uint32_t k = child_index(ref);
+        found = std::find(tree.refs.begin() + tree.leaf_first[k], tree.refs.begin() + tree.leaf_first[k + 1],
+                          t) != tree.refs.begin() + tree.leaf_first[k + 1];
+        continue;
+      }
+      const HostTree::Node& nd = tree.nodes[child_index(ref)];
+      const double x = c[int(nd.axis)];
+      if (x <= nd.plane) stack.push_back(nd.left);
+      if (x >= nd.plane) stack.push_back(nd.right);
+    }
+    if (!found) {
+      report.error("no leaf containing the centroid of triangle " + std::to_string(t) + " " +
+                   tri_text(tri) + " references it");
+    }
+  }
+}
+
+void count_reachable(const HostTree& tree, uint32_t* nodes, uint32_t* leaves) {
+  TreeReport scratch;
+  const Walk w = walk(tree, scratch);
+  *nodes = *leaves = 0;
+  for (uint32_t s : w.node_seen) *nodes += s > 0;
+  for (uint32_t s : w.leaf_seen) *leaves += s > 0;
+}
+
 TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const OracleScene& scene,
                       const TreeCheckOptions& options) {
   TreeReport report;
   check_triangles(tree, scene, report);
   check_grid_and_keys(tree, stats, options, report);
   check_structure(tree, stats, options, report);
-  if (options.config.keep_keys) check_radix_tree(tree, stats, report);
+  if (options.config.keep_keys) check_radix_tree(tree, stats, options, report);
+  check_centroid_leaves(tree, report);
   if (options.exhaustive_refs) check_references(tree, options, report);
   return report;
 }

@@ -46,18 +46,28 @@ void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport&
 /// each code equal to the host's quantization of the triangle's centroid.
 void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
                          const TreeCheckOptions& options, TreeReport& report);
-/// Shape (a proper binary tree reaching every node and leaf once, depth <= 64 and equal to
-/// stats.max_depth), planes inside their node's closed region, counts, reference bounds.
+/// Shape (from the root, a proper binary tree reaching no slot twice, with stats.nodes nodes and
+/// stats.leaves leaves; unreached leaf slots empty; depth <= 64 and equal to stats.max_depth),
+/// planes inside their node's closed region, counts, reference bounds.
 void check_structure(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
                      TreeReport& report);
-/// With keep_keys: the tree is the binary radix tree over the distinct sorted codes (in-order,
-/// node k splits codes k and k + 1 at their highest differing bit, at that cell boundary), and
-/// leaf k references every triangle whose code is the k-th distinct code.
-void check_radix_tree(const HostTree& tree, const TreeStats& stats, TreeReport& report);
+/// With keep_keys: the tree is the binary radix tree over the distinct sorted codes with some
+/// subtrees collapsed into leaves: in-order, each leaf covers a run of distinct codes (a run of
+/// several holds at most max_leaf_size triangles) and references all their triangles, and the
+/// node between two leaves splits the adjacent codes at their highest differing bit, at that
+/// cell boundary. (Only triangles whose surface overlaps the leaf's shrunk region are required:
+/// a bounding-box centre need not lie on its triangle.)
+void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
+                      TreeReport& report);
+/// Every triangle not oversized is referenced by a leaf containing its centroid (a point on its
+/// surface); cheap, for scenes too big for check_references.
+void check_centroid_leaves(const HostTree& tree, TreeReport& report);
+/// Nodes and leaves reachable from the root.
+void count_reachable(const HostTree& tree, uint32_t* nodes, uint32_t* leaves);
 /// Every triangle whose surface overlaps a leaf's (shrunk) region is referenced by that leaf or
 /// is on the oversized list; exact triangle-box overlap in double.
 void check_references(const HostTree& tree, const TreeCheckOptions& options, TreeReport& report);
-/// All of the above (references only when options.exhaustive_refs).
+/// All of the above (check_references only when options.exhaustive_refs).
 TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const OracleScene& scene,
                       const TreeCheckOptions& options);
 
