@@ -37,8 +37,11 @@ struct Options {
 };
 
 // Rays traced per engine call: bounds host and device memory for any RAYS
-// size while keeping calls large enough that launch overhead does not show.
-constexpr size_t kRaysPerBatch = size_t{1} << 22;
+// size and lets long runs report progress, while keeping calls large enough
+// that launch overhead does not show.
+constexpr size_t kRaysPerBatch = size_t{1} << 18;
+// Least time between two progress lines during tracing.
+constexpr double kProgressIntervalMs = 2000;
 
 class Progress {
  public:
@@ -103,6 +106,7 @@ int run(const Options& options) {
   meshes.push_back(std::move(loaded.mesh));
   Scene scene(engine, std::move(meshes));
   std::shared_ptr<const Frame> frame;
+  progress.say("building the tree (%d time%s)", options.rebuilds, options.rebuilds > 1 ? "s" : "");
   for (int i = 0; i < options.rebuilds; ++i) {
     const Clock::time_point start = Clock::now();
     frame = scene.build();
@@ -120,6 +124,7 @@ int run(const Options& options) {
 
   std::vector<Ray> batch;
   std::vector<Hit> hits;
+  Clock::time_point last_progress = Clock::now();
   while (rays.read(batch, kRaysPerBatch)) {
     hits.resize(batch.size());
     const Clock::time_point start = Clock::now();
@@ -129,9 +134,14 @@ int run(const Options& options) {
     report.hits += std::count_if(hits.begin(), hits.end(),
                                  [](const Hit& h) { return h.prim != kInvalidId; });
     out.write(hits);
-    if (rays.size_known() && rays.ray_count() > kRaysPerBatch) {
-      progress.say("traced %llu of %llu rays", static_cast<unsigned long long>(report.rays),
-                   static_cast<unsigned long long>(rays.ray_count()));
+    if (ms_since(last_progress) >= kProgressIntervalMs) {
+      last_progress = Clock::now();
+      if (rays.size_known()) {
+        progress.say("traced %llu of %llu rays", static_cast<unsigned long long>(report.rays),
+                     static_cast<unsigned long long>(rays.ray_count()));
+      } else {
+        progress.say("traced %llu rays", static_cast<unsigned long long>(report.rays));
+      }
     }
   }
   out.commit();
