@@ -56,6 +56,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-scenes", limits.max_scenes_per_connection, "scenes per connection")
       ->capture_default_str();
+  app.add_option("--max-connections", config.max_connections, "connections open at once")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-pipelined", limits.max_pipelined_requests,
                  "unanswered requests before the server stops reading a connection")
       ->capture_default_str()

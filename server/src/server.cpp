@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "reply_builder.hpp"
 #include "service_context.hpp"
 #include "session.hpp"
 
@@ -38,6 +39,11 @@ struct Server::Impl {
       {
         std::lock_guard lock(mutex);
         if (stopping) return;  // the socket closes as it goes out of scope
+        if (sessions.size() >= config.max_connections) {
+          refuse(std::move(socket));
+          accept_next();
+          return;
+        }
         const uint64_t id = next_session++;
         session = std::make_shared<Session>(std::move(socket), id, context, [this](uint64_t sid) {
           std::lock_guard l(mutex);
@@ -50,6 +56,22 @@ struct Server::Impl {
       asio::dispatch(session->executor(), [session] { session->start(); });
       accept_next();
     });
+  }
+
+  // Over the connection limit: one small Error, written at once (it fits any
+  // socket buffer), then close.
+  void refuse(asio::ip::tcp::socket socket) {
+    const Failure failure{wire::ErrorCode::LimitExceeded,
+                          fmt::format("the server holds {} connections, its limit",
+                                      config.max_connections),
+                          int64_t(config.max_connections)};
+    context.stats.error_sent(uint32_t(failure.code));
+    spdlog::warn("refused a connection: {}", failure.message);
+    const ReplyBuffer reply = make_error(0, failure);
+    std::error_code ec;
+    asio::write(socket, asio::buffer(reply.data(), reply.size()), ec);
+    socket.shutdown(asio::ip::tcp::socket::shutdown_both, ec);
+    socket.close(ec);
   }
 
   ServerConfig config;

@@ -31,6 +31,8 @@ struct ServerConfig {
   /// Port to bind; 0 picks a free one (Server::start returns it).
   uint16_t port = 7878;
   ServiceLimits limits;
+  /// Connections open at once; one more is sent an Error and closed.
+  uint32_t max_connections = 256;
   /// When non-empty, Hello must carry exactly this token.
   std::string auth_token;
   /// Threads running socket I/O and request parsing.

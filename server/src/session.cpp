@@ -55,6 +55,7 @@ void Session::start() {
       });
   context_.stats.connection_opened();
   spdlog::info("{}: accepted", peer_);
+  last_input_ = std::chrono::steady_clock::now();
   arm_idle_timer();
   read_next();
 }
@@ -74,10 +75,12 @@ void Session::read_next() {
   if (reading_ || !may_read()) return;
   const std::span<uint8_t> buffer = decoder_.next_buffer();
   reading_ = true;
-  asio::async_read(socket_, asio::buffer(buffer.data(), buffer.size()),
-                   [self = shared_from_this()](const std::error_code& ec, size_t n) {
-                     self->on_read(ec, n);
-                   });
+  // read_some, not read: every chunk counts as activity for the idle timer,
+  // so a large message arriving slowly is not mistaken for silence.
+  socket_.async_read_some(asio::buffer(buffer.data(), buffer.size()),
+                          [self = shared_from_this()](const std::error_code& ec, size_t n) {
+                            self->on_read(ec, n);
+                          });
 }
 
 void Session::on_read(const std::error_code& ec, size_t n) {
@@ -87,10 +90,10 @@ void Session::on_read(const std::error_code& ec, size_t n) {
     close(ec == asio::error::eof ? "closed by peer" : ec.message());
     return;
   }
+  last_input_ = std::chrono::steady_clock::now();
   switch (decoder_.commit(n)) {
     case wire::FrameDecoder::Status::kNeedMore: break;
     case wire::FrameDecoder::Status::kMessage:
-      arm_idle_timer();
       handler_->handle(decoder_.take_message());
       break;
     case wire::FrameDecoder::Status::kBadPrefix:
@@ -149,15 +152,20 @@ void Session::write_next() {
 }
 
 void Session::arm_idle_timer() {
-  idle_timer_.expires_after(seconds(context_.config.idle_timeout_s));
-  idle_timer_.async_wait([self = shared_from_this()](const std::error_code& ec) {
-    if (ec || self->closed_) return;
-    if (self->handler_->unanswered() == 0 && !self->writing_) {
+  const auto timeout = seconds(context_.config.idle_timeout_s);
+  idle_timer_.expires_at(last_input_ + timeout);
+  idle_timer_.async_wait([self = shared_from_this(), timeout](const std::error_code& ec) {
+    if (ec || self->closed_ || self->lingering_) return;
+    const bool silent = std::chrono::steady_clock::now() - self->last_input_ >= timeout;
+    if (silent && self->handler_->unanswered() == 0 && !self->writing_) {
       spdlog::info("{}: idle for {} s", self->peer_, self->context_.config.idle_timeout_s);
       self->close("idle timeout");
-    } else {
-      self->arm_idle_timer();  // busy, not idle: look again later
+      return;
     }
+    // Input arrived, or replies are still owed (which counts as activity):
+    // look again a timeout after the last activity.
+    if (silent) self->last_input_ = std::chrono::steady_clock::now();
+    self->arm_idle_timer();
   });
 }
 

@@ -4,6 +4,7 @@
 // shared_from_this idiom) and runs on the session's strand.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -69,6 +70,7 @@ class Session : public std::enable_shared_from_this<Session> {
   bool close_after_write_ = false;
   bool lingering_ = false;
   bool closed_ = false;
+  std::chrono::steady_clock::time_point last_input_;
   asio::steady_timer idle_timer_;
   asio::steady_timer write_timer_;
   std::vector<uint8_t> discard_;

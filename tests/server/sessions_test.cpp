@@ -196,3 +196,50 @@ TEST(Sessions, ServerStopsReadingAtThePipelineLimit) {
 
 }  // namespace
 }  // namespace pathkd::test
+
+namespace pathkd::test {
+namespace {
+
+TEST(Sessions, ConnectionsOverTheLimitAreRefused) {
+  auto config = test_config();
+  config.max_connections = 2;
+  TestServer server(config);
+  auto a = server.connect_and_hello("a");
+  auto b = server.connect_and_hello("b");
+  auto c = server.connect();
+  auto reply = c.read_reply();
+  ASSERT_TRUE(reply.is_error());
+  EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code, uint32_t(wire::ErrorCode::LimitExceeded));
+  EXPECT_THROW(c.read_reply(), client::ConnectionError);
+  // A slot frees when a connection closes.
+  a.close();
+  bool admitted = false;
+  for (int i = 0; i < 100 && !admitted; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    try {
+      auto d = server.connect_and_hello("d");
+      admitted = true;
+    } catch (const std::exception&) {
+    }
+  }
+  EXPECT_TRUE(admitted);
+  EXPECT_NO_THROW(b.stats());
+}
+
+TEST(Sessions, SlowlyArrivingMessageIsNotIdle) {
+  auto config = test_config();
+  config.idle_timeout_s = 0.4;
+  TestServer server(config);
+  auto c = server.connect_and_hello();
+  auto request = client::encode_stats(c.next_request_id());
+  // Dribble the message over ~1 s, longer than the idle timeout, in pieces.
+  const size_t n = request.size();
+  for (size_t i = 0; i < n; ++i) {
+    c.send_raw({request.data() + i, 1}, i + 1 == n ? 1 : 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000 / n + 1));
+  }
+  EXPECT_NO_THROW(c.read_reply().get<client::StatsReply>());
+}
+
+}  // namespace
+}  // namespace pathkd::test
