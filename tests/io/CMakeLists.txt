@@ -14,6 +14,7 @@ add_executable(pathkd_io_tests
   gltf_reader_test.cpp
   shared_meshes_test.cpp
   robustness_test.cpp
+  assimp_gltf_test.cpp
 )
 target_link_libraries(pathkd_io_tests PRIVATE
   pathkd_io_test_files pathkd_meshio nlohmann_json::nlohmann_json GTest::gtest_main)

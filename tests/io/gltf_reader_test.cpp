@@ -312,6 +312,33 @@ TEST(GltfMalformed, UnsupportedRequiredExtension) {
   expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError, {"KHR_draco_mesh_compression"});
 }
 
+TEST(GltfMalformed, MeshWithoutPrimitives) {
+  GltfBuilder b = scene_builder();
+  b.doc()["meshes"][0]["primitives"] = json::array();
+  expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError, {"mesh 0", "no primitives"});
+  // A mistyped "primitives" (an object) reads as none in tinygltf: still refused.
+  b.doc()["meshes"][0]["primitives"] = json::object();
+  expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError, {"mesh 0", "no primitives"});
+}
+
+TEST(GltfMalformed, DefaultSceneThatDoesNotExist) {
+  GltfBuilder b = scene_builder();
+  b.doc()["scene"] = 3;
+  expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError, {"default scene 3"});
+  b.doc().erase("scenes");
+  b.doc()["scene"] = 0;
+  expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError, {"default scene 0"});
+}
+
+TEST(GltfReader, WithoutScenesEveryRootNodeIsDrawn) {
+  TempDir dir;
+  GltfBuilder b = scene_builder();
+  b.doc().erase("scenes");
+  b.doc().erase("scene");
+  write_file(dir.path("noscene.gltf"), b.gltf_embedded());
+  expect_scene(load_mesh_with_info(dir.path("noscene.gltf")));
+}
+
 TEST(GltfMalformed, NotJson) {
   expect_gltf_error("{\"asset\": {\"version\": \"2.0\"", ErrorCode::kParseError, {});
   expect_gltf_error("\x01\x02garbage", ErrorCode::kParseError, {});

@@ -8,6 +8,7 @@
 // (section 3.7.3) requires; morph targets are not applied.
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -83,13 +84,13 @@ class GltfReader {
   }
 
   std::vector<int> scene_roots() const {
+    if (model_.defaultScene >= static_cast<int>(model_.scenes.size())) {
+      fail("scene", "default scene " + std::to_string(model_.defaultScene) + " does not exist (" +
+                        std::to_string(model_.scenes.size()) + " scenes)");
+    }
     if (!model_.scenes.empty()) {
-      int scene = model_.defaultScene;
-      if (scene < 0) scene = 0;  // "scene" is optional; the first one is then the natural choice
-      if (scene >= static_cast<int>(model_.scenes.size())) {
-        fail("scene", "default scene " + std::to_string(scene) + " does not exist");
-      }
-      return model_.scenes[scene].nodes;
+      // "scene" is optional; the first scene is then the natural choice.
+      return model_.scenes[std::max(model_.defaultScene, 0)].nodes;
     }
     // No scene at all: every node that is nobody's child is a root.
     std::vector<bool> is_child(model_.nodes.size(), false);
@@ -363,6 +364,11 @@ class GltfReader {
 
   void add_mesh(int mesh_index, const Matrix4& world, const std::string& node_where) {
     const tinygltf::Mesh& mesh = model_.meshes[mesh_index];
+    // Required and non-empty (glTF 2.0 schema); tinygltf leaves a mistyped
+    // "primitives" empty rather than refusing it.
+    if (mesh.primitives.empty()) {
+      fail(node_where + ", mesh " + std::to_string(mesh_index), "has no primitives");
+    }
     ++builder_.info().mesh_instances;
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
       const tinygltf::Primitive& primitive = mesh.primitives[p];
