@@ -21,3 +21,15 @@ if(assimp_FOUND)
   target_link_libraries(pathkd_anim_tests PRIVATE assimp::assimp)
 endif()
 gtest_discover_tests(pathkd_anim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# End to end: pathkd-replay and its client loop against a real pathkd-server.
+if(TARGET pathkd-server AND TARGET pathkd-replay)
+  add_executable(pathkd_replay_tests replay_e2e_test.cpp gltf_writer.cpp)
+  target_link_libraries(pathkd_replay_tests PRIVATE pathkd_replay_core nlohmann_json::nlohmann_json
+    GTest::gtest_main)
+  target_compile_definitions(pathkd_replay_tests PRIVATE
+    PATHKD_SERVER_EXE="$<TARGET_FILE:pathkd-server>"
+    PATHKD_REPLAY_EXE="$<TARGET_FILE:pathkd-replay>")
+  add_dependencies(pathkd_replay_tests pathkd-server pathkd-replay)
+  gtest_discover_tests(pathkd_replay_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
