@@ -122,7 +122,8 @@ void RequestHandler::handle(wire::MessageBuffer message) {
   if (!envelope) {
     fail(seq, 0,
          {ErrorCode::MalformedMessage,
-          fmt::format("message of {} bytes failed FlatBuffers verification (Envelope, \"PKD1\")",
+          fmt::format("message of {} bytes failed FlatBuffers verification (expected a "
+                      "size-prefixed Envelope buffer with file identifier PKD1)",
                       message.body().size())});
     return;
   }

@@ -135,6 +135,18 @@ TEST(Verifier, RefusesWrongFileIdentifier) {
   EXPECT_EQ(verify_envelope(out[0]), nullptr);
 }
 
+TEST(Verifier, PlainBufferBehindAHandWrittenPrefixIsRefused) {
+  // The protocol is FlatBuffers' size-prefixed buffer; a plain buffer with
+  // its own prefix puts 8-byte fields off their alignment (README, Framing).
+  flatbuffers::FlatBufferBuilder fbb;
+  auto msg = CreateHelloDirect(fbb, kProtocolVersion, "plain");
+  FinishEnvelopeBuffer(fbb, CreateEnvelope(fbb, 5, Message::Hello, msg.Union()));
+  FrameDecoder decoder;
+  std::vector<MessageBuffer> out;
+  ASSERT_TRUE(decoder.feed(frame_of({fbb.GetBufferPointer(), fbb.GetSize()}), out));
+  EXPECT_EQ(verify_envelope(out[0]), nullptr);
+}
+
 TEST(Verifier, SurvivesRandomByteFlips) {
   // Seeded mutations of a real request: the verifier either refuses them or
   // every field it vouched for is readable.
