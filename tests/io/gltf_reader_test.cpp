@@ -93,7 +93,7 @@ class GltfBuilder {
     return d.dump();
   }
   const std::string& bin() const { return bin_; }
-  /// A GLB container: header, JSON chunk, BIN chunk (glTF 2.0, section 4.4).
+  /// A GLB container: header, JSON chunk, BIN chunk (glTF 2.0, "GLB File Format Specification").
   std::string glb() {
     json d = doc_;
     std::string bin = bin_;

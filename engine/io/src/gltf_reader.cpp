@@ -5,7 +5,7 @@
 // of it is read. The bind pose is the default scene's node hierarchy at rest:
 // each mesh instance is placed by its node's world transform, except that a
 // skinned mesh ignores its node's transform, as the glTF 2.0 specification
-// (section 3.7.3) requires; morph targets are not applied.
+// (section "Skins") requires; morph targets are not applied.
 #include <tiny_gltf.h>
 
 #include <algorithm>
@@ -336,7 +336,7 @@ class GltfReader {
       if (sparse.indices.byteOffset < 0 || sparse.values.byteOffset < 0) {
         fail(here, "negative byte offset");
       }
-      // Sparse indices and values are tightly packed (glTF 2.0, 3.6.2.3).
+      // Sparse indices and values are tightly packed (glTF 2.0, section "Sparse Accessors").
       uint64_t index_stride = index_size;
       const unsigned char* indices =
           view_bytes(sparse.indices.bufferView, sparse.indices.byteOffset, sparse.count,
