@@ -23,12 +23,15 @@ else()
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
-set(PATHKD_ENGINE_TESTS stages hits meshes watertight validation scene_api)
+set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api)
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)
   target_compile_options(pathkd_test_${name} PRIVATE -Wall -Wextra)
-  gtest_discover_tests(pathkd_test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
+  # One process per executable: each process pays for an Engine (OpenCL context, programs
+  # from PoCL's cache, about a second here), so per-test processes would double the time.
+  add_test(NAME engine.${name} COMMAND pathkd_test_${name})
+  set_tests_properties(engine.${name} PROPERTIES LABELS engine TIMEOUT 300)
 endforeach()
 add_custom_target(pathkd_engine_tests DEPENDS pathkd_engine_testlib)
 foreach(name ${PATHKD_ENGINE_TESTS})

@@ -99,7 +99,7 @@ void Box::grow(V3 p) {
 }
 
 uint32_t OracleScene::global_id(uint32_t mesh, uint32_t prim) const {
-  if (mesh + 1 >= mesh_offset.size()) return kInvalidId;
+  if (uint64_t(mesh) + 1 >= mesh_offset.size()) return kInvalidId;
   if (prim >= mesh_offset[mesh + 1] - mesh_offset[mesh]) return kInvalidId;
   return mesh_offset[mesh] + prim;
 }
@@ -187,6 +187,7 @@ Oracle::RayCtx Oracle::make_ctx(const Ray& ray) const {
   c.margin = tol_.float_rel * (2 * diagonal_ + length(c.o - centre_) + max_xf_);
   c.s0 = ray.tmin;
   c.s1 = ray.tmax;
+  for (int a = 0; a < 3; ++a) c.inv_d[a] = 1.0 / c.d[a];
   c.in_box = !scene_.bounds.empty() && c.d_len > 0 && !(ray.tmin > ray.tmax) &&
              clip_to_box(c.o, c.d, expanded(scene_.bounds, 4 * c.margin), c.s0, c.s1);
   return c;
@@ -195,10 +196,25 @@ Oracle::RayCtx Oracle::make_ctx(const Ray& ray) const {
 template <class F>
 void Oracle::scan(const Ray& ray, const RayCtx& ctx, F&& on_pair) const {
   if (!ctx.in_box) return;
+  const double m = 2 * ctx.margin;
   for (uint32_t i = 0; i < prepared_.size(); ++i) {
-    // Cheap reject: the triangle's box against the ray segment.
+    // Cheap reject: the triangle's (expanded) box against the ray segment, slab by slab.
+    const Box& b = prepared_[i].box;
     double t0 = ctx.s0, t1 = ctx.s1;
-    if (!clip_to_box(ctx.o, ctx.d, expanded(prepared_[i].box, 2 * ctx.margin), t0, t1)) continue;
+    bool out = false;
+    for (int a = 0; a < 3 && !out; ++a) {
+      const double lo = b.lo[a] - m, hi = b.hi[a] + m;
+      if (ctx.d[a] == 0.0) {
+        out = ctx.o[a] < lo || ctx.o[a] > hi;
+        continue;
+      }
+      double ta = (lo - ctx.o[a]) * ctx.inv_d[a], tb = (hi - ctx.o[a]) * ctx.inv_d[a];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      out = t0 > t1;
+    }
+    if (out) continue;
     PairResult r = test_prepared(ray, ctx, prepared_[i]);
     if (r.status != PairStatus::kMiss) on_pair(i, r);
   }

@@ -161,6 +161,7 @@ class Oracle {
     double d_len = 0;
     double margin = 0;   ///< bound on every pair's float-level spatial margin
     double s0 = 0, s1 = 0;  ///< ray segment inside the (expanded) scene box
+    V3 inv_d;               ///< 1 / d per axis (inf for zero components)
     bool in_box = false;
   };
   RayCtx make_ctx(const Ray& ray) const;

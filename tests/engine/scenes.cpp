@@ -204,9 +204,11 @@ void add_plane_quads(TestScene& scene, std::span<const std::pair<uint32_t, float
   scene.name += " + " + std::to_string(planes.size()) + " plane quads";
 }
 
-TestScene degenerate_triangles(uint64_t seed, uint32_t count) {
+TestScene degenerate_triangles(uint64_t seed, uint32_t count, bool points) {
   Rng rng(seed);
-  TestScene s{"zero-area and needles(seed=" + std::to_string(seed) + ")", {{}}};
+  TestScene s{std::string(points ? "zero-area" : "zero-area (no points)") + " and needles(seed=" +
+                  std::to_string(seed) + ")",
+              {{}}};
   MeshData& m = s.meshes[0];
   for (uint32_t k = 0; k < count; ++k) {
     const V3 a{uniform(rng), uniform(rng), uniform(rng)};
@@ -214,7 +216,9 @@ TestScene degenerate_triangles(uint64_t seed, uint32_t count) {
     const V3 e = b - a;
     switch (k % 6) {
       case 0: push_triangle(m, a, a, b); break;                 // two equal vertices
-      case 1: push_triangle(m, a, a, a); break;                 // a point
+      case 1:                                                   // a point
+        if (points) push_triangle(m, a, a, a); else push_triangle(m, b, a, b);
+        break;
       case 2: push_triangle(m, a, a + 0.375 * e, b); break;     // collinear
       case 3: {                                                 // needle, width 1e-6 of its length
         V3 w = cross(e, random_unit(rng));
@@ -400,15 +404,22 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
         V3 d = target - o;
         const double l = length(d);
         d = (1.0 / l) * d;
-        const int w = int(i % 6);
+        const int w = int(i % 8);
         float tmin = 0, tmax = INFINITY;
+        if (w == 6) {
+          // Behind the origin: start past the target looking away; the window is at negative t.
+          o = target + l * d;
+          rays.push_back(make_ray(o, d, float(-2 * l), uniform(rng) < 0.5 ? 0.0f : float(-0.5 * l)));
+          break;
+        }
         switch (w) {
           case 0: tmin = 0; tmax = float(0.5 * l); break;              // ends before the target
           case 1: tmin = float(0.9 * l); tmax = float(1.1 * l); break; // contains it
           case 2: tmin = float(1.5 * l); tmax = INFINITY; break;       // starts after it
           case 3: tmin = float(0.999 * l); tmax = float(1.001 * l); break;
           case 4: tmin = float(uniform(rng, 0, 2) * l); tmax = tmin + float(uniform(rng, 0, 1) * l); break;
-          default: tmin = float(0.5 * l); tmax = float(0.5 * l); break;  // empty-length window
+          case 5: tmin = float(l); tmax = float(l); break;                 // a single point
+          default: tmin = float(1.1 * l); tmax = float(0.9 * l); break;   // inverted: misses
         }
         rays.push_back(make_ray(o, d, tmin, tmax));
         break;

@@ -50,8 +50,9 @@ TestScene box_grid(uint32_t n = 8);
 /// Axis-aligned quads (two triangles each) lying exactly on the given planes, spanning `box`.
 void add_plane_quads(TestScene& scene, std::span<const std::pair<uint32_t, float>> planes,
                      const Box& box);
-/// Zero-area triangles (repeated vertices, collinear vertices, points) and needles among normal ones.
-TestScene degenerate_triangles(uint64_t seed, uint32_t count = 1500);
+/// Zero-area triangles (repeated vertices, collinear vertices, points) and needles among normal
+/// ones; `points` false leaves out the triangles whose three vertices coincide.
+TestScene degenerate_triangles(uint64_t seed, uint32_t count = 1500, bool points = true);
 /// One huge triangle across a stadium, a few long sticks, and many tiny triangles in its middle.
 TestScene teapot_in_stadium(uint64_t seed, uint32_t tiny = 2000);
 /// Every position shifted by `offset` (in float).
@@ -72,7 +73,8 @@ enum class RayKind {
   kAimed,          ///< from outside the scene towards random points on random triangles
   kInside,         ///< origins inside the scene's bounds, random directions
   kAxisParallel,   ///< directions with one or two zero components (+0 and -0)
-  kWindow,         ///< aimed rays with finite tmin/tmax windows around and away from the hit
+  kWindow,         ///< aimed rays with finite tmin/tmax windows around and away from the hit,
+                   ///< empty and inverted windows, and windows at negative t (behind the origin)
   kUnnormalized,   ///< aimed rays with direction lengths from 1e-3 to 1e3
 };
 /// `count` rays of one kind over `scene` (seeded).

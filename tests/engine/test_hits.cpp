@@ -4,6 +4,8 @@
 // starting on the tree's own split planes.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "test_util.hpp"
 
 namespace pathkd::test {
@@ -14,6 +16,10 @@ std::vector<Ray> all_rays(uint64_t seed, size_t per_kind, const TestScene& s, co
   std::vector<Ray> rays = mixed_rays(seed, per_kind, s);
   const HostTree tree = frame.download();
   std::vector<std::pair<uint32_t, float>> planes = tree_planes(tree);
+  for (uint32_t a = 0; a < 3; ++a) {  // the root's faces too
+    planes.emplace_back(a, tree.bounds_lo[a]);
+    planes.emplace_back(a, tree.bounds_hi[a]);
+  }
   Box box = scene_bounds(s);
   if (!box.empty()) {
     std::vector<Ray> on = rays_on_planes(seed + 99, per_kind, planes, box);
@@ -117,6 +123,58 @@ TEST(Hits, PointTrianglesAreNeverHit) {
   }
   Oracle oracle(make_oracle_scene(s.meshes));
   expect_hits_match_both(*b.frame, oracle, rays, "soup + 200 point triangles");
+}
+
+TEST(Hits, DegenerateRays) {
+  // Zero directions and inverted windows hit nothing; NaN rays must not crash or hang.
+  const TestScene s = random_soup(61, 1000);
+  Built b = build(s);
+  std::vector<Ray> rays = make_rays(RayKind::kAimed, 62, 200, s);
+  for (size_t i = 0; i < rays.size(); ++i) {
+    if (i % 2 == 0) {
+      rays[i].dir[0] = rays[i].dir[1] = rays[i].dir[2] = (i % 4 == 0) ? 0.0f : -0.0f;
+    } else {
+      rays[i].tmin = 2.0f;
+      rays[i].tmax = 1.0f;
+    }
+  }
+  for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
+    const std::vector<Hit> hits = b.frame->trace(rays, mode);
+    for (size_t i = 0; i < hits.size(); ++i) {
+      EXPECT_EQ(hits[i].prim, kInvalidId) << "ray " << i << " " << describe_ray(rays[i]) << " -> "
+                                          << describe_hit(hits[i]);
+    }
+  }
+  std::vector<Ray> nan_rays = make_rays(RayKind::kAimed, 63, 64, s);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (size_t i = 0; i < nan_rays.size(); ++i) {
+    float* f = reinterpret_cast<float*>(&nan_rays[i]);
+    f[i % 8] = nan;
+  }
+  EXPECT_NO_THROW(b.frame->trace(nan_rays, TraceMode::kClosest));
+  EXPECT_NO_THROW(b.frame->trace(nan_rays, TraceMode::kAny));
+}
+
+TEST(Hits, ManyMeshesNameTheirTriangles) {
+  // 40 meshes, every third empty, each a small soup moved by its own transform.
+  std::vector<MeshData> meshes;
+  for (uint32_t k = 0; k < 40; ++k) {
+    if (k % 3 == 1) {
+      meshes.emplace_back();
+      continue;
+    }
+    MeshData m = random_soup(100 + k, 1 + k % 7, {0.2f, 0.05f, 0.2f}).meshes[0];
+    m.transform = kIdentityTransform;
+    m.transform[3] = float(k % 5);
+    m.transform[7] = float(k / 5) * 0.5f;
+    meshes.push_back(std::move(m));
+  }
+  meshes.emplace_back();  // a trailing empty mesh
+  const TestScene s{"40 meshes", meshes};
+  Built b = build(s);
+  Oracle oracle(make_oracle_scene(s.meshes));
+  const std::vector<Ray> rays = mixed_rays(64, 300, s);
+  expect_hits_match_both(*b.frame, oracle, rays, s.name);
 }
 
 TEST(Hits, TrianglesOnSplitPlanes) {

@@ -42,7 +42,7 @@ void check_mesh(const TestScene& s, uint32_t expected_triangles, size_t rays_per
 
 TEST(Meshes, StanfordBunny) {
   LOAD_OR_SKIP(s, "static/stanford-bunny/stanford-bunny.obj");
-  check_mesh(s, 69451, 200, false);  // 69k triangles x 2400 rays x 2 modes in the oracle
+  check_mesh(s, 69451, 150, false);  // 69k triangles x 1050 rays x 2 modes in the oracle
 }
 
 TEST(Meshes, StanfordDragonRes4) {

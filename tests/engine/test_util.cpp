@@ -148,6 +148,7 @@ const std::vector<NamedScene>& adversarial_scenes() {
       {"OneFinestCell", [] { return one_finest_cell(7); }, 0.2},
       {"BoxGridOnPlanes", [] { return box_grid(8); }, 0.3},
       {"ZeroAreaAndNeedles", [] { return degenerate_triangles(11); }, 0.3},
+      {"ZeroAreaNoPointsAndNeedles", [] { return degenerate_triangles(12, 1500, false); }, 0.3},
       {"TeapotInStadium", [] { return teapot_in_stadium(13); }, 0.35},
       {"OffsetBy1e6", [] { return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f); }},
       {"ScaledTo1e-6", [] { return scaled_scene(random_soup(19, 1500), 1e-6f); }},
@@ -160,6 +161,8 @@ const std::vector<NamedScene>& adversarial_scenes() {
   };
   return scenes;
 }
+
+void PrintTo(const NamedScene& scene, std::ostream* os) { *os << scene.name; }
 
 std::string named_scene_name(const ::testing::TestParamInfo<NamedScene>& info) {
   std::string n = info.param.name;

@@ -55,6 +55,8 @@ struct NamedScene {
   /// Fraction of rays that may be excused: higher for scenes made of edge cases.
   double max_excused = 0.05;
 };
+/// Prints a NamedScene parameter by its name (gtest).
+void PrintTo(const NamedScene& scene, std::ostream* os);
 /// Every adversarial scene of issue 2, plus a flat scene.
 const std::vector<NamedScene>& adversarial_scenes();
 /// gtest name generator for NamedScene parameters.
