@@ -52,6 +52,7 @@ set(PATHKD_BENCH_PYTHON "${_python}" CACHE FILEPATH "Python with matplotlib, for
 
 add_executable(pathkd-bench
   src/main.cpp
+  src/schedule.cpp
   src/scenes.cpp
   src/measure.cpp
   src/embree_runner.cpp

@@ -1,0 +1,71 @@
+#include "compare.hpp"
+
+#include <cmath>
+
+namespace pathkd::bench {
+namespace {
+
+void count(MismatchCount& m, bool closest, bool any, bool incoherent, uint32_t index) {
+  if ((closest || any) && m.examples.size() < MismatchCount::kMaxExamples)
+    m.examples.push_back({incoherent, index});
+  ++m.rays;
+  m.closest_differing += closest;
+  m.any_differing += any;
+  m.rays_differing += closest || any;
+}
+
+}  // namespace
+
+bool closest_differs(const Hit& a, const Hit& b, double t_tolerance) {
+  if (is_hit(a) != is_hit(b)) return true;
+  if (!is_hit(a)) return false;
+  if (a.prim == b.prim && a.mesh == b.mesh) return false;
+  return std::abs(double(a.t) - double(b.t)) > t_tolerance;
+}
+
+bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
+  if (is_hit(a) != b.hit()) return true;
+  if (!is_hit(a)) return false;
+  if (a.prim == b.prim && a.mesh == 0) return false;
+  return std::abs(double(a.t) - b.t) > t_tolerance;
+}
+
+MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance) {
+  MismatchCount m;
+  auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
+                   const std::vector<Hit>& ref_closest, const std::vector<Hit>& ref_any,
+                   bool incoherent) {
+    for (size_t k = 0; k < closest.size(); ++k) {
+      if (!is_traced(closest[k]) || !is_traced(ref_closest[k]) || !is_traced(any[k]) ||
+          !is_traced(ref_any[k]))
+        continue;
+      count(m, closest_differs(closest[k], ref_closest[k], t_tolerance),
+            is_hit(any[k]) != is_hit(ref_any[k]), incoherent, static_cast<uint32_t>(k));
+    }
+  };
+  batch(hits.primary_closest, hits.primary_any, reference.primary_closest, reference.primary_any,
+        false);
+  batch(hits.incoherent_closest, hits.incoherent_any, reference.incoherent_closest,
+        reference.incoherent_any, true);
+  return m;
+}
+
+MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
+                                  double t_tolerance) {
+  MismatchCount m;
+  auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
+                   const std::vector<uint32_t>& index, const std::vector<OracleHit>& truth,
+                   bool incoherent) {
+    for (size_t k = 0; k < index.size(); ++k) {
+      if (!is_traced(closest[index[k]]) || !is_traced(any[index[k]])) continue;
+      count(m, closest_differs(closest[index[k]], truth[k], t_tolerance),
+            is_hit(any[index[k]]) != truth[k].hit(), incoherent, index[k]);
+    }
+  };
+  batch(hits.primary_closest, hits.primary_any, oracle.primary_index, oracle.primary, false);
+  batch(hits.incoherent_closest, hits.incoherent_any, oracle.incoherent_index, oracle.incoherent,
+        true);
+  return m;
+}
+
+}  // namespace pathkd::bench

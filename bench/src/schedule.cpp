@@ -1,0 +1,54 @@
+#include "schedule.hpp"
+
+#include <algorithm>
+
+namespace pathkd::bench {
+namespace {
+
+/// Share of a scene's time given to tracing; builds, the oracle and loading
+/// take the rest.
+constexpr double kTraceShare = 0.6;
+/// No batch gets less than this, however late the run.
+constexpr double kMinBatchS = 0.3;
+
+}  // namespace
+
+Schedule::Schedule(double limit_s, size_t scenes, double batch_cap_s)
+    : limit_s_(limit_s),
+      batch_cap_s_(batch_cap_s),
+      scenes_left_(scenes),
+      start_(std::chrono::steady_clock::now()) {}
+
+double Schedule::now_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+double Schedule::elapsed_s() const { return now_s(); }
+
+void Schedule::start_scene(size_t batches) {
+  batches_left_ = batches;
+  scene_start_s_ = now_s();
+  if (limit_s_ > 0) {
+    double remaining = std::max(0.0, limit_s_ - scene_start_s_);
+    scene_share_s_ = remaining / double(std::max<size_t>(scenes_left_, 1));
+  }
+  if (scenes_left_ > 0) --scenes_left_;
+}
+
+void Schedule::batch_done() {
+  if (batches_left_ > 0) --batches_left_;
+}
+
+double Schedule::batch_budget_s() const {
+  if (limit_s_ <= 0) return batch_cap_s_;
+  double left = scene_share_s_ - (now_s() - scene_start_s_);
+  double budget = kTraceShare * left / double(std::max<size_t>(batches_left_, 1));
+  budget = std::max(budget, kMinBatchS);
+  return batch_cap_s_ > 0 ? std::min(budget, batch_cap_s_) : budget;
+}
+
+bool Schedule::scene_over_share() const {
+  return limit_s_ > 0 && now_s() - scene_start_s_ > scene_share_s_;
+}
+
+}  // namespace pathkd::bench

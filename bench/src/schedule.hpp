@@ -1,0 +1,37 @@
+// Keeps a full run inside its time limit (issue 3: at most 15 minutes here) on
+// a machine whose speed and load are unknown: each scene gets an equal share
+// of the time left, each ray batch a share of its scene's, and pathkd's sweep
+// points are dropped (and reported) once a scene has used its share.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+
+namespace pathkd::bench {
+
+/// Time shares of a run; a limit of 0 means no limit.
+class Schedule {
+ public:
+  Schedule(double limit_s, size_t scenes, double batch_cap_s);
+  /// Starts the next scene, which will run `batches` ray batches at most.
+  void start_scene(size_t batches);
+  /// A batch of the current scene finished.
+  void batch_done();
+  /// Seconds the next ray batch may take (warm-up and timed traces); 0: no limit.
+  double batch_budget_s() const;
+  /// Whether the current scene has used its share (optional work is dropped).
+  bool scene_over_share() const;
+  double elapsed_s() const;
+
+ private:
+  double now_s() const;
+  double limit_s_;
+  double batch_cap_s_;
+  size_t scenes_left_;
+  size_t batches_left_ = 0;
+  double scene_start_s_ = 0;
+  double scene_share_s_ = 0;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace pathkd::bench
