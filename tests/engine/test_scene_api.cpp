@@ -154,6 +154,49 @@ TEST(SceneApi, UpdatesRebuildAndOldFramesStay) {
   expect_hits_match_both(*frame0, oracle0, rays, "frame 0 after four rebuilds");
 }
 
+TEST(SceneApi, DegenerateFramesBuildAndRecover) {
+  // Animation can collapse a mesh: every vertex at one point, then flat, then back to normal.
+  // Each frame must build, and trace what it holds.
+  std::vector<MeshData> m = {random_soup(51, 1500).meshes[0]};
+  Scene scene(engine(), m);
+  const std::vector<Ray> rays = mixed_rays(52, 200, {"soup", m});
+  std::vector<MeshData> cur = m;
+  for (int frame = 0; frame < 4; ++frame) {
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    std::vector<float>& p = cur[0].positions;
+    p = m[0].positions;
+    for (size_t i = 0; i < p.size(); ++i) {
+      if (frame == 0) p[i] = 0.25f;                 // one point
+      if (frame == 1 && i % 3 == 1) p[i] = 0.5f;   // flat in y
+      if (frame == 2) p[i] = p[i] * 1e-3f + 7.0f;  // tiny and offset
+    }
+    scene.set_positions(0, p);
+    std::shared_ptr<const Frame> f;
+    ASSERT_NO_THROW(f = scene.build());
+    const Oracle oracle(make_oracle_scene(cur));
+    expect_hits_match_both(*f, oracle, rays, "frame " + std::to_string(frame), 1.0);
+    TreeCheckOptions o;
+    const TreeReport r = check_tree(f->download(), f->stats(), make_oracle_scene(cur), o);
+    EXPECT_TRUE(r.ok()) << r.text();
+  }
+}
+
+TEST(SceneApi, HugeCoordinatesDoNotBreakTheBuild) {
+  // Finite coordinates near FLT_MAX: extents overflow float. A clean Error is acceptable; a
+  // crash or wrong hits are not.
+  TestScene s = random_soup(53, 500);
+  for (float& x : s.meshes[0].positions) x = (x - 0.5f) * 6e38f;
+  for (float& x : s.meshes[0].positions) x = std::clamp(x, -3.4e38f, 3.4e38f);
+  try {
+    Built b = build(s);
+    const Oracle oracle(make_oracle_scene(s.meshes));
+    const std::vector<Ray> rays = mixed_rays(54, 100, s);
+    expect_hits_match_both(*b.frame, oracle, rays, "coordinates near FLT_MAX", 1.0);
+  } catch (const Error& e) {
+    std::printf("[ info ] refused: %s (%s)\n", e.what(), error_code_name(e.code()));
+  }
+}
+
 TEST(SceneApi, ConcurrentTraceMatchesSerial) {
   const TestScene s = random_soup(31, 5000);
   Built b = build(s);

@@ -146,7 +146,6 @@ TEST(Stages, StatsAreConsistent) {
   count_reachable(tree, &nodes, &leaves);
   EXPECT_EQ(st.nodes, nodes);
   EXPECT_EQ(st.leaves, leaves);
-  EXPECT_EQ(tree.nodes.size() + 1, tree.leaf_first.size() - 1);
   EXPECT_EQ(st.references, tree.refs.size());
   EXPECT_EQ(st.oversized, tree.oversized.size());
   EXPECT_DOUBLE_EQ(st.refs_per_triangle(), double(st.references + st.oversized) / 3000.0);

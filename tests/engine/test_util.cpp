@@ -152,6 +152,17 @@ const std::vector<NamedScene>& adversarial_scenes() {
       {"TeapotInStadium", [] { return teapot_in_stadium(13); }, 0.35},
       {"OffsetBy1e6", [] { return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f); }},
       {"ScaledTo1e-6", [] { return scaled_scene(random_soup(19, 1500), 1e-6f); }},
+      {"ScaledTo1e-12", [] { return scaled_scene(random_soup(20, 1000), 1e-12f); }},
+      {"ScaledTo1e12", [] { return scaled_scene(random_soup(21, 1000), 1e12f); }},
+      {"LineScene", [] {
+         // Every vertex on the x axis: two flat axes, zero-area triangles only.
+         TestScene s = random_soup(22, 500);
+         for (size_t i = 0; i < s.meshes[0].positions.size(); ++i) {
+           if (i % 3 != 0) s.meshes[0].positions[i] = 0.5f;
+         }
+         s.name = "line (y = z = 0.5)";
+         return s;
+       }, 1.0},
       {"FlatScene", [] {
          TestScene s = random_soup(23, 1500);
          for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 0.25f;

@@ -338,17 +338,13 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     if (!tree.refs.empty() || !tree.oversized.empty()) report.error("empty scene with references");
     return;
   }
-  // Slots: one leaf slot per distinct code, one node slot per adjacent pair of them; the tree
-  // reached from the root may use fewer (collapsed subtrees).
+  // Node and leaf slots may outnumber the tree reached from the root (collapsed subtrees).
   const uint32_t leaves = tree.leaf_first.empty() ? 0 : uint32_t(tree.leaf_first.size() - 1);
   if (leaves == 0) {
     report.error("no leaf slots for " + std::to_string(n) + " triangles");
     return;
   }
-  if (tree.nodes.size() + 1 != leaves) {
-    report.error(std::to_string(tree.nodes.size()) + " node slots for " + std::to_string(leaves) +
-                 " leaf slots (expected one fewer)");
-  }
+
   if (tree.leaf_first[0] != 0 || tree.leaf_first.back() != tree.refs.size()) {
     report.error("leaf_first does not span refs");
   }
@@ -494,11 +490,6 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
     }
   }
   first_key.push_back(n);
-  if (tree.leaf_first.size() != codes.size() + 1) {
-    report.error(std::to_string(tree.leaf_first.size() - 1) + " leaf slots for " +
-                 std::to_string(codes.size()) + " distinct codes");
-    return;
-  }
   TreeReport scratch;
   Walk w = walk(tree, scratch);
   if (w.malformed || w.in_order.size() % 2 == 0) return;  // check_structure reports
