@@ -130,6 +130,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       const double frame_ms = ms_between(f.update_sent, built_at);
       const double query_ms = ms_between(f.trace_sent, hits_at);
       result.build_ms.push_back(fb.build_ms);
+      result.last_tree = fb.stats;
       result.frame_ms.push_back(frame_ms);
       result.query_ms.push_back(query_ms);
       std::lock_guard lock(progress.mutex);
@@ -143,6 +144,11 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
     conn.drop_scene(scene);
   } catch (const std::exception& e) {
     result.error = e.what();
+  }
+  if (result.elapsed_s == 0 && !result.frame_ms.empty()) {
+    double sum = 0;
+    for (double ms : result.frame_ms) sum += ms;
+    result.elapsed_s = sum / 1000;  // stopped early: a lower bound of the time spent
   }
   return result;
 }

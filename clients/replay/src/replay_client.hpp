@@ -48,6 +48,7 @@ struct ClientResult {
   uint64_t error_replies = 0;       ///< Error replies
   double elapsed_s = 0;             ///< from the first UpdateFrame to the last reply
   double create_ms = 0;             ///< CreateScene round trip (first build included)
+  TreeStats last_tree;              ///< the last FrameBuilt's tree figures
   std::vector<double> build_ms;     ///< FrameBuilt.build_ms, server-observed
   std::vector<double> frame_ms;     ///< UpdateFrame sent -> FrameBuilt received
   std::vector<double> query_ms;     ///< TraceRays sent -> Hits received

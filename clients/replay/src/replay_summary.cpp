@@ -41,6 +41,10 @@ Summary summarize(const std::vector<ClientResult>& results) {
   s.query_latency_ms_p99 = percentile(query, 0.99);
   s.rays_per_second = s.elapsed_s > 0 ? rays / s.elapsed_s : 0;
   s.hit_fraction = rays ? double(hits) / rays : 0;
+  if (!results.empty()) {
+    s.refs_per_triangle = results[0].last_tree.refs_per_triangle();
+    s.tree_max_depth = results[0].last_tree.max_depth;
+  }
   return s;
 }
 
@@ -66,6 +70,9 @@ void print_summary(const Summary& s, std::ostream& out) {
                 s.query_latency_ms_p50, s.query_latency_ms_p95, s.query_latency_ms_p99);
   out << line;
   std::snprintf(line, sizeof line, "  rays_per_second  %.3g (hit fraction %.3f)\n", s.rays_per_second, s.hit_fraction);
+  out << line;
+  std::snprintf(line, sizeof line, "  tree             %.2f references per triangle, depth %u\n",
+                s.refs_per_triangle, s.tree_max_depth);
   out << line;
   std::snprintf(line, sizeof line, "  replies          %llu misordered, %llu errors\n",
                 static_cast<unsigned long long>(s.misordered), static_cast<unsigned long long>(s.error_replies));
@@ -96,6 +103,8 @@ nlohmann::json summary_json(const Summary& s) {
       {"query_latency_ms_p99", s.query_latency_ms_p99},
       {"rays_per_second", s.rays_per_second},
       {"hit_fraction", s.hit_fraction},
+      {"refs_per_triangle", s.refs_per_triangle},
+      {"tree_max_depth", s.tree_max_depth},
       {"misordered", s.misordered},
       {"error_replies", s.error_replies},
       {"errors", s.errors},

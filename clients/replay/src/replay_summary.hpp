@@ -28,6 +28,8 @@ struct Summary {
   double query_latency_ms_p50 = 0, query_latency_ms_p95 = 0, query_latency_ms_p99 = 0;
   double rays_per_second = 0;      ///< rays traced per second, all clients
   double hit_fraction = 0;         ///< share of rays that hit
+  double refs_per_triangle = 0;    ///< leaf references per triangle, last frame of client 0
+  uint32_t tree_max_depth = 0;     ///< kd-tree depth, last frame of client 0
   uint64_t misordered = 0;         ///< replies out of order or for the wrong frame
   uint64_t error_replies = 0;
   std::vector<std::string> errors; ///< clients that stopped early, and why
