@@ -60,6 +60,23 @@ typedef struct {
   Box box;
 } DescentEntry;
 
+// Floats as uints that order the same way, for atomic_min/atomic_max.
+inline uint float_order_key(float f) {
+  uint u = as_uint(f);
+  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+inline float float_from_order_key(uint k) {
+  return as_float((k & 0x80000000u) ? (k & 0x7FFFFFFFu) : ~k);
+}
+
+// Turns the leaf content boxes from order keys into floats, in place.
+__kernel void finish_leaf_boxes(__global uint* leaf_lo, __global uint* leaf_hi, uint leaf_count) {
+  uint i = get_global_id(0);
+  if (i >= 3 * leaf_count) return;
+  leaf_lo[i] = as_uint(float_from_order_key(leaf_lo[i]));
+  leaf_hi[i] = as_uint(float_from_order_key(leaf_hi[i]));
+}
+
 #define kPruneAfter 4u
 // Nodes one triangle's descent may visit before it is declared oversized:
 // bounds the build's work for any scene, not only its references.
@@ -87,7 +104,8 @@ inline Box root_box(__global const Grid* grid) {
 inline uint descend(__global const float* tris, uint r, __global const KdNode* nodes, uint root,
                     __global const Grid* grid, uint mode, uint limit,
                     __global uint* leaf_count, __global const uint* leaf_first,
-                    __global uint* refs, uint* max_depth, uint* done, uint* first_leaves) {
+                    __global uint* refs, uint* max_depth, uint* done, uint* first_leaves,
+                    __global uint* leaf_lo, __global uint* leaf_hi) {
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
@@ -146,6 +164,12 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
         if (visited == limit) return kAborted;  // over the cap: stop counting
         atomic_inc(&leaf_count[leaf]);
         if (visited < kInlineLeaves) first_leaves[visited] = leaf;
+        // Grow the leaf's content box by the triangle's box clipped to the
+        // leaf's region (an undone count leaves it larger: still correct).
+        for (uint axis = 0; axis < 3; ++axis) {
+          atomic_min(&leaf_lo[3 * leaf + axis], float_order_key(fmax(get_axis(tlo, axis), box.lo[axis])));
+          atomic_max(&leaf_hi[3 * leaf + axis], float_order_key(fmin(get_axis(thi, axis), box.hi[axis])));
+        }
       } else if (mode == 1) {
         if (visited == limit) return visited;
         atomic_dec(&leaf_count[leaf]);
@@ -171,18 +195,22 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
 __kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, uint max_leaves,
                                __global uint* leaf_count, __global uint* tri_leaves,
-                               __global uint* inline_leaves, __global uint* header) {
+                               __global uint* inline_leaves, __global uint* leaf_lo,
+                               __global uint* leaf_hi, __global uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
   uint root = header[kHeaderRoot];
   uint max_depth = 0, counted = 0;
   uint first[kInlineLeaves];
-  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, 0, 0, &max_depth,
-                       &counted, first);
+  // Arguments a mode does not use still get valid buffers: no null pointers
+  // reach the device compiler.
+  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, leaf_count, leaf_count,
+                       &max_depth, &counted, first, leaf_lo, leaf_hi);
   if (count == kAborted) {
     uint ignored = 0, undone = 0;
     if (counted > 0) {
-      descend(tris, r, nodes, root, grid, 1, counted, leaf_count, 0, 0, &ignored, &undone, first);
+      descend(tris, r, nodes, root, grid, 1, counted, leaf_count, leaf_count, leaf_count, &ignored,
+              &undone, first, leaf_lo, leaf_hi);
     }
     tri_leaves[r] = kOversized;
     atomic_inc(&header[kHeaderOversized]);
@@ -215,6 +243,6 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
     uint ignored = 0, written = 0;
     uint first[kInlineLeaves];
     descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs,
-            &ignored, &written, first);
+            &ignored, &written, first, leaf_count, leaf_count);
   }
 }

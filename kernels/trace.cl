@@ -110,7 +110,8 @@ inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_cou
 // rays: 8 floats each (org, tmin, dir, tmax). hits: 5 words each (t, prim,
 // u, v, mesh). any_hit != 0 stops at the first hit found.
 __kernel void trace_rays(__global const float* rays, uint ray_count, __global const KdNode* nodes,
-                         __global const uint* leaf_first, __global const uint* refs,
+                         __global const uint* leaf_first, __global const float* leaf_lo,
+                         __global const float* leaf_hi, __global const uint* refs,
                          __global const float* tris, __global const uint* sorted_ids,
                          __global const uint* oversized, uint oversized_count, uint root,
                          __global const Grid* grid, __global const uint* mesh_tri_first,
@@ -213,6 +214,25 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
       }
     }
     uint leaf = ref_index(ref);
+    // Path compression leaves much empty space in a leaf's region: skip the
+    // leaf when the ray's interval misses the box of its contents.
+    bool misses_box = false;
+    float b0 = t0, b1 = fmin(t1, t_best);
+    for (uint a = 0; a < 3; ++a) {
+      float oa = get_axis(o, a), da = get_axis(d, a);
+      float lo = leaf_lo[3 * leaf + a], hi = leaf_hi[3 * leaf + a];
+      if (da == 0.0f) {
+        misses_box |= oa < lo || oa > hi;
+        continue;
+      }
+      float ia = get_axis(inv_d, a);
+      float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
+      float tn = fmin(ta, tb), tf = fmax(ta, tb);
+      b0 = fmax(b0, tn - crossing_slack(lo, oa, ia, tn));
+      b1 = fmin(b1, tf + crossing_slack(hi, oa, ia, tf));
+    }
+    misses_box |= b0 > b1;
+    if (misses_box) continue;
     uint end = leaf_first[leaf + 1];
     for (uint k = leaf_first[leaf]; k < end; ++k) {
       uint r = refs[k];

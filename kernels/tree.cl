@@ -114,16 +114,18 @@ __kernel void node_ranges(__global const ulong* codes, __global const uint* head
 // A split node whose runs hold at most max_leaf_size triangles is collapsed
 // into one leaf, numbered by its first run: smaller trees, and far fewer
 // references, since a leaf per triangle makes nearly every triangle straddle.
+// Leaf slots that end up in the tree are flagged in leaf_used; their compact
+// numbers come from a scan (relabel_leaves).
 __kernel void link_nodes(__global const ulong* codes, __global const uint2* ranges,
                          __global const uint* trunk_start, uint n, uint max_leaf_size,
                          __global const Grid* grid, __global KdNode* nodes,
-                         __global uint* header) {
+                         __global uint* leaf_used, __global uint* header) {
   uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
   if (k >= count) return;
   if (count == 1) {
     header[kHeaderRoot] = 1u;  // leaf 0
-    atomic_inc(&header[kHeaderLeafCount]);
+    leaf_used[0] = 1u;
     return;
   }
   for (uint pass = 0; pass < 2; ++pass) {
@@ -158,8 +160,31 @@ __kernel void link_nodes(__global const ulong* codes, __global const uint2* rang
     } else {
       header[kHeaderRoot] = ref;
     }
-    atomic_inc(&header[ref_is_leaf(ref) ? kHeaderLeafCount : kHeaderNodes]);
+    if (ref_is_leaf(ref)) {
+      leaf_used[ref_index(ref)] = 1u;
+    } else {
+      atomic_inc(&header[kHeaderNodes]);
+    }
   }
+}
+
+inline uint relabel(uint ref, __global const uint* leaf_ids) {
+  return ref_is_leaf(ref) ? ((leaf_ids[ref_index(ref)] << 1) | 1u) : ref;
+}
+
+// Renumbers leaf references from slots (one per distinct code) to compact
+// leaf numbers, the exclusive scan of leaf_used. Node slots that are not in
+// the tree still hold the fill pattern (right == kNoChild) and are skipped.
+__kernel void relabel_leaves(__global KdNode* nodes, __global const uint* leaf_ids,
+                             __global uint* header) {
+  uint k = get_global_id(0);
+  uint count = header[kHeaderLeaves];
+  if (k == 0) header[kHeaderRoot] = relabel(header[kHeaderRoot], leaf_ids);
+  if (k + 1 >= count) return;
+  KdNode node = nodes[k];
+  if (node.right == kNoChild) return;
+  nodes[k].axis_left = (node.axis_left & 0xC0000000u) | relabel(node_left(node), leaf_ids);
+  nodes[k].right = relabel(node.right, leaf_ids);
 }
 
 // The triangles in Morton order, each as 9 floats, with their global ids:

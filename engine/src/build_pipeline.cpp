@@ -66,6 +66,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
       // tracing needs no special case on the host.
       frame->nodes = frame_buffer(4);
       frame->leaf_first = frame_buffer(8);
+      frame->leaf_lo = frame->leaf_hi = frame_buffer(12);
       frame->refs = frame->oversized = frame->sorted_tris = frame->sorted_ids = frame_buffer(4);
       stats.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
       return std::make_shared<const Frame>(std::move(frame));
@@ -135,26 +136,44 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     const uint32_t leaves = head[detail::kHeaderLeaves];
 
     stage("unique");
-    // 5. Split nodes and parent links, every node at once.
+    // 5. Split nodes and parent links, every node at once, then compact
+    // leaf numbers. Node slots start as all-ones: slots left out of the
+    // tree (inside collapsed subtrees) keep the pattern.
     frame->nodes = frame_buffer(size_t(leaves - 1) * sizeof(detail::DeviceNode));
+    const uint32_t all_ones = 0xFFFFFFFFu;
+    if (leaves > 1) queue.enqueueFillBuffer(frame->nodes, all_ones, 0, size_t(leaves - 1) * sizeof(detail::DeviceNode));
     cl::Buffer& ranges = sorted;  // the sorted keys are dead after the gather
     set_args(k.node_ranges, codes, header, frame->grid_buffer, extract, frame->nodes, ranges);
     enqueue(queue, k.node_ranges, leaves);
+    cl::Buffer& leaf_ids = leaf_count;  // free until the reference count
+    queue.enqueueFillBuffer(leaf_ids, zero, 0, size_t(leaves) * 4);
     set_args(k.link_nodes, codes, ranges, trunk_start, n, config.max_leaf_size, frame->grid_buffer,
-             frame->nodes, header);
+             frame->nodes, leaf_ids, header);
     enqueue(queue, k.link_nodes, leaves);
-
+    exclusive_scan(leaf_ids, leaf_ids, leaves, header, detail::kHeaderLeafCount);
+    set_args(k.relabel_leaves, frame->nodes, leaf_ids, header);
+    enqueue(queue, k.relabel_leaves, leaves);
+    queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
+    const uint32_t leaf_total = head[detail::kHeaderLeafCount];
     stage("links");
-    // 6. References: count, scan, write.
-    queue.enqueueFillBuffer(leaf_count, zero, 0, size_t(leaves) * 4);
+
+    // 6. References: count, scan, write; and each leaf's content box.
+    frame->leaf_lo = frame_buffer(size_t(leaf_total) * 12);
+    frame->leaf_hi = frame_buffer(size_t(leaf_total) * 12);
+    queue.enqueueFillBuffer(frame->leaf_lo, all_ones, 0, size_t(leaf_total) * 12);
+    queue.enqueueFillBuffer(frame->leaf_hi, zero, 0, size_t(leaf_total) * 12);
+    queue.enqueueFillBuffer(leaf_count, zero, 0, size_t(leaf_total) * 4);
     cl::Buffer& inline_leaves = key_storage;  // 4 uints per triangle; keys and codes are dead now
     set_args(k.count_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer,
-             config.max_leaves_per_triangle, leaf_count, tri_leaves, inline_leaves, header);
+             config.max_leaves_per_triangle, leaf_count, tri_leaves, inline_leaves, frame->leaf_lo,
+             frame->leaf_hi, header);
     enqueue(queue, k.count_references, n);
-    frame->leaf_first = frame_buffer((size_t(leaves) + 1) * 4);
-    exclusive_scan(leaf_count, frame->leaf_first, leaves, frame->leaf_first, leaves);
+    set_args(k.finish_leaf_boxes, frame->leaf_lo, frame->leaf_hi, leaf_total);
+    enqueue(queue, k.finish_leaf_boxes, size_t(leaf_total) * 3);
+    frame->leaf_first = frame_buffer((size_t(leaf_total) + 1) * 4);
+    exclusive_scan(leaf_count, frame->leaf_first, leaf_total, frame->leaf_first, leaf_total);
     uint32_t total_refs = 0;
-    queue.enqueueReadBuffer(frame->leaf_first, CL_FALSE, size_t(leaves) * 4, 4, &total_refs);
+    queue.enqueueReadBuffer(frame->leaf_first, CL_FALSE, size_t(leaf_total) * 4, 4, &total_refs);
     queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
     const uint32_t oversized = head[detail::kHeaderOversized];
     stage("count refs");
@@ -171,12 +190,13 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     stats.nodes = head[detail::kHeaderNodes];
     stats.leaves = head[detail::kHeaderLeafCount];
     frame->node_slots = leaves - 1;
-    frame->leaf_slots = leaves;
+    frame->leaf_slots = leaf_total;
     stats.max_depth = head[detail::kHeaderMaxDepth];
     stats.references = total_refs;
     stats.oversized = oversized;
     for (int a = 0; a < 3; ++a) stats.code_bits[a] = frame->grid.bits[a];
-    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) + (uint64_t(leaves) + 1) * 4 +
+    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) + (uint64_t(leaf_total) + 1) * 4 +
+                       uint64_t(leaf_total) * 24 +
                        uint64_t(total_refs) * 4 + uint64_t(oversized) * 4;
     stats.triangle_bytes = uint64_t(n) * 40;
     stats.peak_build_bytes = persistent_bytes + frame_bytes;

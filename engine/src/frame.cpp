@@ -35,7 +35,7 @@ void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits
     cl::CommandQueue& queue = engine.trace_queue;
     queue.enqueueWriteBuffer(ray_buffer, CL_FALSE, 0, rays.size_bytes(), rays.data());
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
-    detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.refs, f.sorted_tris,
+    detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.leaf_lo, f.leaf_hi, f.refs, f.sorted_tris,
                      f.sorted_ids, f.oversized, f.stats.oversized, f.root, f.grid_buffer,
                      f.mesh_tri_first, f.mesh_count, f.stats.triangles, any, hit_buffer);
     detail::enqueue(queue, kernel, count);

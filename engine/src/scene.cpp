@@ -138,6 +138,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     k.unique_compact = cl::Kernel(tree, "unique_compact");
     k.node_ranges = cl::Kernel(tree, "node_ranges");
     k.link_nodes = cl::Kernel(tree, "link_nodes");
+    k.relabel_leaves = cl::Kernel(tree, "relabel_leaves");
+    k.finish_leaf_boxes = cl::Kernel(refs, "finish_leaf_boxes");
     k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");
     k.write_references = cl::Kernel(refs, "write_references");

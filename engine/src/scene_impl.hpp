@@ -33,7 +33,7 @@ struct Scene::Impl {
   struct Kernels {
     cl::Kernel transform_vertices, triangle_bounds_partial, grid_setup, morton_tables, morton_keys,
         radix_histogram, radix_scatter, block_sums, scan_block_sums, block_scan, unique_count,
-        unique_compact, node_ranges, link_nodes, gather_triangles, count_references, write_references;
+        unique_compact, node_ranges, link_nodes, relabel_leaves, finish_leaf_boxes, gather_triangles, count_references, write_references;
   } k;
 
   Impl(Engine::Impl& engine, std::vector<MeshData> meshes, const BuildConfig& config);

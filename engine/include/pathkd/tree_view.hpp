@@ -36,8 +36,7 @@ struct HostTree {
   /// Split node slots, one per adjacent pair of distinct codes. Slots inside
   /// a collapsed subtree are unused: walk from `root` to see the tree.
   std::vector<Node> nodes;
-  /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]); one slot
-  /// per distinct code, unused slots are empty.
+  /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]).
   std::vector<uint32_t> leaf_first;
   std::vector<uint32_t> refs;         ///< global triangle ids
   std::vector<uint32_t> oversized;    ///< global ids tested by every ray
