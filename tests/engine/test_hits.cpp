@@ -48,7 +48,7 @@ TEST_P(SoupHits, MatchOracle) {
   expect_hits_match_both(*b.frame, oracle, halves, s.name + " half windows");
 }
 
-INSTANTIATE_TEST_SUITE_P(Seeds, SoupHits, ::testing::Range<uint64_t>(1, 13));
+INSTANTIATE_TEST_SUITE_P(Seeds, SoupHits, ::testing::Range<uint64_t>(1, 25));
 
 TEST(Hits, LargeSoup) {
   const TestScene s = random_soup(4242, 100000, {1.0f, 0.0005f, 0.02f});

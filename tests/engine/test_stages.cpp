@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 
 #include "test_util.hpp"
 
@@ -123,6 +124,57 @@ TEST(Stages, ReferenceBoundIsHonoured) {
   const std::vector<Ray> rays = mixed_rays(8, 150, s);
   expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_leaves_per_triangle 1");
 }
+
+struct ConfigCase {
+  const char* name;
+  BuildConfig config;
+};
+
+class ConfigVariants : public ::testing::TestWithParam<ConfigCase> {};
+
+TEST_P(ConfigVariants, TreeAndHitsStayCorrect) {
+  // Every knob at its extremes: either the Scene refuses the config with kInvalidArgument, or
+  // the tree passes every check and the hits match the oracle.
+  const TestScene s = random_soup(12, 1500, {1.0f, 0.005f, 0.2f});
+  BuildConfig cfg = GetParam().config;
+  cfg.keep_keys = true;
+  SCOPED_TRACE(std::string(GetParam().name) + " on " + s.name);
+  std::unique_ptr<Scene> scene;
+  try {
+    scene = std::make_unique<Scene>(engine(), s.meshes, cfg);
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+    std::printf("[ info ] %s refused: %s\n", GetParam().name, e.what());
+    return;
+  }
+  std::shared_ptr<const Frame> frame = scene->build();
+  expect_tree_ok(*frame, make_oracle_scene(s.meshes), options_for(cfg, 1500), GetParam().name);
+  Oracle oracle(make_oracle_scene(s.meshes));
+  expect_hits_match_both(*frame, oracle, mixed_rays(12, 150, s), GetParam().name);
+}
+
+BuildConfig with(uint32_t BuildConfig::*field, uint32_t value) {
+  BuildConfig c;
+  c.*field = value;
+  return c;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Extremes, ConfigVariants,
+    ::testing::Values(ConfigCase{"max_leaf_size_1", with(&BuildConfig::max_leaf_size, 1)},
+                      ConfigCase{"max_leaf_size_64", with(&BuildConfig::max_leaf_size, 64)},
+                      ConfigCase{"max_leaf_size_5000", with(&BuildConfig::max_leaf_size, 5000)},
+                      ConfigCase{"max_leaves_per_triangle_0", with(&BuildConfig::max_leaves_per_triangle, 0)},
+                      ConfigCase{"max_leaves_per_triangle_100000",
+                                 with(&BuildConfig::max_leaves_per_triangle, 100000)},
+                      ConfigCase{"max_code_bits_0", with(&BuildConfig::max_code_bits, 0)},
+                      ConfigCase{"max_code_bits_1", with(&BuildConfig::max_code_bits, 1)},
+                      ConfigCase{"max_code_bits_4", with(&BuildConfig::max_code_bits, 4)},
+                      ConfigCase{"max_code_bits_64", with(&BuildConfig::max_code_bits, 64)},
+                      ConfigCase{"radix_bits_4", with(&BuildConfig::radix_bits, 4)},
+                      ConfigCase{"radix_bits_11", with(&BuildConfig::radix_bits, 11)},
+                      ConfigCase{"radix_bits_0", with(&BuildConfig::radix_bits, 0)}),
+    [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Stages, SortIndependentOfRadixDigitWidth) {
   const TestScene s = random_soup(9, 5000);

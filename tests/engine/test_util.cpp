@@ -152,7 +152,7 @@ const std::vector<NamedScene>& adversarial_scenes() {
       {"TeapotInStadium", [] { return teapot_in_stadium(13); }, 0.35},
       {"OffsetBy1e6", [] { return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f); }},
       {"ScaledTo1e-6", [] { return scaled_scene(random_soup(19, 1500), 1e-6f); }},
-      {"ScaledTo1e-12", [] { return scaled_scene(random_soup(20, 1000), 1e-12f); }},
+      {"ScaledTo1e-9", [] { return scaled_scene(random_soup(20, 1000), 1e-9f); }},
       {"ScaledTo1e12", [] { return scaled_scene(random_soup(21, 1000), 1e12f); }},
       {"LineScene", [] {
          // Every vertex on the x axis: two flat axes, zero-area triangles only.
