@@ -4,6 +4,7 @@
 // and malformed files refused with a message naming the problem.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -343,5 +344,49 @@ TEST(GeneratedErrors, UnreadableFilesAreIoErrors) {
   } catch (const pathkd::Error& e) {
     EXPECT_EQ(e.code(), pathkd::ErrorCode::kParseError);
     EXPECT_NE(std::string(e.what()).find("binary (.glb)"), std::string::npos) << e.what();
+  }
+}
+
+TEST(GeneratedLimits, DeepHierarchiesLoadInLinearTime) {
+  // A chain of 200,000 nodes: a cycle check that walks up from every node would
+  // take 2e10 steps.
+  GltfWriter w;
+  const int pos = w.add_floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");
+  json& d = w.doc();
+  d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}})})}})});
+  json nodes = json::array();
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    json node = O({{"translation", {0, 0.001, 0}}});
+    if (i + 1 < n) node["children"] = A({i + 1});
+    else node["mesh"] = 0;
+    nodes.push_back(node);
+  }
+  d["nodes"] = nodes;
+  d["scenes"] = A({O({{"nodes", {0}}})});
+  const auto start = std::chrono::steady_clock::now();
+  const Model m = load_gltf(w.write(pathkd::test::temp_path("chain.gltf")));
+  Animator a(m, std::nullopt);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 20.0);
+  ASSERT_EQ(a.instance_count(), 1u);
+  EXPECT_NEAR(a.transform(0)[7], 0.001 * n, 1e-2);  // translations add up the chain
+}
+
+TEST(GeneratedLimits, AliasedMorphTargetsCannotExhaustMemory) {
+  // 2,000 targets all naming one accessor: small file, huge expansion.
+  GltfWriter w;
+  std::vector<float> big(3 * 100000, 0.0f);
+  const int pos = w.add_floats(big, "VEC3");
+  json& d = w.doc();
+  json targets = json::array();
+  for (int t = 0; t < 2000; ++t) targets.push_back(O({{"POSITION", pos}}));
+  d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}, {"targets", targets}})})}})});
+  d["nodes"] = A({O({{"mesh", 0}})});
+  d["scenes"] = A({O({{"nodes", {0}}})});
+  try {
+    load_gltf(w.write(pathkd::test::temp_path("aliased.gltf")));
+    FAIL() << "2,000 aliased targets were accepted";
+  } catch (const pathkd::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("limit"), std::string::npos) << e.what();
   }
 }

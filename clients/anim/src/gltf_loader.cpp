@@ -19,6 +19,11 @@ namespace {
   throw pathkd::Error(pathkd::ErrorCode::kParseError, message, element);
 }
 
+// Accessors can be referenced any number of times, so the file's size does
+// not bound what morph targets expand to: bound it here.
+constexpr int64_t kMaxMorphTargets = 1024;
+constexpr uint64_t kMaxMorphFloats = 1ull << 28;
+
 // Textures play no part in ray queries: keep their URIs, decode nothing.
 bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int,
                 const unsigned char*, int, void*) {
@@ -134,6 +139,10 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
     }
   }
   if (target_count < 0) target_count = 0;
+  if (target_count > kMaxMorphTargets) {
+    fail(mw + " has " + std::to_string(target_count) + " morph targets, over the limit of " +
+             std::to_string(kMaxMorphTargets), mi);
+  }
   mesh.influences = 4 * sets;
   mesh.targets.resize(static_cast<size_t>(target_count));
   if (!gmesh.weights.empty() && gmesh.weights.size() != mesh.targets.size()) {
@@ -144,6 +153,7 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
   mesh.default_weights.assign(mesh.targets.size(), 0.0f);
   for (size_t k = 0; k < gmesh.weights.size(); ++k) mesh.default_weights[k] = static_cast<float>(gmesh.weights[k]);
 
+  uint64_t morph_floats = 0;
   for (size_t pi = 0; pi < gmesh.primitives.size(); ++pi) {
     const tinygltf::Primitive& p = gmesh.primitives[pi];
     if (!is_triangles(p.mode) || attribute(p, "POSITION") < 0) continue;
@@ -199,6 +209,8 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
       std::vector<float>& target = mesh.targets[t];
       const auto it = p.targets[t].find("POSITION");
       if (it == p.targets[t].end()) {
+        morph_floats += 3 * n;
+        if (morph_floats > kMaxMorphFloats) fail(mw + ": morph targets exceed the limit", mi);
         target.resize(target.size() + 3 * n, 0.0f);
         continue;
       }
@@ -209,6 +221,11 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
                  " displacements for " + std::to_string(n) + " vertices", t);
       }
       target.insert(target.end(), d.begin(), d.end());
+      morph_floats += d.size();
+      if (morph_floats > kMaxMorphFloats) {
+        fail(mw + ": morph targets exceed the limit of " + std::to_string(kMaxMorphFloats) +
+                 " displacement values", mi);
+      }
     }
   }
   return mesh;
@@ -317,9 +334,7 @@ std::vector<unsigned char> read_file(const std::string& path, uint64_t max_bytes
   return bytes;
 }
 
-}  // namespace
-
-Model load_gltf(const std::string& path, const GltfLoadConfig& config) {
+Model load_unguarded(const std::string& path, const GltfLoadConfig& config) {
   const std::vector<unsigned char> bytes = read_file(path, config.max_file_bytes);
   if (bytes.empty()) fail(path + ": the file is empty");
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
@@ -386,6 +401,23 @@ Model load_gltf(const std::string& path, const GltfLoadConfig& config) {
     return model;
   } catch (const pathkd::Error& e) {
     throw pathkd::Error(e.code(), path + ": " + e.what(), e.element());
+  } catch (const std::bad_alloc&) {
+    throw pathkd::Error(pathkd::ErrorCode::kLimitExceeded, path + ": out of memory while loading");
+  }
+}
+
+}  // namespace
+
+Model load_gltf(const std::string& path, const GltfLoadConfig& config) {
+  // Every failure leaves as a pathkd::Error, whatever raised it.
+  try {
+    return load_unguarded(path, config);
+  } catch (const pathkd::Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw pathkd::Error(pathkd::ErrorCode::kLimitExceeded, path + ": out of memory while loading");
+  } catch (const std::exception& e) {
+    throw pathkd::Error(pathkd::ErrorCode::kParseError, path + ": " + e.what());
   }
 }
 

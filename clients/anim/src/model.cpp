@@ -7,6 +7,11 @@
 namespace pathkd::anim {
 namespace {
 
+// Bounds on memory that the file's size does not bound (accessors may be
+// referenced many times): vertices over all instances, morph displacements.
+constexpr uint64_t kMaxSceneVertices = 1ull << 27;
+constexpr uint64_t kMaxMorphFloats = 1ull << 28;
+
 [[noreturn]] void fail(const std::string& message, int64_t element = -1) {
   throw pathkd::Error(pathkd::ErrorCode::kParseError, message, element);
 }
@@ -39,16 +44,33 @@ void check_hierarchy(Model& m) {
       m.nodes[c].parent = static_cast<int32_t>(i);
     }
   }
-  // With one parent per node, a cycle is a walk up that never ends.
+  // With one parent per node, the nodes that no walk down from a parentless
+  // node reaches are exactly those in (or hanging below) a cycle. O(nodes).
+  std::vector<uint32_t> queue;
   for (size_t i = 0; i < n; ++i) {
-    size_t steps = 0;
-    for (int32_t p = m.nodes[i].parent; p >= 0; p = m.nodes[p].parent) {
-      if (++steps > n) fail(node_name(m, i) + " is in a cycle of the node hierarchy", i);
+    if (m.nodes[i].parent < 0) queue.push_back(static_cast<uint32_t>(i));
+  }
+  for (size_t k = 0; k < queue.size(); ++k) {
+    for (uint32_t c : m.nodes[queue[k]].children) queue.push_back(c);
+  }
+  if (queue.size() < n) {
+    std::vector<bool> reached(n, false);
+    for (uint32_t i : queue) reached[i] = true;
+    size_t i = 0;
+    while (reached[i]) ++i;
+    // Walk up to a node on the cycle itself, for the message.
+    std::vector<bool> seen(n, false);
+    size_t c = i;
+    while (!seen[c]) {
+      seen[c] = true;
+      c = static_cast<size_t>(m.nodes[c].parent);
     }
+    fail(node_name(m, c) + " is in a cycle of the node hierarchy", c);
   }
 }
 
 void check_meshes(const Model& m) {
+  uint64_t morph_floats = 0;
   for (size_t i = 0; i < m.meshes.size(); ++i) {
     const Mesh& mesh = m.meshes[i];
     const std::string what = "mesh " + std::to_string(i);
@@ -69,6 +91,8 @@ void check_meshes(const Model& m) {
                  std::to_string(v) + " vertices", t);
       }
     }
+    morph_floats += mesh.targets.size() * mesh.positions.size();
+    if (morph_floats > kMaxMorphFloats) fail(what + ": morph targets exceed the limit of " + std::to_string(kMaxMorphFloats) + " displacement values", i);
     if (mesh.default_weights.size() != mesh.targets.size()) {
       fail(what + ": " + std::to_string(mesh.default_weights.size()) + " default weights for " +
                std::to_string(mesh.targets.size()) + " morph targets", i);
@@ -194,7 +218,7 @@ void collect_instances(Model& m) {
     stack.push_back(*it);
   }
   std::vector<bool> seen(m.nodes.size(), false);
-  uint64_t triangles = 0;
+  uint64_t triangles = 0, vertices = 0;
   while (!stack.empty()) {
     const uint32_t i = stack.back();
     stack.pop_back();
@@ -204,8 +228,13 @@ void collect_instances(Model& m) {
     if (node.mesh >= 0 && m.meshes[node.mesh].triangle_count() > 0) {
       m.instances.push_back({i, static_cast<uint32_t>(node.mesh)});
       triangles += m.meshes[node.mesh].triangle_count();
+      vertices += m.meshes[node.mesh].vertex_count();
     }
     for (auto c = node.children.rbegin(); c != node.children.rend(); ++c) stack.push_back(*c);
+  }
+  if (vertices > kMaxSceneVertices) {
+    fail("the scene's mesh instances have " + std::to_string(vertices) + " vertices, over the limit of " +
+         std::to_string(kMaxSceneVertices));
   }
   if (triangles > pathkd::kMaxTriangles) {
     fail("the scene has " + std::to_string(triangles) + " triangles, over the limit of " +
