@@ -166,9 +166,13 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
         if (visited < kInlineLeaves) first_leaves[visited] = leaf;
         // Grow the leaf's content box by the triangle's box clipped to the
         // leaf's region (an undone count leaves it larger: still correct).
+        // A plain read first: most triangles do not grow the box, and an
+        // atomic costs far more than a load.
         for (uint axis = 0; axis < 3; ++axis) {
-          atomic_min(&leaf_lo[3 * leaf + axis], float_order_key(fmax(get_axis(tlo, axis), box.lo[axis])));
-          atomic_max(&leaf_hi[3 * leaf + axis], float_order_key(fmin(get_axis(thi, axis), box.hi[axis])));
+          uint lo_key = float_order_key(fmax(get_axis(tlo, axis), box.lo[axis]));
+          uint hi_key = float_order_key(fmin(get_axis(thi, axis), box.hi[axis]));
+          if (lo_key < leaf_lo[3 * leaf + axis]) atomic_min(&leaf_lo[3 * leaf + axis], lo_key);
+          if (hi_key > leaf_hi[3 * leaf + axis]) atomic_max(&leaf_hi[3 * leaf + axis], hi_key);
         }
       } else if (mode == 1) {
         if (visited == limit) return visited;
