@@ -5,9 +5,11 @@
 namespace pathkd::bench {
 namespace {
 
-void count(MismatchCount& m, bool closest, bool any, bool incoherent, uint32_t index) {
+void count(MismatchCount& m, bool closest, bool any, bool incoherent, uint32_t index,
+           bool self_hit) {
   if ((closest || any) && m.examples.size() < MismatchCount::kMaxExamples)
     m.examples.push_back({incoherent, index});
+  m.self_hits += (closest || any) && self_hit;
   ++m.rays;
   m.closest_differing += closest;
   m.any_differing += any;
@@ -30,7 +32,8 @@ bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
   return std::abs(double(a.t) - b.t) > t_tolerance;
 }
 
-MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance) {
+MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
+                           std::span<const uint32_t> sources) {
   MismatchCount m;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<Hit>& ref_closest, const std::vector<Hit>& ref_any,
@@ -39,8 +42,11 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
       if (!is_traced(closest[k]) || !is_traced(ref_closest[k]) || !is_traced(any[k]) ||
           !is_traced(ref_any[k]))
         continue;
+      bool self = incoherent && k < sources.size() &&
+                  (closest[k].prim == sources[k] || ref_closest[k].prim == sources[k] ||
+                   any[k].prim == sources[k]);
       count(m, closest_differs(closest[k], ref_closest[k], t_tolerance),
-            is_hit(any[k]) != is_hit(ref_any[k]), incoherent, static_cast<uint32_t>(k));
+            is_hit(any[k]) != is_hit(ref_any[k]), incoherent, static_cast<uint32_t>(k), self);
     }
   };
   batch(hits.primary_closest, hits.primary_any, reference.primary_closest, reference.primary_any,
@@ -51,15 +57,19 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
 }
 
 MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance) {
+                                  double t_tolerance, std::span<const uint32_t> sources) {
   MismatchCount m;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<uint32_t>& index, const std::vector<OracleHit>& truth,
                    bool incoherent) {
     for (size_t k = 0; k < index.size(); ++k) {
       if (!is_traced(closest[index[k]]) || !is_traced(any[index[k]])) continue;
-      count(m, closest_differs(closest[index[k]], truth[k], t_tolerance),
-            is_hit(any[index[k]]) != truth[k].hit(), incoherent, index[k]);
+      uint32_t i = index[k];
+      bool self = incoherent && i < sources.size() &&
+                  (closest[i].prim == sources[i] || truth[k].prim == sources[i] ||
+                   any[i].prim == sources[i]);
+      count(m, closest_differs(closest[i], truth[k], t_tolerance),
+            is_hit(any[i]) != truth[k].hit(), incoherent, i, self);
     }
   };
   batch(hits.primary_closest, hits.primary_any, oracle.primary_index, oracle.primary, false);

@@ -46,6 +46,10 @@ struct MismatchCount {
   uint64_t closest_differing = 0;
   uint64_t any_differing = 0;
   uint64_t rays_differing = 0;
+  /// Differing incoherent rays where either answer is the triangle the ray
+  /// starts on: a self-intersection just past tmin that float rounding of a
+  /// grazing ray decides (counted in rays_differing too).
+  uint64_t self_hits = 0;
   double rate() const { return rays ? double(rays_differing) / double(rays) : 0.0; }
 };
 
@@ -62,11 +66,13 @@ bool closest_differs(const Hit& a, const Hit& b, double t_tolerance);
 bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance);
 
 /// Compares every ray of `hits` with `reference` (same rays, same order).
-MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance);
+/// `sources` holds each incoherent ray's starting triangle (may be empty).
+MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
+                           std::span<const uint32_t> sources = {});
 
 /// Compares the oracle's subsample; any-hit is judged against the existence of
 /// a closest hit (the same interval [tmin, tmax]).
 MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance);
+                                  double t_tolerance, std::span<const uint32_t> sources = {});
 
 }  // namespace pathkd::bench

@@ -78,8 +78,8 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 /// The first differing rays, with both answers, for whoever debugs them.
 nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits, std::span<const Ray> primary,
-                             std::span<const Ray> incoherent, const RayHits* reference,
-                             const OracleHits* oracle) {
+                             std::span<const Ray> incoherent, std::span<const uint32_t> sources,
+                             const RayHits* reference, const OracleHits* oracle) {
   nlohmann::json out = nlohmann::json::array();
   auto hit_json = [](const Hit& h) {
     return nlohmann::json{{"t", h.t}, {"prim", is_hit(h) ? int64_t(h.prim) : -1}};
@@ -95,6 +95,7 @@ nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits, std::s
                         {"tmin", r.tmin},
                         {"closest", hit_json(closest)},
                         {"any_hit", is_hit(any)}};
+    if (ex.incoherent) e["source_triangle"] = sources[ex.index];
     if (reference) {
       const auto& rc = ex.incoherent ? reference->incoherent_closest : reference->primary_closest;
       e["reference_closest"] = hit_json(rc[ex.index]);
@@ -261,7 +262,8 @@ int run(const Options& opt, const std::string& command_line) {
     const double tol = kDistanceToleranceScale * info.diagonal;
 
     std::vector<Ray> primary = primary_rays(frame_scene(bounds), image, image);
-    std::vector<Ray> incoherent = incoherent_rays(mesh, bounds, opt.incoherent, 1234);
+    std::vector<uint32_t> sources;
+    std::vector<Ray> incoherent = incoherent_rays(mesh, bounds, opt.incoherent, 1234, &sources);
     log(spec->name + ": " + std::to_string(info.triangles) + " triangles, " +
         std::to_string(primary.size()) + " primary + " + std::to_string(incoherent.size()) +
         " incoherent rays");
@@ -290,19 +292,22 @@ int run(const Options& opt, const std::string& command_line) {
         Measurement m = measure(runner, mesh, primary, incoherent, oracle.primary_index,
                                 oracle.incoherent_index, proto,
                                 [&](const std::string& s) { log(label + ": " + s); });
-        MismatchCount vs_ref = reference ? compare_hits(m.hits, *reference, tol) : MismatchCount{};
-        MismatchCount vs_oracle = compare_with_oracle(m.hits, oracle, tol);
+        MismatchCount vs_ref =
+            reference ? compare_hits(m.hits, *reference, tol, sources) : MismatchCount{};
+        MismatchCount vs_oracle = compare_with_oracle(m.hits, oracle, tol, sources);
         nlohmann::json record = make_record(info, runner, m, vs_ref, vs_oracle, role);
         record["trace_reps"] = proto.trace_reps;
-        record["mismatch_examples"] = examples_json(vs_ref, m.hits, primary, incoherent,
+        record["mismatch_examples"] = examples_json(vs_ref, m.hits, primary, incoherent, sources,
                                                     reference ? &*reference : nullptr, &oracle);
         record["oracle_mismatch_examples"] =
-            examples_json(vs_oracle, m.hits, primary, incoherent, nullptr, &oracle);
+            examples_json(vs_oracle, m.hits, primary, incoherent, sources, nullptr, &oracle);
         if (role.reference) reference = std::move(m.hits);
         scene_records.push_back(std::move(record));
         log(label + ": differing rays vs ROBUST " + std::to_string(vs_ref.rays_differing) + "/" +
-            std::to_string(vs_ref.rays) + ", vs oracle " + std::to_string(vs_oracle.rays_differing) +
-            "/" + std::to_string(vs_oracle.rays));
+            std::to_string(vs_ref.rays) + " (" + std::to_string(vs_ref.self_hits) +
+            " self-hits), vs oracle " + std::to_string(vs_oracle.rays_differing) + "/" +
+            std::to_string(vs_oracle.rays) + " (" + std::to_string(vs_oracle.self_hits) +
+            " self-hits)");
       } catch (const std::exception& e) {
         log(label + ": failed: " + e.what());
         skipped.push_back({{"scene", spec->name},

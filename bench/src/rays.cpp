@@ -72,7 +72,7 @@ std::vector<Ray> primary_rays(const Camera& camera, uint32_t width, uint32_t hei
 }
 
 std::vector<Ray> incoherent_rays(const TriangleMesh& mesh, const Bounds& bounds, uint32_t count,
-                                 uint64_t seed) {
+                                 uint64_t seed, std::vector<uint32_t>* sources) {
   std::vector<Ray> rays;
   uint32_t triangles = mesh.triangle_count();
   if (triangles == 0) return rays;
@@ -81,6 +81,7 @@ std::vector<Ray> incoherent_rays(const TriangleMesh& mesh, const Bounds& bounds,
   auto tmin = static_cast<float>(kIncoherentTminScale * bounds.diagonal());
   for (uint32_t n = 0; n < count; ++n) {
     uint64_t tri = rng.below(triangles);
+    if (sources) sources->push_back(static_cast<uint32_t>(tri));
     const float* v[3];
     for (int k = 0; k < 3; ++k) v[k] = &mesh.positions[3 * size_t(mesh.indices[3 * tri + k])];
     // Uniform point on the triangle (square-root parametrization).
@@ -88,11 +89,25 @@ std::vector<Ray> incoherent_rays(const TriangleMesh& mesh, const Bounds& bounds,
     double w0 = 1.0 - r1, w1 = r1 * (1.0 - r2), w2 = r1 * r2;
     double org[3], dir[3];
     for (int a = 0; a < 3; ++a) org[a] = w0 * v[0][a] + w1 * v[1][a] + w2 * v[2][a];
-    double z = rng.uniform(-1.0, 1.0), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
-    double s = std::sqrt(1.0 - z * z);
-    dir[0] = s * std::cos(phi);
-    dir[1] = s * std::sin(phi);
-    dir[2] = z;
+    double e1[3], e2[3], normal[3];
+    for (int a = 0; a < 3; ++a) {
+      e1[a] = double(v[1][a]) - v[0][a];
+      e2[a] = double(v[2][a]) - v[0][a];
+    }
+    cross(e1, e2, normal);
+    double n_len = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
+    // Directions within kMinGrazingCosine of the starting triangle's plane are
+    // drawn again: there a self-hit's t is ill-conditioned in float and could
+    // land past tmin (a degenerate triangle keeps its first direction).
+    for (;;) {
+      double z = rng.uniform(-1.0, 1.0), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
+      double s = std::sqrt(1.0 - z * z);
+      dir[0] = s * std::cos(phi);
+      dir[1] = s * std::sin(phi);
+      dir[2] = z;
+      double cosine = (dir[0] * normal[0] + dir[1] * normal[1] + dir[2] * normal[2]) / n_len;
+      if (!(n_len > 0) || std::abs(cosine) >= kMinGrazingCosine) break;
+    }
     rays.push_back(make_ray(org, dir, tmin));
   }
   return rays;

@@ -33,12 +33,17 @@ std::vector<Ray> primary_rays(const Camera& camera, uint32_t width, uint32_t hei
 /// report the triangle it starts on.
 inline constexpr double kIncoherentTminScale = 1e-4;
 
+/// Incoherent rays leave their triangle at least this steeply (|cos| to its normal).
+inline constexpr double kMinGrazingCosine = 0.01;
+
 /// `count` rays from uniformly chosen triangles (then a uniform point on the
-/// triangle) in uniformly random unit directions; tmin = kIncoherentTminScale x
+/// triangle) in uniformly random unit directions, save the 1% within
+/// kMinGrazingCosine of the triangle's plane; tmin = kIncoherentTminScale x
 /// the diagonal, tmax +inf. Triangles rather than area are sampled uniformly so
 /// that a scene's many small triangles, not its one huge one, set the rays.
+/// `sources`, when given, receives each ray's starting triangle.
 std::vector<Ray> incoherent_rays(const TriangleMesh& mesh, const Bounds& bounds, uint32_t count,
-                                 uint64_t seed);
+                                 uint64_t seed, std::vector<uint32_t>* sources = nullptr);
 
 /// `n` indices spread evenly over [0, count), ascending (all of them if n >= count).
 std::vector<uint32_t> even_subsample(size_t count, size_t n);

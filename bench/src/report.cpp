@@ -16,16 +16,25 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
-std::string rate_text(double rate, uint64_t count) {
-  if (count == 0) return "0";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2e (%llu)", rate, static_cast<unsigned long long>(count));
-  return buf;
-}
-
 double num(const nlohmann::json& j, const char* key) {
   auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : 0.0;
+}
+
+/// "rate (count)" of differing rays, with self-hits named, e.g. "2.0e-06 (2, 1 self)".
+std::string diff_text(const nlohmann::json& r, bool oracle) {
+  const char* rate = oracle ? "oracle_mismatch_rate" : "mismatch_rate";
+  const char* rays = oracle ? "oracle_mismatch_rays" : "mismatch_rays";
+  const char* self = oracle ? "oracle_mismatch_self_hits" : "mismatch_self_hits";
+  uint64_t n = r[rays].get<uint64_t>(), s = r[self].get<uint64_t>();
+  if (n == 0) return "0";
+  char buf[96];
+  if (s)
+    std::snprintf(buf, sizeof buf, "%.1e (%llu, %llu self)", num(r, rate),
+                  static_cast<unsigned long long>(n), static_cast<unsigned long long>(s));
+  else
+    std::snprintf(buf, sizeof buf, "%.1e (%llu)", num(r, rate), static_cast<unsigned long long>(n));
+  return buf;
 }
 
 std::string ratio(double a, double b) { return b > 0 && a > 0 ? fixed(a / b, 2) : "-"; }
@@ -89,11 +98,13 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["mismatch_rays"] = vs_reference.rays_differing;
   r["mismatch_closest"] = vs_reference.closest_differing;
   r["mismatch_any"] = vs_reference.any_differing;
+  r["mismatch_self_hits"] = vs_reference.self_hits;
   r["compared_rays"] = vs_reference.rays;
   r["oracle_mismatch_rate"] = vs_oracle.rate();
   r["oracle_mismatch_rays"] = vs_oracle.rays_differing;
   r["oracle_mismatch_closest"] = vs_oracle.closest_differing;
   r["oracle_mismatch_any"] = vs_oracle.any_differing;
+  r["oracle_mismatch_self_hits"] = vs_oracle.self_hits;
   r["oracle_rays"] = vs_oracle.rays;
   uint64_t primary_hits = 0;
   uint64_t primary_traced = 0;
@@ -135,9 +146,7 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
                   num(r, "primary_ms"), num(r, "primary_mrays"), num(r, "primary_any_mrays"),
                   num(r, "incoherent_ms"), num(r, "incoherent_mrays"),
                   num(r, "incoherent_any_mrays"),
-                  rate_text(num(r, "mismatch_rate"), r["mismatch_rays"].get<uint64_t>()).c_str(),
-                  rate_text(num(r, "oracle_mismatch_rate"), r["oracle_mismatch_rays"].get<uint64_t>())
-                      .c_str(),
+                  diff_text(r, false).c_str(), diff_text(r, true).c_str(),
                   refs.c_str(), num(r, "tree_bytes") / 1048576.0);
     out << line;
   }
@@ -148,7 +157,7 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
   md << "| scene | triangles | build ms pathkd / Embree LOW (ratio) | primary ms pathkd / Embree LOW "
         "(ratio) | incoherent ms pathkd / Embree LOW (ratio) | pathkd Mrays/s primary, incoherent "
-        "| differing rays vs ROBUST, vs oracle | refs/tri | paper, GTX 580 (other hardware) |\n"
+        "| differing rays vs ROBUST; vs oracle | refs/tri | paper, GTX 580 (other hardware) |\n"
         "|---|---|---|---|---|---|---|---|---|\n";
   for (const std::string& scene : scenes_in_order(records)) {
     const nlohmann::json* p = nullptr;
@@ -168,8 +177,7 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records) {
        << triple("build_ms_median", 1) << " | " << triple("primary_ms", 1) << " | "
        << triple("incoherent_ms", 1) << " | " << fixed(num(*p, "primary_mrays"), 2) << ", "
        << fixed(num(*p, "incoherent_mrays"), 2) << " | "
-       << rate_text(num(*p, "mismatch_rate"), (*p)["mismatch_rays"].get<uint64_t>()) << ", "
-       << rate_text(num(*p, "oracle_mismatch_rate"), (*p)["oracle_mismatch_rays"].get<uint64_t>())
+       << diff_text(*p, false) << "; " << diff_text(*p, true)
        << " | " << (p->contains("refs_per_triangle") ? fixed(num(*p, "refs_per_triangle"), 2) : "-")
        << " | " << paper_figures(scene) << " |\n";
   }
@@ -192,8 +200,7 @@ std::string records_markdown(const std::vector<nlohmann::json>& records) {
          << " | " << fixed(num(r, "primary_any_mrays"), 2) << " | "
          << fixed(num(r, "incoherent_ms"), 1) << " | " << fixed(num(r, "incoherent_mrays"), 2)
          << " | " << fixed(num(r, "incoherent_any_mrays"), 2) << " | "
-         << rate_text(num(r, "mismatch_rate"), r["mismatch_rays"].get<uint64_t>()) << " | "
-         << rate_text(num(r, "oracle_mismatch_rate"), r["oracle_mismatch_rays"].get<uint64_t>())
+         << diff_text(r, false) << " | " << diff_text(r, true)
          << " | "
          << (r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-")
          << " | " << fixed(num(r, "tree_bytes") / 1048576.0, 1) << " |\n";
