@@ -81,8 +81,9 @@ ServerProcess::ServerProcess(const std::string& executable, const std::vector<st
     const auto at = text.find(marker);
     const auto eol = at == std::string::npos ? at : text.find('\n', at);
     if (eol != std::string::npos) {
-      endpoint_ = text.substr(at + marker.size(), eol - at - marker.size());
-      while (!endpoint_.empty() && (endpoint_.back() == '\r' || endpoint_.back() == ' ')) endpoint_.pop_back();
+      // "listening on HOST:PORT" (the server's spdlog line adds " (device: ...)").
+      const std::string rest = text.substr(at + marker.size(), eol - at - marker.size());
+      endpoint_ = rest.substr(0, rest.find_first_of(" \r\t"));
     }
   }
   // Keep reading its stdout so that it never blocks on a full pipe.
