@@ -3,15 +3,32 @@
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
+#include <utility>
+
+#include "pathkd/wire/buffer_pool.hpp"
 
 namespace pathkd::wire {
 
 MessageBuffer::MessageBuffer(size_t size)
-    : data_(std::make_unique_for_overwrite<uint8_t[]>(size)), size_(size) {}
+    : data_(BufferPool::shared().acquire(size)), size_(size) {}
+
+MessageBuffer::~MessageBuffer() { BufferPool::shared().release(data_); }
+
+MessageBuffer::MessageBuffer(MessageBuffer&& other) noexcept
+    : data_(std::exchange(other.data_, nullptr)), size_(std::exchange(other.size_, 0)) {}
+
+MessageBuffer& MessageBuffer::operator=(MessageBuffer&& other) noexcept {
+  if (this != &other) {
+    BufferPool::shared().release(data_);
+    data_ = std::exchange(other.data_, nullptr);
+    size_ = std::exchange(other.size_, 0);
+  }
+  return *this;
+}
 
 std::span<const uint8_t> MessageBuffer::body() const {
   if (size_ < kPrefixBytes) return {};
-  return {data_.get() + kPrefixBytes, size_ - kPrefixBytes};
+  return {data_ + kPrefixBytes, size_ - kPrefixBytes};
 }
 
 uint32_t read_prefix(const uint8_t* bytes) {

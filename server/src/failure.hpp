@@ -9,6 +9,7 @@
 
 namespace pathkd::server {
 
+/// A refused request: what the Error reply will say.
 struct Failure {
   wire::ErrorCode code = wire::ErrorCode::InvalidArgument;
   std::string message;

@@ -11,6 +11,7 @@
 
 namespace pathkd::server {
 
+/// A builder whose struct vectors the engine can fill in place.
 class HitsBuilder : public flatbuffers::FlatBufferBuilder {
  public:
   using flatbuffers::FlatBufferBuilder::FlatBufferBuilder;

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "hits_builder.hpp"
+#include "pathkd/wire/buffer_pool.hpp"
 #include "pathkd/wire/envelope.hpp"
 #include "wire_validation.hpp"
 
@@ -355,7 +356,7 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
   try {
     // The engine writes its hits straight into the reply: no copy of a
     // million-ray result.
-    HitsBuilder fbb(rays.size() * sizeof(Hit) + 256);
+    HitsBuilder fbb(rays.size() * sizeof(Hit) + 256, &wire::PoolAllocator::instance());
     flatbuffers::Offset<flatbuffers::Vector<const wire::Hit*>> hits;
     flatbuffers::Offset<flatbuffers::Vector<uint8_t>> occluded;
     const auto t0 = Clock::now();

@@ -18,6 +18,7 @@
 
 namespace pathkd::server {
 
+/// Turns one connection's messages into ordered replies.
 class RequestHandler : public std::enable_shared_from_this<RequestHandler> {
  public:
   /// Receives every reply, in request order, from any thread. close_after:

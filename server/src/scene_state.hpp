@@ -17,6 +17,7 @@
 
 namespace pathkd::server {
 
+/// A connection's scene: engine Scene, current frame, queries waiting for frames.
 class SceneState : public std::enable_shared_from_this<SceneState> {
  public:
   /// Receives the frame a query is to trace, or nullptr when the frame it

@@ -13,6 +13,7 @@
 
 namespace pathkd::server {
 
+/// A running pathkd server: listener, sessions, engine workers.
 class Server {
  public:
   /// `engine` must outlive the server.

@@ -25,6 +25,7 @@ struct ServiceLimits {
   uint32_t max_pipelined_requests = 256;
 };
 
+/// The whole configuration of one server (the CLI fills it).
 struct ServerConfig {
   /// Address to bind; loopback unless told otherwise.
   std::string host = "127.0.0.1";

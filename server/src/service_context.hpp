@@ -13,6 +13,7 @@
 
 namespace pathkd::server {
 
+/// Shared by every connection of one server.
 struct ServiceContext {
   ServiceContext(Engine& engine_in, const ServerConfig& config_in)
       : engine(engine_in),

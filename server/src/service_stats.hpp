@@ -27,6 +27,7 @@ struct StatsSnapshot {
   std::map<uint32_t, uint64_t> errors;  ///< wire error code -> replies sent
 };
 
+/// The live counters; every method is thread-safe.
 class ServiceStats {
  public:
   /// Builds kept for the percentiles.

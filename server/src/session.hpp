@@ -22,6 +22,7 @@ namespace pathkd::server {
 
 class RequestHandler;
 
+/// One TCP connection and its RequestHandler.
 class Session : public std::enable_shared_from_this<Session> {
  public:
   /// Called once, on the strand, when the session has closed.

@@ -1,6 +1,8 @@
 #include "wire_validation.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <unordered_set>
 
@@ -172,17 +174,37 @@ std::optional<Failure> check_ray_count(const wire::TraceRays& m, const ServiceLi
   return std::nullopt;
 }
 
+namespace {
+
+// Whether a ray is acceptable, branch-free on the float bits so that the
+// loop over a million rays vectorizes: origin and direction finite (exponent
+// not all ones), tmin and tmax not NaN (+-inf allowed).
+inline uint32_t ray_ok(const uint32_t* b) {
+  constexpr uint32_t kExp = 0x7F800000u;
+  const uint32_t inf_or_nan = ((b[0] & kExp) == kExp) | ((b[1] & kExp) == kExp) |
+                              ((b[2] & kExp) == kExp) | ((b[4] & kExp) == kExp) |
+                              ((b[5] & kExp) == kExp) | ((b[6] & kExp) == kExp);
+  const uint32_t nan = ((b[3] & 0x7FFFFFFFu) > kExp) | ((b[7] & 0x7FFFFFFFu) > kExp);
+  return 1u ^ (inf_or_nan | nan);
+}
+
+}  // namespace
+
 std::optional<Failure> check_rays(std::span<const Ray> rays) {
-  for (size_t i = 0; i < rays.size(); ++i) {
-    const Ray& r = rays[i];
-    const bool ok = std::isfinite(r.org[0]) && std::isfinite(r.org[1]) &&
-                    std::isfinite(r.org[2]) && std::isfinite(r.dir[0]) &&
-                    std::isfinite(r.dir[1]) && std::isfinite(r.dir[2]) && !std::isnan(r.tmin) &&
-                    !std::isnan(r.tmax);
-    if (!ok) {
-      return invalid(fmt::format("ray {} has a NaN or Inf origin or direction, or a NaN tmin/tmax",
-                                 i),
-                     int64_t(i));
+  // Ray is 8 floats (envelope.hpp); read as their bit patterns.
+  const auto* bits = reinterpret_cast<const uint32_t*>(rays.data());
+  constexpr size_t kBlock = 1024;
+  for (size_t first = 0; first < rays.size(); first += kBlock) {
+    const size_t last = std::min(rays.size(), first + kBlock);
+    uint32_t ok = 1;
+    for (size_t i = first; i < last; ++i) ok &= ray_ok(bits + 8 * i);
+    if (ok) continue;
+    for (size_t i = first; i < last; ++i) {
+      if (!ray_ok(bits + 8 * i)) {
+        return invalid(
+            fmt::format("ray {} has a NaN or Inf origin or direction, or a NaN tmin/tmax", i),
+            int64_t(i));
+      }
     }
   }
   return std::nullopt;

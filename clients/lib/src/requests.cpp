@@ -2,6 +2,7 @@
 
 #include <cstring>
 
+#include "pathkd/wire/buffer_pool.hpp"
 #include "pathkd/wire/envelope.hpp"
 
 namespace pathkd::client {
@@ -36,7 +37,8 @@ RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData>
                                   uint64_t first_frame) {
   size_t bytes = 256;
   for (const auto& m : meshes) bytes += 4 * (m.indices.size() + m.positions.size()) + 128;
-  flatbuffers::FlatBufferBuilder fbb(bytes);
+  // Large requests reuse mapped pages (BufferPool).
+  flatbuffers::FlatBufferBuilder fbb(bytes, &wire::PoolAllocator::instance());
   std::vector<flatbuffers::Offset<wire::Mesh>> list;
   list.reserve(meshes.size());
   for (const auto& m : meshes) {
@@ -54,7 +56,8 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
                                   const FrameUpdate& update) {
   size_t bytes = 256 + 64 * update.transforms.size();
   for (const auto& p : update.positions) bytes += 4 * p.positions.size() + 64;
-  flatbuffers::FlatBufferBuilder fbb(bytes);
+  // Large requests reuse mapped pages (BufferPool).
+  flatbuffers::FlatBufferBuilder fbb(bytes, &wire::PoolAllocator::instance());
   std::vector<flatbuffers::Offset<wire::MeshPositions>> positions;
   for (const auto& p : update.positions) {
     positions.push_back(wire::CreateMeshPositions(fbb, p.mesh, floats(fbb, p.positions)));
@@ -71,7 +74,7 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
 
 RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
                            TraceMode mode, uint64_t min_frame) {
-  flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 256);
+  flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 256, &wire::PoolAllocator::instance());
   float* out = nullptr;
   auto values = fbb.CreateUninitializedVector<float>(rays.size() * wire::kFloatsPerRay, &out);
   // Ray is exactly 8 floats (envelope.hpp): one copy into the message.

@@ -9,7 +9,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <memory>
 #include <span>
 #include <vector>
 
@@ -28,21 +27,27 @@ inline constexpr uint32_t kMaxMessageBytesCeiling = 0x7FFFFFFFu;
 
 /// One received message: the 4-byte prefix followed by the body, exactly the
 /// size-prefixed FlatBuffer as sent. Uninitialized on allocation (a 32 MB ray
-/// batch is not zero-filled first); the storage is 16-byte aligned, so the
-/// FlatBuffers alignment of the size-prefixed buffer holds.
+/// batch is not zero-filled first) and drawn from BufferPool; the storage is
+/// 16-byte aligned, so the FlatBuffers alignment of the size-prefixed buffer holds.
 class MessageBuffer {
  public:
   MessageBuffer() = default;
   explicit MessageBuffer(size_t size);
-  uint8_t* data() { return data_.get(); }
-  const uint8_t* data() const { return data_.get(); }
+  ~MessageBuffer();
+  MessageBuffer(MessageBuffer&& other) noexcept;
+  MessageBuffer& operator=(MessageBuffer&& other) noexcept;
+  MessageBuffer(const MessageBuffer&) = delete;
+  MessageBuffer& operator=(const MessageBuffer&) = delete;
+
+  uint8_t* data() { return data_; }
+  const uint8_t* data() const { return data_; }
   size_t size() const { return size_; }
   /// The body after the prefix.
   std::span<const uint8_t> body() const;
-  std::span<const uint8_t> bytes() const { return {data_.get(), size_}; }
+  std::span<const uint8_t> bytes() const { return {data_, size_}; }
 
  private:
-  std::unique_ptr<uint8_t[]> data_;
+  uint8_t* data_ = nullptr;
   size_t size_ = 0;
 };
 

@@ -19,6 +19,7 @@
 
 namespace pathkd::client {
 
+/// How a Connection connects and waits.
 struct ConnectOptions {
   /// Largest reply accepted.
   uint32_t max_message_bytes = wire::kMaxMessageBytesCeiling;
@@ -26,6 +27,7 @@ struct ConnectOptions {
   int receive_timeout_ms = 0;
 };
 
+/// One connection to pathkd-server; not thread-safe (one thread at a time).
 class Connection {
  public:
   /// Connects to host:port over TCP (Nagle off). Throws ConnectionError.

@@ -41,6 +41,7 @@ class ConnectionError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Welcome.limits: what the server accepts.
 struct Limits {
   uint64_t max_message_bytes = 0;
   uint32_t max_rays_per_batch = 0;
@@ -50,6 +51,7 @@ struct Limits {
   uint32_t max_pipelined_requests = 0;
 };
 
+/// Reply to Hello.
 struct Welcome {
   uint32_t protocol_version = 0;
   std::string server_version;
@@ -57,12 +59,14 @@ struct Welcome {
   Limits limits;
 };
 
+/// Reply to CreateScene, after the first build.
 struct SceneCreated {
   uint64_t scene_id = 0;
   uint64_t frame = 0;
   TreeStats stats;
 };
 
+/// Reply to UpdateFrame.
 struct FrameBuilt {
   uint64_t scene_id = 0;
   uint64_t frame = 0;
@@ -97,6 +101,7 @@ class Hits {
   std::span<const uint8_t> occluded_;
 };
 
+/// Reply to Stats: server-wide counters since start.
 struct StatsReply {
   double uptime_s = 0;
   uint64_t connections_accepted = 0;
@@ -112,10 +117,12 @@ struct StatsReply {
   std::map<uint32_t, uint64_t> errors;  ///< wire error code -> Error replies sent
 };
 
+/// Reply to DropScene.
 struct SceneDropped {
   uint64_t scene_id = 0;
 };
 
+/// An Error reply read in pipelined use.
 struct ErrorReply {
   uint32_t code = 0;
   std::string message;

@@ -34,17 +34,22 @@ struct FrameUpdate {
   std::vector<MeshTransform> transforms;
 };
 
+/// Hello; protocol_version other than 1 only to test the server's refusal.
 RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
                            std::string_view auth_token = {},
                            uint32_t protocol_version = wire::kProtocolVersion);
+/// CreateScene; a mesh's transform is sent unless it is the identity.
 RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
                                   uint64_t first_frame = 0);
+/// UpdateFrame for frame number `frame`.
 RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t frame,
                                   const FrameUpdate& update);
 /// min_frame: trace that frame or a later one (0: the latest built).
 RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
                            TraceMode mode = TraceMode::kClosest, uint64_t min_frame = 0);
+/// Stats.
 RequestBuffer encode_stats(uint64_t request_id);
+/// DropScene.
 RequestBuffer encode_drop_scene(uint64_t request_id, uint64_t scene);
 
 }  // namespace pathkd::client
