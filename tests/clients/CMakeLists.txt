@@ -33,3 +33,16 @@ if(TARGET pathkd-server AND TARGET pathkd-replay)
   add_dependencies(pathkd_replay_tests pathkd-server pathkd-replay)
   gtest_discover_tests(pathkd_replay_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# End to end: pathkd-render's PNGs, decoded with stb_image (Debian's libstb).
+if(TARGET pathkd-server AND TARGET pathkd-render)
+  add_executable(pathkd_render_tests render_e2e_test.cpp gltf_writer.cpp)
+  target_include_directories(pathkd_render_tests SYSTEM PRIVATE "${STB_INCLUDE_DIR}")
+  target_link_libraries(pathkd_render_tests PRIVATE nlohmann_json::nlohmann_json "${STB_LIBRARY}"
+    GTest::gtest_main)
+  target_compile_definitions(pathkd_render_tests PRIVATE
+    PATHKD_SERVER_EXE="$<TARGET_FILE:pathkd-server>"
+    PATHKD_RENDER_EXE="$<TARGET_FILE:pathkd-render>")
+  add_dependencies(pathkd_render_tests pathkd-server pathkd-render)
+  gtest_discover_tests(pathkd_render_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
