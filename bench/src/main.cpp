@@ -47,7 +47,7 @@ struct Options {
   uint32_t incoherent = 1u << 20;
   uint32_t oracle_rays = 10000;
   double trace_budget_s = 8;
-  double time_limit_s = 840;
+  double time_limit_s = 780;
   uint32_t sweep_reps = 1;
   bool sweep = true;
   bool charts = true;
@@ -142,27 +142,30 @@ std::vector<BuildConfig> pathkd_configs(bool sweep) {
 struct EmbreePlan {
   EmbreeConfig config;
   RecordRole role;
+  /// Timed rebuilds are skipped: the accuracy reference (its builder is the
+  /// MEDIUM row's) and the packet row (its builder is LOW+DYNAMIC's).
+  bool cold_build_only = false;
 };
 
 std::vector<EmbreePlan> embree_plans(unsigned threads) {
   auto make = [&](const char* name, RTCBuildQuality q, RTCSceneFlags f, bool packets,
-                  RecordRole role) {
+                  RecordRole role, bool cold_only) {
     EmbreeConfig c;
     c.name = name;
     c.quality = q;
     c.flags = f;
     c.packets16 = packets;
     c.threads = threads;
-    return EmbreePlan{c, role};
+    return EmbreePlan{c, role, cold_only};
   };
   return {
       make("MEDIUM+ROBUST (reference)", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_ROBUST, false,
-           {.reference = true}),
+           {.reference = true}, true),
       make("LOW+DYNAMIC", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, false,
-           {.yardstick = true}),
-      make("LOW+DYNAMIC packet16", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, true, {}),
-      make("MEDIUM", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE, false, {}),
-      make("HIGH", RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, false, {}),
+           {.yardstick = true}, false),
+      make("MEDIUM", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE, false, {}, false),
+      make("HIGH", RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, false, {}, false),
+      make("LOW+DYNAMIC packet16", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, true, {}, true),
   };
 }
 
@@ -219,6 +222,7 @@ int run(const Options& opt, const std::string& command_line) {
       {"incoherent_rays", opt.incoherent},
       {"incoherent_tmin_scale", kIncoherentTminScale},
       {"oracle_rays", opt.oracle_rays},
+      {"oracle_rays_by_scene", nlohmann::json::object()},
       {"distance_tolerance_scale", kDistanceToleranceScale},
       {"rebuilds", opt.rebuilds},
       {"trace_reps", opt.trace_reps},
@@ -268,19 +272,34 @@ int run(const Options& opt, const std::string& command_line) {
         std::to_string(primary.size()) + " primary + " + std::to_string(incoherent.size()) +
         " incoherent rays");
 
-    // The oracle's subsample: half primary, half incoherent, evenly strided.
+    // The oracle's subsample: half primary, half incoherent, evenly strided;
+    // fewer rays when a probe says that --oracle-rays would not fit the
+    // scene's time share (a quarter of it).
     OracleHits oracle;
     {
       auto t0 = std::chrono::steady_clock::now();
-      oracle.primary_index = even_subsample(primary.size(), opt.oracle_rays / 2);
-      oracle.incoherent_index = even_subsample(incoherent.size(), opt.oracle_rays - opt.oracle_rays / 2);
-      std::vector<Ray> sample;
-      for (uint32_t k : oracle.primary_index) sample.push_back(primary[k]);
-      for (uint32_t k : oracle.incoherent_index) sample.push_back(incoherent[k]);
-      std::vector<OracleHit> truth = oracle_closest(mesh, sample, opt.threads);
-      oracle.primary.assign(truth.begin(), truth.begin() + oracle.primary_index.size());
-      oracle.incoherent.assign(truth.begin() + oracle.primary_index.size(), truth.end());
-      log(spec->name + ": oracle on " + std::to_string(sample.size()) + " rays took " +
+      auto solve = [&](uint32_t count) {
+        oracle.primary_index = even_subsample(primary.size(), count / 2);
+        oracle.incoherent_index = even_subsample(incoherent.size(), count - count / 2);
+        std::vector<Ray> sample;
+        for (uint32_t k : oracle.primary_index) sample.push_back(primary[k]);
+        for (uint32_t k : oracle.incoherent_index) sample.push_back(incoherent[k]);
+        std::vector<OracleHit> truth = oracle_closest(mesh, sample, opt.threads);
+        oracle.primary.assign(truth.begin(), truth.begin() + oracle.primary_index.size());
+        oracle.incoherent.assign(truth.begin() + oracle.primary_index.size(), truth.end());
+      };
+      uint32_t count = opt.oracle_rays;
+      double share = schedule.scene_share_s();
+      constexpr uint32_t kProbe = 256;
+      if (share > 0 && count > 2 * kProbe) {
+        solve(kProbe);
+        double per_ray = seconds_since(t0) / kProbe;
+        auto fits = static_cast<uint32_t>(0.25 * share / per_ray);
+        count = std::clamp(fits, kProbe, count);
+      }
+      if (oracle.primary.size() + oracle.incoherent.size() != count) solve(count);
+      meta["oracle_rays_by_scene"][spec->name] = count;
+      log(spec->name + ": oracle on " + std::to_string(count) + " rays took " +
           std::to_string(seconds_since(t0)) + " s");
     }
 
@@ -316,26 +335,34 @@ int run(const Options& opt, const std::string& command_line) {
                            {"reason", e.what()}});
       }
     };
-    for (const EmbreePlan& plan : plans) {
+    Protocol cold_only = protocol;
+    cold_only.rebuilds = 0;
+    auto run_embree = [&](const EmbreePlan& plan) {
       EmbreeRunner runner(embree, mesh, plan.config);
-      run_one(runner, plan.role, protocol);
-    }
-    if (engine) {
-      for (size_t c = 0; c < configs.size(); ++c) {
-        PathkdRunner runner(*engine, mesh, configs[c]);
-        if (c > 0 && schedule.scene_over_share()) {
-          // Sweep points are optional; the run's time limit is not.
-          log(spec->name + ": pathkd " + runner.config() + ": skipped, scene's time share used");
-          skipped.push_back({{"scene", spec->name},
-                             {"system", "pathkd"},
-                             {"config", runner.config()},
-                             {"reason", "time limit: the scene's share of --time-limit was used"}});
-          for (int b = 0; b < 4; ++b) schedule.batch_done();
-          continue;
-        }
-        run_one(runner, {.recommended = c == 0}, c == 0 ? protocol : sweep_protocol);
+      run_one(runner, plan.role, plan.cold_build_only ? cold_only : protocol);
+    };
+    auto run_pathkd = [&](size_t c) {
+      PathkdRunner runner(*engine, mesh, configs[c]);
+      if (c > 0 && schedule.scene_over_share()) {
+        // Sweep points are optional; the run's time limit is not.
+        log(spec->name + ": pathkd " + runner.config() + ": skipped, scene's time share used");
+        skipped.push_back({{"scene", spec->name},
+                           {"system", "pathkd"},
+                           {"config", runner.config()},
+                           {"reason", "time limit: the scene's share of --time-limit was used"}});
+        for (int b = 0; b < 4; ++b) schedule.batch_done();
+        return;
       }
-    }
+      run_one(runner, {.recommended = c == 0}, c == 0 ? protocol : sweep_protocol);
+    };
+    // Required rows first (the reference, the yardstick, pathkd's default),
+    // then the other Embree rows, then pathkd's sweep, which may be cut short.
+    run_embree(plans[0]);
+    run_embree(plans[1]);
+    if (engine) run_pathkd(0);
+    for (size_t p = 2; p < plans.size(); ++p) run_embree(plans[p]);
+    if (engine)
+      for (size_t c = 1; c < configs.size(); ++c) run_pathkd(c);
     meta["scene_seconds"][spec->name] = seconds_since(scene_start);
     print_scene_table(std::cout, scene_records, spec->name);
     records.insert(records.end(), scene_records.begin(), scene_records.end());

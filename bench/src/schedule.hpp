@@ -21,6 +21,8 @@ class Schedule {
   double batch_budget_s() const;
   /// Whether the current scene has used its share (optional work is dropped).
   bool scene_over_share() const;
+  /// Seconds given to the current scene; 0 without a limit.
+  double scene_share_s() const { return limit_s_ > 0 ? scene_share_s_ : 0.0; }
   double elapsed_s() const;
 
  private:
