@@ -5,6 +5,7 @@
 #include <random>
 
 #include "pathkd/client/requests.hpp"
+#include "pathkd/wire/buffer_pool.hpp"
 #include "pathkd/wire/envelope.hpp"
 #include "pathkd/wire/framing.hpp"
 
@@ -107,6 +108,38 @@ TEST(Framing, AcceptsExactlyTheMaximum) {
   out.clear();
   EXPECT_FALSE(strict.feed(frame_of(body), out));
   EXPECT_EQ(strict.error(), PrefixError::kTooLarge);
+}
+
+TEST(Framing, GatheredTraceIsTheSameMessage) {
+  std::vector<Ray> rays(1000);
+  for (size_t i = 0; i < rays.size(); ++i) rays[i] = Ray{{float(i), 1, 2}, 0, {0, 0, -1}, 1e9f};
+  const auto plain = client::encode_trace(42, 7, rays, pathkd::TraceMode::kAny, 3);
+  auto gathered = client::encode_trace_gathered(42, 7, rays, pathkd::TraceMode::kAny, 3);
+  ASSERT_EQ(plain.size(), gathered.buffer.size());
+  ASSERT_LE(gathered.rays_offset + rays.size() * sizeof(Ray), gathered.buffer.size());
+  std::memcpy(gathered.buffer.data() + gathered.rays_offset, rays.data(), rays.size() * sizeof(Ray));
+  EXPECT_EQ(0, std::memcmp(plain.data(), gathered.buffer.data(), plain.size()));
+}
+
+TEST(BufferPool, ReusesLargeBuffersOnly) {
+  BufferPool& pool = BufferPool::shared();
+  uint8_t* big = pool.acquire(3u << 20);
+  pool.release(big);
+  uint8_t* again = pool.acquire(3u << 20);
+  EXPECT_EQ(again, big);  // the mapped pages come back
+  uint8_t* other = pool.acquire(3u << 20);
+  EXPECT_NE(other, again);  // lent out, not shared
+  pool.release(other);
+  pool.release(again);
+  // A much smaller request does not take a buffer twice its size.
+  uint8_t* small = pool.acquire(1u << 20);
+  EXPECT_NE(small, big);
+  pool.release(small);
+  MessageBuffer m(5u << 20);
+  m.data()[(5u << 20) - 1] = 1;
+  MessageBuffer moved = std::move(m);
+  EXPECT_EQ(m.data(), nullptr);
+  EXPECT_EQ(moved.size(), 5u << 20);
 }
 
 TEST(Verifier, RefusesGarbageAndTruncation) {

@@ -2,12 +2,14 @@
 
 #include <cerrno>
 #include <cstring>
+#include <vector>
 
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 namespace pathkd::client {
@@ -72,6 +74,42 @@ struct Connection::Impl {
     }
   }
 
+  // Writes the pieces in order with as few system calls as the kernel allows.
+  void write_all(std::vector<iovec> pieces) {
+    if (fd < 0) throw ConnectionError("connection is closed");
+    size_t first = 0;
+    while (first < pieces.size()) {
+      msghdr msg{};
+      msg.msg_iov = pieces.data() + first;
+      msg.msg_iovlen = pieces.size() - first;
+      ssize_t n = ::sendmsg(fd, &msg, MSG_NOSIGNAL);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw ConnectionError(system_message("send"));
+      }
+      while (first < pieces.size() && size_t(n) >= pieces[first].iov_len) {
+        n -= ssize_t(pieces[first].iov_len);
+        ++first;
+      }
+      if (first < pieces.size()) {
+        pieces[first].iov_base = static_cast<uint8_t*>(pieces[first].iov_base) + n;
+        pieces[first].iov_len -= size_t(n);
+      }
+    }
+  }
+
+  uint64_t send_trace(uint64_t scene, std::span<const Ray> rays, TraceMode mode,
+                      uint64_t min_frame) {
+    GatheredTrace t = encode_trace_gathered(next_id, scene, rays, mode, min_frame);
+    uint8_t* base = t.buffer.data();
+    const size_t tail = t.rays_offset + rays.size_bytes();
+    write_all({iovec{base, t.rays_offset},
+               iovec{const_cast<Ray*>(rays.data()), rays.size_bytes()},
+               iovec{base + tail, t.buffer.size() - tail}});
+    ++outstanding;
+    return next_id++;
+  }
+
   uint64_t send(const RequestBuffer& request) {
     write_all({request.data(), request.size()});
     ++outstanding;
@@ -116,19 +154,25 @@ struct Connection::Impl {
   }
 
   // A blocking call: nothing else may be in flight, or replies would mix.
-  template <class T>
-  T call(const RequestBuffer& request) {
+  // `send` sends the request and returns its id.
+  template <class T, class Send>
+  T call_with(Send&& send) {
     if (outstanding != 0) {
       throw std::logic_error("blocking call with " + std::to_string(outstanding) +
                              " pipelined replies unread");
     }
-    const uint64_t id = send(request);
+    const uint64_t id = send();
     Reply reply = read_reply();
     if (reply.request_id != id && !reply.is_error()) {
       throw ConnectionError("reply to request " + std::to_string(reply.request_id) +
                             " while waiting for " + std::to_string(id));
     }
     return std::move(reply.get<T>());
+  }
+
+  template <class T>
+  T call(const RequestBuffer& request) {
+    return call_with<T>([&] { return send(request); });
   }
 };
 
@@ -172,7 +216,7 @@ FrameBuilt Connection::update_frame(uint64_t scene, uint64_t frame, const FrameU
 
 Hits Connection::trace(uint64_t scene, std::span<const Ray> rays, TraceMode mode,
                        uint64_t min_frame) {
-  return impl_->call<Hits>(encode_trace(impl_->next_id, scene, rays, mode, min_frame));
+  return impl_->call_with<Hits>([&] { return impl_->send_trace(scene, rays, mode, min_frame); });
 }
 
 StatsReply Connection::stats() { return impl_->call<StatsReply>(encode_stats(impl_->next_id)); }
@@ -195,7 +239,7 @@ uint64_t Connection::send_update_frame(uint64_t scene, uint64_t frame, const Fra
 
 uint64_t Connection::send_trace(uint64_t scene, std::span<const Ray> rays, TraceMode mode,
                                 uint64_t min_frame) {
-  return impl_->send(encode_trace(impl_->next_id, scene, rays, mode, min_frame));
+  return impl_->send_trace(scene, rays, mode, min_frame);
 }
 
 uint64_t Connection::send_stats() { return impl_->send(encode_stats(impl_->next_id)); }

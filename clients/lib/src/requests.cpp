@@ -83,6 +83,21 @@ RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const 
   return finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
 }
 
+GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene,
+                                    std::span<const Ray> rays, TraceMode mode,
+                                    uint64_t min_frame) {
+  // Room for everything up front: the builder never reallocates, so the
+  // reserved ray array stays where `out` says.
+  flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 512, &wire::PoolAllocator::instance());
+  float* out = nullptr;
+  auto values = fbb.CreateUninitializedVector<float>(rays.size() * wire::kFloatsPerRay, &out);
+  auto msg = wire::CreateTraceRays(fbb, scene, values, wire::to_wire(mode), min_frame);
+  GatheredTrace result;
+  result.buffer = finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
+  result.rays_offset = size_t(reinterpret_cast<uint8_t*>(out) - result.buffer.data());
+  return result;
+}
+
 RequestBuffer encode_stats(uint64_t request_id) {
   flatbuffers::FlatBufferBuilder fbb(64);
   return finish(fbb, request_id, wire::Message::Stats, wire::CreateStats(fbb).Union());

@@ -47,6 +47,18 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
 /// min_frame: trace that frame or a later one (0: the latest built).
 RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
                            TraceMode mode = TraceMode::kClosest, uint64_t min_frame = 0);
+/// A TraceRays request whose ray array is left unwritten: the caller sends
+/// buffer[0, rays_offset), then the rays from its own memory, then
+/// buffer[rays_offset + rays.size_bytes(), size). Saves copying a
+/// million-ray batch into the message.
+struct GatheredTrace {
+  RequestBuffer buffer;
+  size_t rays_offset = 0;
+};
+GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene,
+                                    std::span<const Ray> rays,
+                                    TraceMode mode = TraceMode::kClosest,
+                                    uint64_t min_frame = 0);
 /// Stats.
 RequestBuffer encode_stats(uint64_t request_id);
 /// DropScene.
