@@ -57,8 +57,11 @@ def frontier(records, meta, path):
         ax.axis("off")
     for ax, scene in zip(axes.flat, scenes):
         rs = [r for r in records if r["scene"] == scene]
+        low = [r["build_ms_median"] for r in rs if r["config"] == "LOW+DYNAMIC"]
         for r in rs:
             x = r["build_ms_median"]
+            if r["config"] == "LOW+DYNAMIC packet16" and low:
+                x = low[0]  # the same builder, measured in the LOW+DYNAMIC row
             y = r["primary_ms"] + r["incoherent_ms"]
             if not (positive(x) and positive(y)):
                 continue
@@ -93,12 +96,16 @@ def accuracy(records, meta, path):
             if r.get("reference") and key == "mismatch_rate":
                 continue
             x = r["incoherent_mrays"]
+            if not positive(x):
+                continue
             y = max(r[key], floor)
             ax.scatter([x], [y], color=SYSTEM_COLORS.get(r["system"], "gray"), marker=marker(r),
                        s=40, alpha=0.8)
         ax.axhline(floor, color="gray", linewidth=0.8, linestyle=":")
-        ax.text(ax.get_xlim()[0], floor, " zero differing rays", fontsize=7, va="bottom")
+        ax.annotate("zero differing rays", (0.01, floor), xycoords=("axes fraction", "data"),
+                    fontsize=7, va="bottom")
         ax.set_yscale("log")
+        ax.set_xscale("log")
         ax.set_xlabel("incoherent closest-hit Mrays/s (median)")
         ax.set_ylabel("share of rays with a differing hit")
         ax.set_title(title)

@@ -37,6 +37,12 @@ std::string diff_text(const nlohmann::json& r, bool oracle) {
   return buf;
 }
 
+/// A number with `digits` decimals, or "-" where the record holds none.
+std::string opt_fixed(const nlohmann::json& r, const char* key, int digits) {
+  auto it = r.find(key);
+  return it != r.end() && it->is_number() ? fixed(it->get<double>(), digits) : "-";
+}
+
 std::string ratio(double a, double b) { return b > 0 && a > 0 ? fixed(a / b, 2) : "-"; }
 
 std::vector<std::string> scenes_in_order(const std::vector<nlohmann::json>& records) {
@@ -71,8 +77,10 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["recommended"] = role.recommended;
   r["yardstick"] = role.yardstick;
   r["build_ms_cold"] = m.build_cold_ms;
-  r["build_ms_median"] = median(m.rebuild_ms);
-  r["build_ms_p90"] = percentile(m.rebuild_ms, 90);
+  // Rows measured without rebuilds (the reference, the packet row) have none.
+  r["build_ms_median"] = m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(median(m.rebuild_ms));
+  r["build_ms_p90"] =
+      m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(percentile(m.rebuild_ms, 90));
   r["build_ms_all"] = m.rebuild_ms;
   bool subsampled = false;
   auto trace = [&](const char* prefix, const TraceTiming& t) {
@@ -139,10 +147,11 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
     std::string refs = r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-";
     std::string config = r["config"].get<std::string>() + (r["subsampled"].get<bool>() ? " ~" : "");
     std::snprintf(line, sizeof line,
-                  "%-7s %-24s %9.1f %9.2f %9.2f | %8.1f %6.2f %6.2f | %8.1f %6.2f %6.2f | %-18s "
+                  "%-7s %-24s %9.1f %9s %9s | %8.1f %6.2f %6.2f | %8.1f %6.2f %6.2f | %-18s "
                   "%-18s %6s %8.1f\n",
                   r["system"].get<std::string>().c_str(), config.c_str(),
-                  num(r, "build_ms_cold"), num(r, "build_ms_median"), num(r, "build_ms_p90"),
+                  num(r, "build_ms_cold"), opt_fixed(r, "build_ms_median", 2).c_str(),
+                  opt_fixed(r, "build_ms_p90", 2).c_str(),
                   num(r, "primary_ms"), num(r, "primary_mrays"), num(r, "primary_any_mrays"),
                   num(r, "incoherent_ms"), num(r, "incoherent_mrays"),
                   num(r, "incoherent_any_mrays"),
@@ -195,7 +204,7 @@ std::string records_markdown(const std::vector<nlohmann::json>& records) {
       if (r["scene"] != scene) continue;
       md << "| " << r["system"].get<std::string>() << " | " << r["config"].get<std::string>()
          << (r["subsampled"].get<bool>() ? " ~" : "") << " | " << fixed(num(r, "build_ms_cold"), 1) << " | "
-         << fixed(num(r, "build_ms_median"), 2) << " | " << fixed(num(r, "build_ms_p90"), 2)
+         << opt_fixed(r, "build_ms_median", 2) << " | " << opt_fixed(r, "build_ms_p90", 2)
          << " | " << fixed(num(r, "primary_ms"), 1) << " | " << fixed(num(r, "primary_mrays"), 2)
          << " | " << fixed(num(r, "primary_any_mrays"), 2) << " | "
          << fixed(num(r, "incoherent_ms"), 1) << " | " << fixed(num(r, "incoherent_mrays"), 2)
