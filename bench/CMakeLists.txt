@@ -1,7 +1,7 @@
 # pathkd-bench: pathkd against Embree 3 in one process (issue 3). See README.md.
 #
 # pathkd_bench_core holds what needs neither the engine nor Embree (scenes in
-# code, rays, the oracle, comparison, statistics), so tests/bench can test it
+# code, rays, the oracle, comparison, statistics, the time schedule), so tests/bench can test it
 # while the engine is being written.
 
 add_library(pathkd_bench_core STATIC
@@ -11,6 +11,7 @@ add_library(pathkd_bench_core STATIC
   src/oracle.cpp
   src/compare.cpp
   src/stats.cpp
+  src/schedule.cpp
 )
 target_include_directories(pathkd_bench_core PUBLIC
   src "${CMAKE_CURRENT_SOURCE_DIR}/../engine/include")
@@ -52,7 +53,6 @@ set(PATHKD_BENCH_PYTHON "${_python}" CACHE FILEPATH "Python with matplotlib, for
 
 add_executable(pathkd-bench
   src/main.cpp
-  src/schedule.cpp
   src/scenes.cpp
   src/measure.cpp
   src/embree_runner.cpp
