@@ -6,7 +6,7 @@ target_include_directories(pathkd_server_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_
 target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_client GTest::gtest)
 target_compile_options(pathkd_server_testlib PRIVATE -Wall -Wextra)
 
-foreach(name framing handler client round_trip error_paths sessions)
+foreach(name framing scene_state handler client round_trip error_paths sessions)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
   target_compile_options(pathkd_server_${name}_tests PRIVATE -Wall -Wextra)
