@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -181,21 +182,40 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
   }
 }
 
-TEST(SceneApi, HugeCoordinatesDoNotBreakTheBuild) {
-  // Finite coordinates near FLT_MAX: extents overflow float. A clean Error is acceptable; a
-  // crash or wrong hits are not.
+class ExtremeScales : public ::testing::TestWithParam<double> {};
+
+TEST_P(ExtremeScales, WorkOrAreRefused) {
+  // Finite coordinates far from 1: a float Woop test forms products of three coordinates
+  // (T = U * Az), which overflow above about 1e12 and lose precision below about 1e-11. A clean
+  // Error at construction is acceptable; silently wrong hits (or a hit at t = inf) are not.
+  const double scale = GetParam();
   TestScene s = random_soup(53, 500);
-  for (float& x : s.meshes[0].positions) x = (x - 0.5f) * 6e38f;
-  for (float& x : s.meshes[0].positions) x = std::clamp(x, -3.4e38f, 3.4e38f);
-  try {
-    Built b = build(s);
-    const Oracle oracle(make_oracle_scene(s.meshes));
-    const std::vector<Ray> rays = mixed_rays(54, 100, s);
-    expect_hits_match_both(*b.frame, oracle, rays, "coordinates near FLT_MAX", 1.0);
-  } catch (const Error& e) {
-    std::printf("[ info ] refused: %s (%s)\n", e.what(), error_code_name(e.code()));
+  for (float& x : s.meshes[0].positions) {
+    x = float(std::clamp((double(x) - 0.5) * scale, -3.4e38, 3.4e38));
   }
+  std::unique_ptr<Scene> scene;
+  try {
+    scene = std::make_unique<Scene>(engine(), s.meshes);
+  } catch (const Error& e) {
+    std::printf("[ info ] scale %g refused: %s (%s)\n", scale, e.what(), error_code_name(e.code()));
+    return;
+  }
+  auto frame = scene->build();
+  const Oracle oracle(make_oracle_scene(s.meshes));
+  const std::vector<Ray> rays = mixed_rays(54, 100, s);
+  char what[64];
+  std::snprintf(what, sizeof what, "soup of extent %g", scale);
+  expect_hits_match_both(*frame, oracle, rays, what, 1.0);
 }
+
+INSTANTIATE_TEST_SUITE_P(Scales, ExtremeScales, ::testing::Values(1e-12, 1e13, 1e20, 6e38),
+                         [](const auto& info) {
+                           char buf[32];
+                           std::snprintf(buf, sizeof buf, "%g", info.param);
+                           std::string n = buf;
+                           for (char& ch : n) if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
 
 TEST(SceneApi, ConcurrentTraceMatchesSerial) {
   const TestScene s = random_soup(31, 5000);
