@@ -324,8 +324,24 @@ TEST(GeneratedErrors, MalformedFilesAreRefusedWithTheirProblemNamed) {
   }, "vertex 1 names joint 5 but skin 0 has 1");
   expect_refused("draco", [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"KHR_draco_mesh_compression"}); },
                  "KHR_draco_mesh_compression");
+  expect_refused("unknown_extension", [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"EXT_future_geometry"}); },
+                 "requires extension EXT_future_geometry");
   expect_refused("type", [](GltfWriter& w) { w.doc()["accessors"][0]["type"] = "VEC2"; },
                  "type is VEC2, expected VEC3");
+}
+
+TEST(GeneratedErrors, AppearanceExtensionsMayBeRequired) {
+  // Required extensions that change only materials or textures are ignored, as
+  // textures are; the triangles load.
+  GltfWriter w;
+  const int pos = w.add_floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");
+  json& d = w.doc();
+  d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}})})}})});
+  d["nodes"] = A({O({{"mesh", 0}})});
+  d["scenes"] = A({O({{"nodes", {0}}})});
+  d["extensionsUsed"] = A({"KHR_materials_clearcoat", "KHR_texture_transform"});
+  d["extensionsRequired"] = A({"KHR_materials_clearcoat", "KHR_texture_transform"});
+  EXPECT_EQ(load_gltf(w.write(pathkd::test::temp_path("appearance.gltf"))).triangle_count(), 1u);
 }
 
 TEST(GeneratedErrors, UnreadableFilesAreIoErrors) {

@@ -30,11 +30,18 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
   return true;
 }
 
-// Required extensions that change geometry and that this loader cannot decode.
-// Others (materials, texture transforms, lights) do not affect the triangles.
-bool unsupported_extension(const std::string& name) {
-  return name == "KHR_draco_mesh_compression" || name == "EXT_meshopt_compression" ||
-         name == "EXT_mesh_gpu_instancing";
+// glTF 2.0 requires a loader to refuse a file whose extensionsRequired names
+// an extension it does not implement. These affect only appearance (ignored
+// here, as textures are) or are implemented (KHR_mesh_quantization: integer
+// attributes); every other required extension is refused, Draco and meshopt
+// compression among them.
+bool supported_extension(const std::string& name) {
+  for (const char* prefix : {"KHR_materials_", "KHR_texture_", "EXT_texture_", "KHR_lights_",
+                             "EXT_lights_", "MSFT_texture_"}) {
+    if (name.rfind(prefix, 0) == 0) return true;
+  }
+  return name == "KHR_mesh_quantization" || name == "KHR_techniques_webgl" || name == "KHR_technique_webgl" || name == "KHR_xmp" ||
+         name == "KHR_xmp_json_ld";
 }
 
 std::string trim(std::string s) {
@@ -365,7 +372,7 @@ Model load_unguarded(const std::string& path, const GltfLoadConfig& config) {
          trim(err.empty() ? warn : err) + note);
   }
   for (const std::string& ext : gm.extensionsRequired) {
-    if (unsupported_extension(ext)) {
+    if (!supported_extension(ext)) {
       fail(path + ": requires extension " + ext + ", which this loader does not support");
     }
   }
