@@ -17,7 +17,9 @@ struct GltfLoadConfig {
 /// none) with its meshes, skins and animations. Textures are not decoded.
 /// Throws pathkd::Error: kIoError when the file cannot be read, kParseError
 /// naming the offending element when its contents are malformed or use a
-/// required extension this loader does not implement (Draco, meshopt, anything but appearance extensions and KHR_mesh_quantization).
+/// required extension this loader does not implement (every one but
+/// KHR_mesh_quantization and those that change only appearance: Draco and
+/// meshopt compression, instancing...); kLimitExceeded past a size limit.
 Model load_gltf(const std::string& path, const GltfLoadConfig& config = {});
 
 }  // namespace pathkd::anim
