@@ -113,7 +113,9 @@ int main(int argc, char** argv) {
 
     std::unique_ptr<pathkd::replay::ServerProcess> spawned;
     if (!spawn_server.empty()) {
-      server_args.insert(server_args.end(), {"--log-level", "warn"});
+      bool has_log_level = false;
+      for (const std::string& a : server_args) has_log_level |= a.rfind("--log-level", 0) == 0;
+      if (!has_log_level) server_args.insert(server_args.end(), {"--log-level", "warn"});
       spawned = std::make_unique<pathkd::replay::ServerProcess>(spawn_server, server_args);
       server = spawned->endpoint();
     }
