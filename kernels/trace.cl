@@ -14,6 +14,11 @@
 // functions in a ray-aligned sheared space, so a ray through a shared edge or
 // vertex hits at least one of the triangles that meet there.
 
+// Watertightness rests on each edge function being evaluated the same way for
+// both triangles sharing the edge: fusing a*b - c*d into an FMA rounds the two
+// products differently and lets a ray slip through the edge.
+#pragma OPENCL FP_CONTRACT OFF
+
 #ifdef cl_khr_fp64
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #define PATHKD_HAS_FP64 1
@@ -73,16 +78,16 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
   float det = U + V + W;
   if (det == 0.0f) return false;
-  Az *= f->sz;
-  Bz *= f->sz;
-  Cz *= f->sz;
-  float T = U * Az + V * Bz + W * Cz;
+  // t from the normalized barycentrics rather than (U Az + V Bz + W Cz) / det:
+  // that triple product overflows for coordinates near 1e13 and underflows
+  // near 1e-12, while this form holds over the whole validated range.
   float rcp = 1.0f / det;
-  float t = T * rcp;
+  float u = U * rcp, v = V * rcp, w = W * rcp;
+  float t = (u * Az + v * Bz + w * Cz) * f->sz;
   if (!(t >= f->tmin && t <= t_best)) return false;
   *t_out = t;
-  *u_out = V * rcp;
-  *v_out = W * rcp;
+  *u_out = v;
+  *v_out = w;
   return true;
 }
 

@@ -31,6 +31,13 @@ void validate_positions(std::span<const float> positions, uint32_t mesh_index) {
                       (std::isnan(positions[i]) ? "NaN" : "infinite"),
                   int64_t(i / 3));
     }
+    if (std::fabs(positions[i]) > kMaxCoordinate) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  "mesh " + std::to_string(mesh_index) + ": vertex " + std::to_string(i / 3) +
+                      " coordinate " + kAxisNames[i % 3] + " is " + std::to_string(positions[i]) +
+                      ", beyond the supported range of +-1e18",
+                  int64_t(i / 3));
+    }
   }
 }
 

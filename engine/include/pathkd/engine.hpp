@@ -49,6 +49,9 @@ class Error : public std::runtime_error {
 inline constexpr uint32_t kMaxTriangles = 1u << 25;
 /// Vertices per mesh.
 inline constexpr uint32_t kMaxVertices = 1u << 26;
+/// Largest accepted coordinate magnitude. The watertight test multiplies two
+/// coordinates, which stays finite in float32 up to about 1e19.
+inline constexpr float kMaxCoordinate = 1e18f;
 /// Marks "no triangle" in a Hit.
 inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
 
