@@ -63,6 +63,8 @@ inline constexpr Transform kIdentityTransform = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1
 /// A ray: origin, tmin, direction, tmax. Exactly the 32-byte record of the
 /// pathkd-trace RAYS file. Hits are accepted for tmin <= t <= tmax; the
 /// direction need not be normalized (t is in units of the direction's length).
+/// Rays are not refused: one with a NaN component, a zero direction or an
+/// empty window (tmin > tmax, or NaN bounds) misses everything.
 struct Ray {
   float org[3];
   float tmin;

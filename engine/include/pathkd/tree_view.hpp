@@ -12,8 +12,9 @@ namespace pathkd {
 inline bool child_is_leaf(uint32_t ref) { return ref & 1u; }
 inline uint32_t child_index(uint32_t ref) { return ref >> 1; }
 
-/// The Morton grid a frame was built on. A triangle's quantized centroid on
+/// The Morton grid a frame was built on. A triangle's quantized position on
 /// axis a is q_a = clamp(floor((c_a - origin[a]) / cell[a]), 0, 2^bits[a] - 1),
+/// where c is the centre of the triangle's bounding box,
 /// and bit b of its code holds bit level_of_bit[b] of q_{axis_of_bit[b]}.
 struct GridView {
   float origin[3] = {0, 0, 0};
