@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-message-bytes", limits.max_message_bytes,
                  "largest message accepted, checked from the length prefix")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(pathkd::wire::kMinMessageBytes, pathkd::wire::kMaxMessageBytesCeiling));
   app.add_option("--max-rays", limits.max_rays_per_batch, "rays per TraceRays")
       ->capture_default_str();
   app.add_option("--max-triangles", limits.max_triangles_per_scene, "triangles per scene")
