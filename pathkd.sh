@@ -40,24 +40,10 @@ build() {
 
 run_main_job() {
   local seconds="${PATHKD_RUN_SECONDS:-10}"
-  local port_file
-  port_file="$(mktemp)"
-  log "starting pathkd-server on a free loopback port"
-  "$BUILD_DIR/server/pathkd-server" --listen 127.0.0.1:0 --log-level info >"$port_file" 2>&1 &
-  local server=$!
-  trap 'kill "$server" 2>/dev/null || true; rm -f "$port_file"' EXIT
-  local address=""
-  for _ in $(seq 1 200); do
-    address=$(sed -n 's/.*listening on \([0-9.]*:[0-9]*\).*/\1/p' "$port_file" | head -n 1)
-    [[ -n "$address" ]] && break
-    kill -0 "$server" 2>/dev/null || { cat "$port_file" >&2; log "server failed to start"; exit 1; }
-    sleep 0.1
-  done
-  [[ -n "$address" ]] || { cat "$port_file" >&2; log "server did not report its port"; exit 1; }
-  log "server at $address; replaying the embedded animation for ${seconds}s"
-  "$BUILD_DIR/clients/replay/pathkd-replay" --server "$address" --seconds "$seconds" "$@"
-  kill -INT "$server"
-  wait "$server" || true
+  log "starting pathkd-server on a free loopback port and replaying the embedded animation for ${seconds}s"
+  # pathkd-replay starts the server itself (port 0, reads its "listening on" line) and stops it.
+  "$BUILD_DIR/clients/replay/pathkd-replay" --spawn-server "$BUILD_DIR/server/pathkd-server" \
+    --seconds "$seconds" "$@"
 }
 
 case "${1:-}" in
