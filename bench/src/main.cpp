@@ -47,7 +47,7 @@ struct Options {
   uint32_t incoherent = 1u << 20;
   uint32_t oracle_rays = 10000;
   double trace_budget_s = 8;
-  double time_limit_s = 780;
+  double time_limit_s = 720;
   uint32_t sweep_reps = 1;
   bool sweep = true;
   bool charts = true;
@@ -233,12 +233,17 @@ int run(const Options& opt, const std::string& command_line) {
   };
   std::vector<nlohmann::json> records;
   nlohmann::json skipped = nlohmann::json::array();
-  Schedule schedule(opt.time_limit_s, scenes.size(), opt.trace_budget_s);
+  std::vector<double> weights;
+  for (const SceneSpec* s : scenes) weights.push_back(1.0 + s->approx_triangles / 1e6);
+  Schedule schedule(opt.time_limit_s, weights, opt.trace_budget_s);
   Protocol protocol;
   protocol.rebuilds = opt.rebuilds;
   protocol.trace_reps = opt.trace_reps;
   protocol.batch_budget_s = [&] { return schedule.batch_budget_s(); };
   protocol.batch_done = [&] { schedule.batch_done(); };
+  protocol.rebuilds_for = [&](uint32_t wanted, double cold_ms) {
+    return schedule.rebuilds(wanted, cold_ms);
+  };
   Protocol sweep_protocol = protocol;
   sweep_protocol.trace_reps = opt.sweep_reps;
   const std::vector<EmbreePlan> plans = embree_plans(opt.threads);

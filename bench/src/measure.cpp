@@ -11,9 +11,9 @@
 namespace pathkd::bench {
 namespace {
 
-constexpr size_t kProbeRays = 512;
+constexpr size_t kProbeRays = 128;
 /// A subsampled batch still traces at least this many rays.
-constexpr size_t kMinTraced = 256;
+constexpr size_t kMinTraced = 64;
 
 template <class Fn>
 double time_ms(Fn&& fn) {
@@ -54,6 +54,7 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
                        std::vector<Hit>& hits) {
   TraceTiming timing;
   timing.rays = rays.size();
+  uint32_t reps = protocol.trace_reps;
   std::vector<uint32_t> subset;  // empty: all rays
   double budget_s = protocol.batch_budget_s ? protocol.batch_budget_s() : 0.0;
   if (budget_s > 0 && rays.size() > 2 * kProbeRays) {
@@ -66,6 +67,8 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
     double fits = budget_s * 1e3 / (ms_per_ray * (1 + protocol.trace_reps));
     if (fits < double(rays.size()))
       subset = choose_subset(rays.size(), std::max<size_t>(size_t(fits), kMinTraced), keep);
+    // Even the smallest subsample is too slow: one timed trace after the warm-up.
+    if (fits < double(kMinTraced)) reps = 1;
   }
   std::vector<Ray> gathered;
   std::span<const Ray> traced = rays;
@@ -76,7 +79,7 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
   timing.traced = traced.size();
   std::vector<Hit> out(traced.size());
   timing.warmup_ms = time_ms([&] { runner.trace(traced, mode, out); });
-  for (uint32_t r = 0; r < protocol.trace_reps; ++r)
+  for (uint32_t r = 0; r < reps; ++r)
     timing.ms.push_back(time_ms([&] { runner.trace(traced, mode, out); }));
   if (subset.empty()) {
     hits = std::move(out);
@@ -108,10 +111,15 @@ Measurement measure(Runner& runner, const TriangleMesh& mesh, std::span<const Ra
   Measurement m;
   m.build_cold_ms = time_ms([&] { runner.build_cold(); });
   progress(format("cold build %.1f ms", m.build_cold_ms));
-  for (uint32_t r = 0; r < protocol.rebuilds; ++r)
+  uint32_t rebuilds = protocol.rebuilds_for ? protocol.rebuilds_for(protocol.rebuilds, m.build_cold_ms)
+                                            : protocol.rebuilds;
+  for (uint32_t r = 0; r < rebuilds; ++r)
     m.rebuild_ms.push_back(time_ms([&] { runner.rebuild(mesh.positions); }));
-  progress(format("%g rebuilds, median %.2f ms, p90 %.2f ms", double(protocol.rebuilds),
-                  median(m.rebuild_ms), percentile(m.rebuild_ms, 90)));
+  m.rebuilds_cut = rebuilds < protocol.rebuilds;
+  if (rebuilds > 0)
+    progress(format("%g rebuilds, median %.2f ms, p90 %.2f ms", double(rebuilds),
+                    median(m.rebuild_ms), percentile(m.rebuild_ms, 90)) +
+             (m.rebuilds_cut ? " (fewer: time limit)" : ""));
   m.tree = runner.tree_stats();
   struct Batch {
     const char* name;

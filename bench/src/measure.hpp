@@ -21,11 +21,14 @@ namespace pathkd::bench {
 struct Protocol {
   /// Timed rebuilds after the cold build (issue 3: at least 10).
   uint32_t rebuilds = 10;
+  /// Given `rebuilds` and the cold build's ms, how many to run (schedule.hpp);
+  /// empty: `rebuilds`.
+  std::function<uint32_t(uint32_t, double)> rebuilds_for;
   /// Timed traces per ray batch, after one warm-up trace.
   uint32_t trace_reps = 3;
   /// Seconds that a batch's warm-up and timed traces may take together, asked
   /// before each batch (schedule.hpp); empty or 0: no limit. A batch projected
-  /// (from a probe of 512 rays) to take longer is traced on an evenly strided
+  /// (from a probe of 128 rays) to take longer is traced on an evenly strided
   /// subsample that keeps the oracle's rays while they fit.
   std::function<double()> batch_budget_s;
   /// Called after each batch.
@@ -52,6 +55,7 @@ struct TraceTiming {
 struct Measurement {
   double build_cold_ms = 0;
   std::vector<double> rebuild_ms;
+  bool rebuilds_cut = false;  ///< fewer rebuilds than asked, for the time limit
   TraceTiming primary_closest, primary_any, incoherent_closest, incoherent_any;
   nlohmann::json tree;
   RayHits hits;  ///< from the last timed trace of each batch; kNotTraced marks skipped rays

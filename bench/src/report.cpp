@@ -82,6 +82,8 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["build_ms_p90"] =
       m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(percentile(m.rebuild_ms, 90));
   r["build_ms_all"] = m.rebuild_ms;
+  r["rebuilds"] = m.rebuild_ms.size();
+  r["rebuilds_cut"] = m.rebuilds_cut;
   bool subsampled = false;
   auto trace = [&](const char* prefix, const TraceTiming& t) {
     std::string p = prefix;

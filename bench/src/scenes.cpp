@@ -1,5 +1,7 @@
 #include "scenes.hpp"
 
+#include <utility>
+
 #include "synthetic.hpp"
 
 #ifdef PATHKD_BENCH_HAVE_MESHIO
@@ -61,6 +63,15 @@ std::vector<SceneSpec> make_catalog() {
                         [] { return make_box_grid(10, 10, 10); }, true, false));
   c.push_back(generated("slivers-small", "3000 axis-aligned crossing slivers, width 3e-3",
                         [] { return make_crossing_slivers(3000, 3e-3f, 7); }, true, false));
+  const std::pair<const char*, uint32_t> sizes[] = {
+      {"bunny", 69451},        {"dragon-res4", 11102},   {"dragon-res3", 47794},
+      {"dragon-res2", 202520}, {"dragon", 871414},       {"brainstem", 61666},
+      {"torus-4m", 4194304},   {"stadium-1m", 1048577},  {"boxes-1m", 1022208},
+      {"slivers-1m", 1048576}, {"torus-small", 16384},   {"stadium-small", 9217},
+      {"boxes-small", 12000},  {"slivers-small", 3000}};
+  for (SceneSpec& spec : c)
+    for (const auto& [name, triangles] : sizes)
+      if (spec.name == name) spec.approx_triangles = triangles;
   return c;
 }
 

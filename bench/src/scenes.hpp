@@ -20,6 +20,8 @@ struct SceneSpec {
   std::string file;
   /// Makes a generated scene.
   std::function<TriangleMesh()> generate;
+  /// About how many triangles (weights the scene's share of the time limit).
+  uint32_t approx_triangles = 0;
   /// Member of the --quick set.
   bool quick = false;
   /// Member of the default full set.

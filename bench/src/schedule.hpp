@@ -1,20 +1,29 @@
 // Keeps a full run inside its time limit (issue 3: at most 15 minutes here) on
-// a machine whose speed and load are unknown: each scene gets an equal share
-// of the time left, each ray batch a share of its scene's, and pathkd's sweep
-// points are dropped (and reported) once a scene has used its share.
+// a machine whose speed and load are unknown: each scene gets a share of the
+// time left in proportion to its weight (1 + millions of triangles), each ray
+// batch a share of its scene's, each row's rebuilds a tenth of it, and pathkd's
+// sweep points are dropped (and reported) once a scene has used its share.
 #pragma once
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
+#include <vector>
 
 namespace pathkd::bench {
 
 /// Time shares of a run; a limit of 0 means no limit.
 class Schedule {
  public:
-  Schedule(double limit_s, size_t scenes, double batch_cap_s);
+  /// `weights`: the weight of every scene to come, in order.
+  Schedule(double limit_s, std::vector<double> weights, double batch_cap_s);
   /// Starts the next scene, which will run `batches` ray batches at most.
   void start_scene(size_t batches);
+  /// How many timed rebuilds a row whose cold build took `cold_ms` gets:
+  /// `wanted`, or fewer (at least kMinRebuilds) when they would exceed the
+  /// row's allowance.
+  uint32_t rebuilds(uint32_t wanted, double cold_ms) const;
+  static constexpr uint32_t kMinRebuilds = 3;
   /// A batch of the current scene finished.
   void batch_done();
   /// Seconds the next ray batch may take (warm-up and timed traces); 0: no limit.
@@ -29,7 +38,8 @@ class Schedule {
   double now_s() const;
   double limit_s_;
   double batch_cap_s_;
-  size_t scenes_left_;
+  std::vector<double> weights_;
+  size_t next_scene_ = 0;
   size_t batches_left_ = 0;
   double scene_start_s_ = 0;
   double scene_share_s_ = 0;
