@@ -16,6 +16,13 @@ void count(MismatchCount& m, bool closest, bool any, bool incoherent, uint32_t i
   m.rays_differing += closest || any;
 }
 
+/// A hit against a miss where the hit is within `tol` of the ray's interval ends.
+bool at_boundary(bool a_hit, double a_t, bool b_hit, double b_t, const Ray& ray, double tol) {
+  if (a_hit == b_hit) return false;
+  double t = a_hit ? a_t : b_t;
+  return std::abs(t - double(ray.tmin)) <= tol || std::abs(t - double(ray.tmax)) <= tol;
+}
+
 }  // namespace
 
 bool closest_differs(const Hit& a, const Hit& b, double t_tolerance) {
@@ -33,8 +40,10 @@ bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
 }
 
 MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
+                           std::span<const Ray> primary, std::span<const Ray> incoherent,
                            std::span<const uint32_t> sources) {
   MismatchCount m;
+  const std::span<const Ray> primary_rays = primary, incoherent_rays = incoherent;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<Hit>& ref_closest, const std::vector<Hit>& ref_any,
                    bool incoherent) {
@@ -45,8 +54,17 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
       bool self = incoherent && k < sources.size() &&
                   (closest[k].prim == sources[k] || ref_closest[k].prim == sources[k] ||
                    any[k].prim == sources[k]);
-      count(m, closest_differs(closest[k], ref_closest[k], t_tolerance),
-            is_hit(any[k]) != is_hit(ref_any[k]), incoherent, static_cast<uint32_t>(k), self);
+      bool differs = closest_differs(closest[k], ref_closest[k], t_tolerance);
+      bool any_differs = is_hit(any[k]) != is_hit(ref_any[k]);
+      std::span<const Ray> rays = incoherent ? incoherent_rays : primary_rays;
+      if (differs && k < rays.size() &&
+          at_boundary(is_hit(closest[k]), closest[k].t, is_hit(ref_closest[k]), ref_closest[k].t,
+                      rays[k], t_tolerance)) {
+        ++m.boundary;
+        differs = false;
+        any_differs = false;  // the same ambiguity, seen by the any-hit query
+      }
+      count(m, differs, any_differs, incoherent, static_cast<uint32_t>(k), self);
     }
   };
   batch(hits.primary_closest, hits.primary_any, reference.primary_closest, reference.primary_any,
@@ -57,8 +75,11 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
 }
 
 MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance, std::span<const uint32_t> sources) {
+                                  double t_tolerance, std::span<const Ray> primary,
+                                  std::span<const Ray> incoherent,
+                                  std::span<const uint32_t> sources) {
   MismatchCount m;
+  const std::span<const Ray> primary_rays = primary, incoherent_rays = incoherent;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<uint32_t>& index, const std::vector<OracleHit>& truth,
                    bool incoherent) {
@@ -68,8 +89,17 @@ MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
       bool self = incoherent && i < sources.size() &&
                   (closest[i].prim == sources[i] || truth[k].prim == sources[i] ||
                    any[i].prim == sources[i]);
-      count(m, closest_differs(closest[i], truth[k], t_tolerance),
-            is_hit(any[i]) != truth[k].hit(), incoherent, i, self);
+      bool differs = closest_differs(closest[i], truth[k], t_tolerance);
+      bool any_differs = is_hit(any[i]) != truth[k].hit();
+      std::span<const Ray> rays = incoherent ? incoherent_rays : primary_rays;
+      if (differs && i < rays.size() &&
+          at_boundary(is_hit(closest[i]), closest[i].t, truth[k].hit(), truth[k].t, rays[i],
+                      t_tolerance)) {
+        ++m.boundary;
+        differs = false;
+        any_differs = false;
+      }
+      count(m, differs, any_differs, incoherent, i, self);
     }
   };
   batch(hits.primary_closest, hits.primary_any, oracle.primary_index, oracle.primary, false);

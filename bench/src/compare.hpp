@@ -50,6 +50,9 @@ struct MismatchCount {
   /// starts on: a self-intersection just past tmin that float rounding of a
   /// grazing ray decides (counted in rays_differing too).
   uint64_t self_hits = 0;
+  /// Hit against miss with the hit within the distance tolerance of tmin or
+  /// tmax: not counted as differing.
+  uint64_t boundary = 0;
   double rate() const { return rays ? double(rays_differing) / double(rays) : 0.0; }
 };
 
@@ -61,18 +64,23 @@ inline bool is_hit(const Hit& h) { return h.prim != kInvalidId; }
 inline bool is_traced(const Hit& h) { return h.mesh != kNotTraced; }
 
 /// Closest hits differ: hit against miss, or other triangle (or mesh) with
-/// |t_a - t_b| > t_tolerance.
+/// |t_a - t_b| > t_tolerance. (compare_hits and compare_with_oracle also spare
+/// a hit against a miss whose hit lies within t_tolerance of tmin or tmax: the
+/// distance tolerance applied to the interval's ends; counted as `boundary`.)
 bool closest_differs(const Hit& a, const Hit& b, double t_tolerance);
 bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance);
 
 /// Compares every ray of `hits` with `reference` (same rays, same order).
 /// `sources` holds each incoherent ray's starting triangle (may be empty).
 MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
+                           std::span<const Ray> primary, std::span<const Ray> incoherent,
                            std::span<const uint32_t> sources = {});
 
 /// Compares the oracle's subsample; any-hit is judged against the existence of
 /// a closest hit (the same interval [tmin, tmax]).
 MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance, std::span<const uint32_t> sources = {});
+                                  double t_tolerance, std::span<const Ray> primary,
+                                  std::span<const Ray> incoherent,
+                                  std::span<const uint32_t> sources = {});
 
 }  // namespace pathkd::bench

@@ -317,8 +317,10 @@ int run(const Options& opt, const std::string& command_line) {
                                 oracle.incoherent_index, proto,
                                 [&](const std::string& s) { log(label + ": " + s); });
         MismatchCount vs_ref =
-            reference ? compare_hits(m.hits, *reference, tol, sources) : MismatchCount{};
-        MismatchCount vs_oracle = compare_with_oracle(m.hits, oracle, tol, sources);
+            reference ? compare_hits(m.hits, *reference, tol, primary, incoherent, sources)
+                      : MismatchCount{};
+        MismatchCount vs_oracle =
+            compare_with_oracle(m.hits, oracle, tol, primary, incoherent, sources);
         nlohmann::json record = make_record(info, runner, m, vs_ref, vs_oracle, role);
         record["trace_reps"] = proto.trace_reps;
         record["mismatch_examples"] = examples_json(vs_ref, m.hits, primary, incoherent, sources,
@@ -329,9 +331,10 @@ int run(const Options& opt, const std::string& command_line) {
         scene_records.push_back(std::move(record));
         log(label + ": differing rays vs ROBUST " + std::to_string(vs_ref.rays_differing) + "/" +
             std::to_string(vs_ref.rays) + " (" + std::to_string(vs_ref.self_hits) +
-            " self-hits), vs oracle " + std::to_string(vs_oracle.rays_differing) + "/" +
-            std::to_string(vs_oracle.rays) + " (" + std::to_string(vs_oracle.self_hits) +
-            " self-hits)");
+            " self-hits, " + std::to_string(vs_ref.boundary) + " at tmin/tmax), vs oracle " +
+            std::to_string(vs_oracle.rays_differing) + "/" + std::to_string(vs_oracle.rays) + " (" +
+            std::to_string(vs_oracle.self_hits) + " self-hits, " +
+            std::to_string(vs_oracle.boundary) + " at tmin/tmax)");
       } catch (const std::exception& e) {
         log(label + ": failed: " + e.what());
         skipped.push_back({{"scene", spec->name},

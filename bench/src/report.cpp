@@ -109,12 +109,14 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["mismatch_closest"] = vs_reference.closest_differing;
   r["mismatch_any"] = vs_reference.any_differing;
   r["mismatch_self_hits"] = vs_reference.self_hits;
+  r["mismatch_at_interval_ends"] = vs_reference.boundary;
   r["compared_rays"] = vs_reference.rays;
   r["oracle_mismatch_rate"] = vs_oracle.rate();
   r["oracle_mismatch_rays"] = vs_oracle.rays_differing;
   r["oracle_mismatch_closest"] = vs_oracle.closest_differing;
   r["oracle_mismatch_any"] = vs_oracle.any_differing;
   r["oracle_mismatch_self_hits"] = vs_oracle.self_hits;
+  r["oracle_mismatch_at_interval_ends"] = vs_oracle.boundary;
   r["oracle_rays"] = vs_oracle.rays;
   uint64_t primary_hits = 0;
   uint64_t primary_traced = 0;

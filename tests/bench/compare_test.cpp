@@ -34,7 +34,7 @@ TEST(Compare, CountsEachRayOnceAndSkipsUntraced) {
   a.primary_any = {kMiss, kMiss, untraced};
   b.primary_closest = {Hit{1, 1, 0, 0, 0}, Hit{1, 2, 0, 0, 0}, Hit{1, 2, 0, 0, 0}};
   b.primary_any = {Hit{0, 0, 0, 0, 0}, Hit{0, 0, 0, 0, 0}, Hit{0, 0, 0, 0, 0}};
-  MismatchCount m = compare_hits(a, b, 1e-3);
+  MismatchCount m = compare_hits(a, b, 1e-3, {}, {});
   EXPECT_EQ(m.rays, 2u);
   EXPECT_EQ(m.closest_differing, 1u);
   EXPECT_EQ(m.any_differing, 2u);
@@ -49,9 +49,24 @@ TEST(Compare, OracleSubsampleUsesIndices) {
   OracleHits o;
   o.primary_index = {1};
   o.primary = {OracleHit{4.0, 7}};
-  MismatchCount m = compare_with_oracle(a, o, 1e-6);
+  MismatchCount m = compare_with_oracle(a, o, 1e-6, {}, {});
   EXPECT_EQ(m.rays, 1u);
   EXPECT_EQ(m.rays_differing, 0u);
+}
+
+TEST(Compare, HitAgainstMissAtTminIsSpared) {
+  // The hit lies 1e-4 past tmin = 2 with a tolerance of 1e-3: not differing.
+  std::vector<Ray> rays = {Ray{{0, 0, 0}, 2.0f, {0, 0, 1}, kInf},
+                           Ray{{0, 0, 0}, 1.0f, {0, 0, 1}, kInf}};
+  RayHits a, b;
+  a.primary_closest = {Hit{2.0001f, 3, 0, 0, 0}, Hit{2.0001f, 3, 0, 0, 0}};
+  a.primary_any = {Hit{0, 3, 0, 0, 0}, Hit{0, 3, 0, 0, 0}};
+  b.primary_closest = {kMiss, kMiss};
+  b.primary_any = {kMiss, kMiss};
+  MismatchCount m = compare_hits(a, b, 1e-3, rays, {});
+  EXPECT_EQ(m.rays, 2u);
+  EXPECT_EQ(m.boundary, 1u);
+  EXPECT_EQ(m.rays_differing, 1u);  // the second ray's tmin is far from its hit
 }
 
 }  // namespace
