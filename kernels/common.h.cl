@@ -12,7 +12,6 @@
 // Header words of a build (device buffer of uints).
 #define kHeaderLeaves 0      // distinct Morton codes = leaves
 #define kHeaderRoot 1        // child reference of the root
-#define kHeaderRefs 2        // total leaf references
 #define kHeaderOversized 3   // triangles on the always-tested list
 #define kHeaderMaxDepth 4    // internal nodes on the deepest leaf path
 #define kHeaderNodes 5       // split nodes in use (the rest were collapsed)

@@ -96,6 +96,24 @@ inline float crossing_slack(float p, float o, float inv_d, float t) {
   return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
 }
 
+// Tests sorted triangle r and keeps it if it is closer than the best so far.
+// Equal distances resolve to the smaller id, so results do not depend on the
+// order references were written in. Returns whether r became the best.
+inline bool consider_triangle(const RayFrame* f, __global const float* tris,
+                              __global const uint* sorted_ids, uint r, float* t_best,
+                              float* best_t, float* best_u, float* best_v, uint* best) {
+  float3 a, b, c;
+  load_triangle(tris, r, &a, &b, &c);
+  float t, u, v;
+  if (!intersect_triangle(f, a, b, c, *t_best, &t, &u, &v)) return false;
+  if (!(*best == kNoChild || t < *best_t || sorted_ids[r] < sorted_ids[*best])) return false;
+  *best_t = *t_best = t;
+  *best_u = u;
+  *best_v = v;
+  *best = r;
+  return true;
+}
+
 typedef struct {
   uint ref;
   float t0;
@@ -135,17 +153,9 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
 
   // The always-tested list first: it lowers t_best for the traversal.
   for (uint i = 0; i < oversized_count && !done; ++i) {
-    uint r = oversized[i];
-    float3 a, b, c;
-    load_triangle(tris, r, &a, &b, &c);
-    float t, u, v;
-    if (intersect_triangle(&frame, a, b, c, t_best, &t, &u, &v) &&
-        (best == kNoChild || t < best_t || sorted_ids[r] < sorted_ids[best])) {
-      best_t = t_best = t;
-      best_u = u;
-      best_v = v;
-      best = r;
-      if (any_hit) done = true;
+    if (consider_triangle(&frame, tris, sorted_ids, oversized[i], &t_best, &best_t, &best_u,
+                          &best_v, &best) && any_hit) {
+      done = true;
     }
   }
 
@@ -240,23 +250,10 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
     if (misses_box) continue;
     uint end = leaf_first[leaf + 1];
     for (uint k = leaf_first[leaf]; k < end; ++k) {
-      uint r = refs[k];
-      float3 a, b, c;
-      load_triangle(tris, r, &a, &b, &c);
-      float t, u, v;
-      if (intersect_triangle(&frame, a, b, c, t_best, &t, &u, &v)) {
-        // Equal distances resolve to the smaller id, so results do not
-        // depend on the order references were written in.
-        if (best == kNoChild || t < best_t || sorted_ids[r] < sorted_ids[best]) {
-          best_t = t_best = t;
-          best_u = u;
-          best_v = v;
-          best = r;
-          if (any_hit) {
-            done = true;
-            break;
-          }
-        }
+      if (consider_triangle(&frame, tris, sorted_ids, refs[k], &t_best, &best_t, &best_u,
+                            &best_v, &best) && any_hit) {
+        done = true;
+        break;
       }
     }
   }

@@ -190,7 +190,6 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     stats.nodes = head[detail::kHeaderNodes];
     stats.leaves = head[detail::kHeaderLeafCount];
     frame->node_slots = leaves - 1;
-    frame->leaf_slots = leaf_total;
     stats.max_depth = head[detail::kHeaderMaxDepth];
     stats.references = total_refs;
     stats.oversized = oversized;

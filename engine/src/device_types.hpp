@@ -33,7 +33,6 @@ static_assert(sizeof(DeviceNode) == 12);
 enum HeaderWord : uint32_t {
   kHeaderLeaves = 0,
   kHeaderRoot = 1,
-  kHeaderRefs = 2,
   kHeaderOversized = 3,
   kHeaderMaxDepth = 4,
   kHeaderNodes = 5,

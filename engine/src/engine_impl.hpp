@@ -33,7 +33,6 @@ struct Frame::Impl {
   TreeStats stats;
   uint32_t root = 0;
   uint32_t node_slots = 0;   // split node entries (some unused: collapsed into leaves)
-  uint32_t leaf_slots = 0;   // leaves (compact numbering)
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
@@ -66,12 +65,6 @@ inline void enqueue(cl::CommandQueue& queue, cl::Kernel& kernel, size_t count, s
   if (count == 0) return;
   queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(round_up(count, group)),
                              cl::NDRange(group));
-}
-
-/// A buffer of at least one byte (OpenCL refuses empty buffers).
-inline cl::Buffer make_buffer(const cl::Context& context, size_t bytes,
-                              cl_mem_flags flags = CL_MEM_READ_WRITE) {
-  return cl::Buffer(context, flags, bytes ? bytes : 4);
 }
 
 }  // namespace detail

@@ -79,7 +79,7 @@ HostTree Frame::download() const {
     for (const auto& d : nodes) {
       tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
     }
-    tree.leaf_first.resize(size_t(f.leaf_slots) + 1);
+    tree.leaf_first.resize(size_t(f.stats.leaves) + 1);
     queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4, tree.leaf_first.data());
     std::vector<uint32_t> ids(n);
     queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, ids.data());
