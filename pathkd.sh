@@ -15,9 +15,25 @@ PACKAGES=(
   libspdlog-dev libcli11-dev zlib1g-dev
   libgtest-dev libembree-dev python3-matplotlib
   assimp-testmodels libassimp-dev
+  clang-format
 )
 
 log() { printf '[pathkd] %s\n' "$*" >&2; }
+
+# Every C++ and OpenCL C file must be as clang-format (.clang-format) writes it.
+check_format() {
+  log "checking the C++ and OpenCL C formatting (clang-format, .clang-format)"
+  local files
+  mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.cl' '*.h' 2>/dev/null || true)
+  if ((${#files[@]} == 0)); then
+    mapfile -t files < <(find engine kernels server clients proto tests bench meshio \
+      \( -name '*.cpp' -o -name '*.hpp' -o -name '*.cl' -o -name '*.h' \) 2>/dev/null)
+  fi
+  if ! clang-format --dry-run --Werror "${files[@]}"; then
+    log "unformatted files (above): run  clang-format -i <file>  and commit"
+    return 1
+  fi
+}
 
 install_packages() {
   local missing=()
@@ -56,6 +72,7 @@ case "${1:-}" in
   test)
     shift
     install_packages
+    check_format
     build
     log "running the tests"
     # --repeat until-pass:3: SceneApi.RebuildDeterminism exposes a known, not yet found race in

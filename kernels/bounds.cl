@@ -12,7 +12,10 @@ __kernel void transform_vertices(__global const float* local_pos, __global float
   uint lo = 0, hi = mesh_count;
   while (hi - lo > 1) {
     uint mid = (lo + hi) / 2;
-    if (mesh_vertex_first[mid] <= v) lo = mid; else hi = mid;
+    if (mesh_vertex_first[mid] <= v)
+      lo = mid;
+    else
+      hi = mid;
   }
   __global const float* m = transforms + 12 * lo;
   float3 p = vload3(v, local_pos);
@@ -25,8 +28,9 @@ __kernel void transform_vertices(__global const float* local_pos, __global float
 // Partial bounds of a contiguous chunk of triangles: centroid box (the Morton
 // grid) and vertex box (the root region). 12 floats per chunk. One work-item
 // per chunk walks it in order, which keeps the reduction simple and streaming.
-__kernel void triangle_bounds_partial(__global const float* world, __global const uint* tri_vertices,
-                                      uint tri_count, uint chunk, __global float* partials) {
+__kernel void triangle_bounds_partial(__global const float* world,
+                                      __global const uint* tri_vertices, uint tri_count, uint chunk,
+                                      __global float* partials) {
   uint g = get_global_id(0);
   uint begin = g * chunk;
   uint end = min(tri_count, begin + chunk);
@@ -34,7 +38,8 @@ __kernel void triangle_bounds_partial(__global const float* world, __global cons
   float3 bmin = (float3)(INFINITY), bmax = (float3)(-INFINITY);
   for (uint t = begin; t < end; ++t) {
     uint3 idx = vload3(t, tri_vertices);
-    float3 a = load_vertex(world, idx.x), b = load_vertex(world, idx.y), c = load_vertex(world, idx.z);
+    float3 a = load_vertex(world, idx.x), b = load_vertex(world, idx.y),
+           c = load_vertex(world, idx.z);
     float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
     float3 centre = 0.5f * (lo + hi);
     cmin = fmin(cmin, centre);

@@ -10,12 +10,12 @@
 #define kStackSize 64
 
 // Header words of a build (device buffer of uints).
-#define kHeaderLeaves 0      // distinct Morton codes = leaves
-#define kHeaderRoot 1        // child reference of the root
-#define kHeaderOversized 3   // triangles on the always-tested list
-#define kHeaderMaxDepth 4    // internal nodes on the deepest leaf path
-#define kHeaderNodes 5       // split nodes in use (the rest were collapsed)
-#define kHeaderLeafCount 6   // leaves in use
+#define kHeaderLeaves 0     // distinct Morton codes = leaves
+#define kHeaderRoot 1       // child reference of the root
+#define kHeaderOversized 3  // triangles on the always-tested list
+#define kHeaderMaxDepth 4   // internal nodes on the deepest leaf path
+#define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
+#define kHeaderLeafCount 6  // leaves in use
 #define kHeaderWords 8
 
 // The Morton grid (see engine/include/pathkd/tree_view.hpp, GridView).
@@ -23,14 +23,14 @@ typedef struct {
   float origin[4];
   float cell[4];
   float inv_cell[4];
-  float bounds_lo[4];   // root region: bounds of all triangle vertices
+  float bounds_lo[4];  // root region: bounds of all triangle vertices
   float bounds_hi[4];
   uint bits[4];
   uint code_bits;
   uint id_bits;
   uint pad0;
   uint pad1;
-  uchar axis_of_bit[64];   // 3 marks an unused bit
+  uchar axis_of_bit[64];  // 3 marks an unused bit
   uchar level_of_bit[64];
 } Grid;
 

@@ -102,10 +102,10 @@ inline Box root_box(__global const Grid* grid) {
 // of leaves visited, or kAborted when the limit or the node budget is hit;
 // *done is then the number of leaves already counted.
 inline uint descend(__global const float* tris, uint r, __global const KdNode* nodes, uint root,
-                    __global const Grid* grid, uint mode, uint limit,
-                    __global uint* leaf_count, __global const uint* leaf_first,
-                    __global uint* refs, uint* max_depth, uint* done, uint* first_leaves,
-                    __global uint* leaf_lo, __global uint* leaf_hi) {
+                    __global const Grid* grid, uint mode, uint limit, __global uint* leaf_count,
+                    __global const uint* leaf_first, __global uint* refs, uint* max_depth,
+                    uint* done, uint* first_leaves, __global uint* leaf_lo,
+                    __global uint* leaf_hi) {
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
@@ -208,8 +208,8 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   uint first[kInlineLeaves];
   // Arguments a mode does not use still get valid buffers: no null pointers
   // reach the device compiler.
-  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, leaf_count, leaf_count,
-                       &max_depth, &counted, first, leaf_lo, leaf_hi);
+  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, leaf_count,
+                       leaf_count, &max_depth, &counted, first, leaf_lo, leaf_hi);
   if (count == kAborted) {
     uint ignored = 0, undone = 0;
     if (counted > 0) {
@@ -220,7 +220,8 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     atomic_inc(&header[kHeaderOversized]);
   } else {
     tri_leaves[r] = count;
-    for (uint i = 0; i < min(count, kInlineLeaves); ++i) inline_leaves[kInlineLeaves * r + i] = first[i];
+    for (uint i = 0; i < min(count, kInlineLeaves); ++i)
+      inline_leaves[kInlineLeaves * r + i] = first[i];
   }
   atomic_max(&header[kHeaderMaxDepth], max_depth);
 }
@@ -246,7 +247,7 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   } else {
     uint ignored = 0, written = 0;
     uint first[kInlineLeaves];
-    descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs,
-            &ignored, &written, first, leaf_count, leaf_count);
+    descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs, &ignored,
+            &written, first, leaf_count, leaf_count);
   }
 }

@@ -100,8 +100,8 @@ inline float crossing_slack(float p, float o, float inv_d, float t) {
 // Equal distances resolve to the smaller id, so results do not depend on the
 // order references were written in. Returns whether r became the best.
 inline bool consider_triangle(const RayFrame* f, __global const float* tris,
-                              __global const uint* sorted_ids, uint r, float* t_best,
-                              float* best_t, float* best_u, float* best_v, uint* best) {
+                              __global const uint* sorted_ids, uint r, float* t_best, float* best_t,
+                              float* best_u, float* best_v, uint* best) {
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
   float t, u, v;
@@ -125,7 +125,10 @@ inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_cou
   uint lo = 0, hi = mesh_count;
   while (hi - lo > 1) {
     uint mid = (lo + hi) / 2;
-    if (mesh_tri_first[mid] <= id) lo = mid; else hi = mid;
+    if (mesh_tri_first[mid] <= id)
+      lo = mid;
+    else
+      hi = mid;
   }
   return (uint2)(lo, id - mesh_tri_first[lo]);
 }
@@ -154,7 +157,8 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
   // The always-tested list first: it lowers t_best for the traversal.
   for (uint i = 0; i < oversized_count && !done; ++i) {
     if (consider_triangle(&frame, tris, sorted_ids, oversized[i], &t_best, &best_t, &best_u,
-                          &best_v, &best) && any_hit) {
+                          &best_v, &best) &&
+        any_hit) {
       done = true;
     }
   }
@@ -250,8 +254,9 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
     if (misses_box) continue;
     uint end = leaf_first[leaf + 1];
     for (uint k = leaf_first[leaf]; k < end; ++k) {
-      if (consider_triangle(&frame, tris, sorted_ids, refs[k], &t_best, &best_t, &best_u,
-                            &best_v, &best) && any_hit) {
+      if (consider_triangle(&frame, tris, sorted_ids, refs[k], &t_best, &best_t, &best_u, &best_v,
+                            &best) &&
+          any_hit) {
         done = true;
         break;
       }

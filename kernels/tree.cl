@@ -64,7 +64,10 @@ inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, u
 inline uint run_begin(__global const ulong* codes, uint lo, uint bit) {
   ulong prefix = codes[lo] >> bit;
   uint step = 1, l = lo;
-  while (step <= l && (codes[l - step] >> bit) == prefix) { l -= step; step <<= 1; }
+  while (step <= l && (codes[l - step] >> bit) == prefix) {
+    l -= step;
+    step <<= 1;
+  }
   // codes[l] matches; codes[l - step] (if it exists) does not.
   for (step >>= 1; step > 0; step >>= 1) {
     if (step <= l && (codes[l - step] >> bit) == prefix) l -= step;
@@ -75,7 +78,10 @@ inline uint run_begin(__global const ulong* codes, uint lo, uint bit) {
 inline uint run_end(__global const ulong* codes, uint hi, uint count, uint bit) {
   ulong prefix = codes[hi] >> bit;
   uint step = 1, r = hi;
-  while (r + step < count && (codes[r + step] >> bit) == prefix) { r += step; step <<= 1; }
+  while (r + step < count && (codes[r + step] >> bit) == prefix) {
+    r += step;
+    step <<= 1;
+  }
   for (step >>= 1; step > 0; step >>= 1) {
     if (r + step < count && (codes[r + step] >> bit) == prefix) r += step;
   }
@@ -151,7 +157,8 @@ __kernel void link_nodes(__global const ulong* codes, __global const uint2* rang
       as_left = bit_right < bit_left;
       parent = as_left ? r : l - 1;
       uint2 pr = ranges[parent];
-      if (triangles_in(trunk_start, count, n, pr.x, pr.y) <= max_leaf_size) continue;  // inside a leaf
+      if (triangles_in(trunk_start, count, n, pr.x, pr.y) <= max_leaf_size)
+        continue;  // inside a leaf
       if (as_left) {
         nodes[parent].axis_left = ((uint)grid->axis_of_bit[bit_right] << 30) | ref;
       } else {

@@ -74,9 +74,8 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
   return m;
 }
 
-MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance, std::span<const Ray> primary,
-                                  std::span<const Ray> incoherent,
+MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle, double t_tolerance,
+                                  std::span<const Ray> primary, std::span<const Ray> incoherent,
                                   std::span<const uint32_t> sources) {
   MismatchCount m;
   const std::span<const Ray> primary_rays = primary, incoherent_rays = incoherent;

@@ -78,9 +78,8 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
 
 /// Compares the oracle's subsample; any-hit is judged against the existence of
 /// a closest hit (the same interval [tmin, tmax]).
-MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
-                                  double t_tolerance, std::span<const Ray> primary,
-                                  std::span<const Ray> incoherent,
+MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle, double t_tolerance,
+                                  std::span<const Ray> primary, std::span<const Ray> incoherent,
                                   std::span<const uint32_t> sources = {});
 
 }  // namespace pathkd::bench

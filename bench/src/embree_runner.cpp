@@ -15,16 +15,18 @@ constexpr size_t kChunk = 4096;
 
 const char* quality_name(RTCBuildQuality q) {
   switch (q) {
-    case RTC_BUILD_QUALITY_LOW: return "LOW";
-    case RTC_BUILD_QUALITY_MEDIUM: return "MEDIUM";
-    case RTC_BUILD_QUALITY_HIGH: return "HIGH";
-    default: return "REFIT";
+    case RTC_BUILD_QUALITY_LOW:
+      return "LOW";
+    case RTC_BUILD_QUALITY_MEDIUM:
+      return "MEDIUM";
+    case RTC_BUILD_QUALITY_HIGH:
+      return "HIGH";
+    default:
+      return "REFIT";
   }
 }
 
-Hit miss() {
-  return Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0, kInvalidId};
-}
+Hit miss() { return Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0, kInvalidId}; }
 
 }  // namespace
 
@@ -83,8 +85,7 @@ void EmbreeRunner::build_cold() {
   rtcSetSharedGeometryBuffer(geometry_, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                              vertices_.data(), 0, 3 * sizeof(float), mesh_.vertex_count());
   rtcSetSharedGeometryBuffer(geometry_, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                             mesh_.indices.data(), 0, 3 * sizeof(uint32_t),
-                             mesh_.triangle_count());
+                             mesh_.indices.data(), 0, 3 * sizeof(uint32_t), mesh_.triangle_count());
   rtcCommitGeometry(geometry_);
   rtcAttachGeometryByID(scene_, geometry_, 0);
   rtcCommitScene(scene_);
@@ -140,8 +141,8 @@ void EmbreeRunner::trace_single(std::span<const Ray> rays, TraceMode mode,
                       : Hit{rh.ray.tfar, rh.hit.primID, rh.hit.u, rh.hit.v, rh.hit.geomID};
       } else {
         rtcOccluded1(scene_, &context, &rh.ray);
-        hits[k] = rh.ray.tfar == -std::numeric_limits<float>::infinity() ? Hit{0, 0, 0, 0, 0}
-                                                                         : miss();
+        hits[k] =
+            rh.ray.tfar == -std::numeric_limits<float>::infinity() ? Hit{0, 0, 0, 0, 0} : miss();
       }
     }
   });

@@ -53,9 +53,7 @@ struct Options {
   bool charts = true;
 };
 
-void log(const std::string& line) {
-  std::cerr << "[pathkd-bench] " << line << std::endl;
-}
+void log(const std::string& line) { std::cerr << "[pathkd-bench] " << line << std::endl; }
 
 std::string utc_now() {
   std::time_t t = std::time(nullptr);
@@ -77,16 +75,18 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 /// The first differing rays, with both answers, for whoever debugs them.
-nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits, std::span<const Ray> primary,
-                             std::span<const Ray> incoherent, std::span<const uint32_t> sources,
-                             const RayHits* reference, const OracleHits* oracle) {
+nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits,
+                             std::span<const Ray> primary, std::span<const Ray> incoherent,
+                             std::span<const uint32_t> sources, const RayHits* reference,
+                             const OracleHits* oracle) {
   nlohmann::json out = nlohmann::json::array();
   auto hit_json = [](const Hit& h) {
     return nlohmann::json{{"t", h.t}, {"prim", is_hit(h) ? int64_t(h.prim) : -1}};
   };
   for (const auto& ex : m.examples) {
     const Ray& r = ex.incoherent ? incoherent[ex.index] : primary[ex.index];
-    const Hit& closest = ex.incoherent ? hits.incoherent_closest[ex.index] : hits.primary_closest[ex.index];
+    const Hit& closest =
+        ex.incoherent ? hits.incoherent_closest[ex.index] : hits.primary_closest[ex.index];
     const Hit& any = ex.incoherent ? hits.incoherent_any[ex.index] : hits.primary_any[ex.index];
     nlohmann::json e = {{"batch", ex.incoherent ? "incoherent" : "primary"},
                         {"index", ex.index},
@@ -161,8 +161,8 @@ std::vector<EmbreePlan> embree_plans(unsigned threads) {
   return {
       make("MEDIUM+ROBUST (reference)", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_ROBUST, false,
            {.reference = true}, true),
-      make("LOW+DYNAMIC", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, false,
-           {.yardstick = true}, false),
+      make("LOW+DYNAMIC", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, false, {.yardstick = true},
+           false),
       make("MEDIUM", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE, false, {}, false),
       make("HIGH", RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, false, {}, false),
       make("LOW+DYNAMIC packet16", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, true, {}, true),
@@ -330,8 +330,8 @@ int run(const Options& opt, const std::string& command_line) {
         if (role.reference) reference = std::move(m.hits);
         scene_records.push_back(std::move(record));
         log(label + ": differing rays vs ROBUST " + std::to_string(vs_ref.rays_differing) + "/" +
-            std::to_string(vs_ref.rays) + " (" + std::to_string(vs_ref.self_hits) +
-            " self-hits, " + std::to_string(vs_ref.boundary) + " at tmin/tmax), vs oracle " +
+            std::to_string(vs_ref.rays) + " (" + std::to_string(vs_ref.self_hits) + " self-hits, " +
+            std::to_string(vs_ref.boundary) + " at tmin/tmax), vs oracle " +
             std::to_string(vs_oracle.rays_differing) + "/" + std::to_string(vs_oracle.rays) + " (" +
             std::to_string(vs_oracle.self_hits) + " self-hits, " +
             std::to_string(vs_oracle.boundary) + " at tmin/tmax)");
@@ -384,9 +384,11 @@ int run(const Options& opt, const std::string& command_line) {
   std::string summary = summary_markdown(records);
   {
     std::ofstream md(std::filesystem::path(opt.out) / "results.md");
-    md << "pathkd-bench, " << meta["date"].get<std::string>() << ", " << meta["cpu"].get<std::string>()
-       << ", " << opt.threads << " threads" << (opt.quick ? ", --quick" : "") << "\n\n"
-       << summary << "\n### All configurations\n" << records_markdown(records);
+    md << "pathkd-bench, " << meta["date"].get<std::string>() << ", "
+       << meta["cpu"].get<std::string>() << ", " << opt.threads << " threads"
+       << (opt.quick ? ", --quick" : "") << "\n\n"
+       << summary << "\n### All configurations\n"
+       << records_markdown(records);
   }
   std::cout << "\n== Summary: pathkd " << config_name(BuildConfig{})
             << " against Embree LOW+DYNAMIC (time ratios, below 1 = pathkd faster)\n"
@@ -426,8 +428,9 @@ int main(int argc, char** argv) {
   app.add_option("--image", opt.image, "primary rays: image width = height");
   app.add_option("--incoherent", opt.incoherent, "incoherent ray count");
   app.add_option("--oracle-rays", opt.oracle_rays, "rays checked by the brute-force oracle");
-  app.add_option("--trace-budget", opt.trace_budget_s,
-                 "most seconds per ray batch (warm-up + timed traces) before it is subsampled; 0: none")
+  app.add_option(
+         "--trace-budget", opt.trace_budget_s,
+         "most seconds per ray batch (warm-up + timed traces) before it is subsampled; 0: none")
       ->capture_default_str();
   app.add_option("--time-limit", opt.time_limit_s,
                  "seconds for the whole run: shares per scene and batch; 0: none")

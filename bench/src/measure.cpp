@@ -84,8 +84,8 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
   if (subset.empty()) {
     hits = std::move(out);
   } else {
-    hits.assign(rays.size(), Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0,
-                                 kNotTraced});
+    hits.assign(rays.size(),
+                Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0, kNotTraced});
     for (size_t i = 0; i < subset.size(); ++i) hits[subset[i]] = out[i];
   }
   return timing;
@@ -111,8 +111,9 @@ Measurement measure(Runner& runner, const TriangleMesh& mesh, std::span<const Ra
   Measurement m;
   m.build_cold_ms = time_ms([&] { runner.build_cold(); });
   progress(format("cold build %.1f ms", m.build_cold_ms));
-  uint32_t rebuilds = protocol.rebuilds_for ? protocol.rebuilds_for(protocol.rebuilds, m.build_cold_ms)
-                                            : protocol.rebuilds;
+  uint32_t rebuilds = protocol.rebuilds_for
+                          ? protocol.rebuilds_for(protocol.rebuilds, m.build_cold_ms)
+                          : protocol.rebuilds;
   for (uint32_t r = 0; r < rebuilds; ++r)
     m.rebuild_ms.push_back(time_ms([&] { runner.rebuild(mesh.positions); }));
   m.rebuilds_cut = rebuilds < protocol.rebuilds;

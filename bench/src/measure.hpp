@@ -37,11 +37,11 @@ struct Protocol {
 
 /// Timings of one ray batch.
 struct TraceTiming {
-  uint64_t rays = 0;        ///< rays in the batch
-  uint64_t traced = 0;      ///< rays traced (fewer than `rays` when subsampled)
-  double probe_ms = 0;      ///< the budget probe, when one ran
-  double warmup_ms = 0;     ///< the first trace, kept out of the median
-  std::vector<double> ms;   ///< the timed traces
+  uint64_t rays = 0;       ///< rays in the batch
+  uint64_t traced = 0;     ///< rays traced (fewer than `rays` when subsampled)
+  double probe_ms = 0;     ///< the budget probe, when one ran
+  double warmup_ms = 0;    ///< the first trace, kept out of the median
+  std::vector<double> ms;  ///< the timed traces
   bool subsampled() const { return traced < rays; }
   /// Median of the timed traces, of the traced rays.
   double median_ms() const;

@@ -65,12 +65,14 @@ RaySetup setup(const Ray& ray) {
 /// determinant (0 where the ray misses the triangle or lies in its plane), so
 /// t = num / den. Branch-free so that it vectorizes; cloned for wider
 /// instruction sets. The division waits for the few triangles that are hit.
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-void block_edge_tests(const TriangleSoa& soa, const RaySetup& r, size_t begin, size_t end,
-                      double* num, double* den) {
-  const float *ax = soa.p[0 + r.kx].data(), *ay = soa.p[0 + r.ky].data(), *az = soa.p[0 + r.kz].data();
-  const float *bx = soa.p[3 + r.kx].data(), *by = soa.p[3 + r.ky].data(), *bz = soa.p[3 + r.kz].data();
-  const float *cx = soa.p[6 + r.kx].data(), *cy = soa.p[6 + r.ky].data(), *cz = soa.p[6 + r.kz].data();
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void block_edge_tests(
+    const TriangleSoa& soa, const RaySetup& r, size_t begin, size_t end, double* num, double* den) {
+  const float *ax = soa.p[0 + r.kx].data(), *ay = soa.p[0 + r.ky].data(),
+              *az = soa.p[0 + r.kz].data();
+  const float *bx = soa.p[3 + r.kx].data(), *by = soa.p[3 + r.ky].data(),
+              *bz = soa.p[3 + r.kz].data();
+  const float *cx = soa.p[6 + r.kx].data(), *cy = soa.p[6 + r.ky].data(),
+              *cz = soa.p[6 + r.kz].data();
   const double ox = r.org[r.kx], oy = r.org[r.ky], oz = r.org[r.kz];
   for (size_t i = begin; i < end; ++i) {
     double az_ = double(az[i]) - oz, bz_ = double(bz[i]) - oz, cz_ = double(cz[i]) - oz;

@@ -78,7 +78,8 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["yardstick"] = role.yardstick;
   r["build_ms_cold"] = m.build_cold_ms;
   // Rows measured without rebuilds (the reference, the packet row) have none.
-  r["build_ms_median"] = m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(median(m.rebuild_ms));
+  r["build_ms_median"] =
+      m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(median(m.rebuild_ms));
   r["build_ms_p90"] =
       m.rebuild_ms.empty() ? nlohmann::json() : nlohmann::json(percentile(m.rebuild_ms, 90));
   r["build_ms_all"] = m.rebuild_ms;
@@ -142,25 +143,24 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
       out << line;
       std::snprintf(line, sizeof line,
                     "%-7s %-24s %9s %9s %9s | %8s %6s %6s | %8s %6s %6s | %-18s %-18s %6s %8s\n",
-                    "system", "config", "cold ms", "build ms", "p90 ms", "prim ms", "Mray/s",
-                    "any", "inc ms", "Mray/s", "any", "vs ROBUST", "vs oracle", "refs/t",
-                    "tree MB");
+                    "system", "config", "cold ms", "build ms", "p90 ms", "prim ms", "Mray/s", "any",
+                    "inc ms", "Mray/s", "any", "vs ROBUST", "vs oracle", "refs/t", "tree MB");
       out << line;
       first = false;
     }
-    std::string refs = r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-";
+    std::string refs =
+        r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-";
     std::string config = r["config"].get<std::string>() + (r["subsampled"].get<bool>() ? " ~" : "");
     std::snprintf(line, sizeof line,
                   "%-7s %-24s %9.1f %9s %9s | %8.1f %6.2f %6.2f | %8.1f %6.2f %6.2f | %-18s "
                   "%-18s %6s %8.1f\n",
-                  r["system"].get<std::string>().c_str(), config.c_str(),
-                  num(r, "build_ms_cold"), opt_fixed(r, "build_ms_median", 2).c_str(),
-                  opt_fixed(r, "build_ms_p90", 2).c_str(),
-                  num(r, "primary_ms"), num(r, "primary_mrays"), num(r, "primary_any_mrays"),
-                  num(r, "incoherent_ms"), num(r, "incoherent_mrays"),
-                  num(r, "incoherent_any_mrays"),
-                  diff_text(r, false).c_str(), diff_text(r, true).c_str(),
-                  refs.c_str(), num(r, "tree_bytes") / 1048576.0);
+                  r["system"].get<std::string>().c_str(), config.c_str(), num(r, "build_ms_cold"),
+                  opt_fixed(r, "build_ms_median", 2).c_str(),
+                  opt_fixed(r, "build_ms_p90", 2).c_str(), num(r, "primary_ms"),
+                  num(r, "primary_mrays"), num(r, "primary_any_mrays"), num(r, "incoherent_ms"),
+                  num(r, "incoherent_mrays"), num(r, "incoherent_any_mrays"),
+                  diff_text(r, false).c_str(), diff_text(r, true).c_str(), refs.c_str(),
+                  num(r, "tree_bytes") / 1048576.0);
     out << line;
   }
   out.flush();
@@ -168,7 +168,8 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
 
 std::string summary_markdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
-  md << "| scene | triangles | build ms pathkd / Embree LOW (ratio) | primary ms pathkd / Embree LOW "
+  md << "| scene | triangles | build ms pathkd / Embree LOW (ratio) | primary ms pathkd / Embree "
+        "LOW "
         "(ratio) | incoherent ms pathkd / Embree LOW (ratio) | pathkd Mrays/s primary, incoherent "
         "| differing rays vs ROBUST; vs oracle | refs/tri | paper, GTX 580 (other hardware) |\n"
         "|---|---|---|---|---|---|---|---|---|\n";
@@ -185,14 +186,14 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records) {
       return fixed(num(*p, key), digits) + " / " + fixed(num(*e, key), digits) + " (**" +
              ratio(num(*p, key), num(*e, key)) + "**)";
     };
-    md << "| " << scene << ((*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>() ? " ~" : "")
-       << " | " << (*p)["triangles"].get<uint32_t>() << " | "
-       << triple("build_ms_median", 1) << " | " << triple("primary_ms", 1) << " | "
-       << triple("incoherent_ms", 1) << " | " << fixed(num(*p, "primary_mrays"), 2) << ", "
-       << fixed(num(*p, "incoherent_mrays"), 2) << " | "
-       << diff_text(*p, false) << "; " << diff_text(*p, true)
-       << " | " << (p->contains("refs_per_triangle") ? fixed(num(*p, "refs_per_triangle"), 2) : "-")
-       << " | " << paper_figures(scene) << " |\n";
+    md << "| " << scene
+       << ((*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>() ? " ~" : "") << " | "
+       << (*p)["triangles"].get<uint32_t>() << " | " << triple("build_ms_median", 1) << " | "
+       << triple("primary_ms", 1) << " | " << triple("incoherent_ms", 1) << " | "
+       << fixed(num(*p, "primary_mrays"), 2) << ", " << fixed(num(*p, "incoherent_mrays"), 2)
+       << " | " << diff_text(*p, false) << "; " << diff_text(*p, true) << " | "
+       << (p->contains("refs_per_triangle") ? fixed(num(*p, "refs_per_triangle"), 2) : "-") << " | "
+       << paper_figures(scene) << " |\n";
   }
   return md.str();
 }
@@ -201,22 +202,22 @@ std::string records_markdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
   for (const std::string& scene : scenes_in_order(records)) {
     md << "\n#### " << scene << "\n\n"
-       << "| system | config | cold ms | build ms median | p90 | primary ms | Mrays/s | any Mrays/s "
+       << "| system | config | cold ms | build ms median | p90 | primary ms | Mrays/s | any "
+          "Mrays/s "
           "| incoherent ms | Mrays/s | any Mrays/s | vs ROBUST | vs oracle | refs/tri | tree MB |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : records) {
       if (r["scene"] != scene) continue;
       md << "| " << r["system"].get<std::string>() << " | " << r["config"].get<std::string>()
-         << (r["subsampled"].get<bool>() ? " ~" : "") << " | " << fixed(num(r, "build_ms_cold"), 1) << " | "
-         << opt_fixed(r, "build_ms_median", 2) << " | " << opt_fixed(r, "build_ms_p90", 2)
+         << (r["subsampled"].get<bool>() ? " ~" : "") << " | " << fixed(num(r, "build_ms_cold"), 1)
+         << " | " << opt_fixed(r, "build_ms_median", 2) << " | " << opt_fixed(r, "build_ms_p90", 2)
          << " | " << fixed(num(r, "primary_ms"), 1) << " | " << fixed(num(r, "primary_mrays"), 2)
          << " | " << fixed(num(r, "primary_any_mrays"), 2) << " | "
          << fixed(num(r, "incoherent_ms"), 1) << " | " << fixed(num(r, "incoherent_mrays"), 2)
-         << " | " << fixed(num(r, "incoherent_any_mrays"), 2) << " | "
-         << diff_text(r, false) << " | " << diff_text(r, true)
-         << " | "
-         << (r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-")
-         << " | " << fixed(num(r, "tree_bytes") / 1048576.0, 1) << " |\n";
+         << " | " << fixed(num(r, "incoherent_any_mrays"), 2) << " | " << diff_text(r, false)
+         << " | " << diff_text(r, true) << " | "
+         << (r.contains("refs_per_triangle") ? fixed(num(r, "refs_per_triangle"), 2) : "-") << " | "
+         << fixed(num(r, "tree_bytes") / 1048576.0, 1) << " |\n";
     }
   }
   return md.str();

@@ -46,28 +46,36 @@ std::vector<SceneSpec> make_catalog() {
                          "static/stanford-dragon/dragon_vrip_binary_le.ply", false));
   c.push_back(file_scene("brainstem", "BrainStem glTF, bind pose, 62K",
                          "animated/BrainStem/BrainStem.glb", false));
-  c.push_back(generated("torus-4m", "bumpy torus, 4.2M triangles",
-                        [] { return make_bumpy_torus(2048, 1024); }, false, true));
-  c.push_back(generated("stadium-1m", "teapot in a stadium: 1M-triangle torus + 1 ground triangle 2000x larger",
-                        [] { return make_teapot_in_stadium(1 << 20, 1000.0f); }, false, true));
-  c.push_back(generated("boxes-1m", "44^3 axis-aligned unit boxes, 1.02M triangles",
-                        [] { return make_box_grid(44, 44, 44); }, false, true));
-  c.push_back(generated("slivers-1m", "1M axis-aligned crossing slivers, length 0.95, width 1e-3",
-                        [] { return make_crossing_slivers(1 << 20, 1e-3f, 7); }, false, true));
+  c.push_back(generated(
+      "torus-4m", "bumpy torus, 4.2M triangles", [] { return make_bumpy_torus(2048, 1024); }, false,
+      true));
+  c.push_back(generated(
+      "stadium-1m", "teapot in a stadium: 1M-triangle torus + 1 ground triangle 2000x larger",
+      [] { return make_teapot_in_stadium(1 << 20, 1000.0f); }, false, true));
+  c.push_back(generated(
+      "boxes-1m", "44^3 axis-aligned unit boxes, 1.02M triangles",
+      [] { return make_box_grid(44, 44, 44); }, false, true));
+  c.push_back(generated(
+      "slivers-1m", "1M axis-aligned crossing slivers, length 0.95, width 1e-3",
+      [] { return make_crossing_slivers(1 << 20, 1e-3f, 7); }, false, true));
   // Small versions of the generated scenes for --quick.
-  c.push_back(generated("torus-small", "bumpy torus, 16K triangles",
-                        [] { return make_bumpy_torus(128, 64); }, true, false));
-  c.push_back(generated("stadium-small", "teapot in a stadium, 9K + 1 triangles",
-                        [] { return make_teapot_in_stadium(9216, 1000.0f); }, true, false));
-  c.push_back(generated("boxes-small", "10^3 axis-aligned boxes, 12K triangles",
-                        [] { return make_box_grid(10, 10, 10); }, true, false));
-  c.push_back(generated("slivers-small", "3000 axis-aligned crossing slivers, width 3e-3",
-                        [] { return make_crossing_slivers(3000, 3e-3f, 7); }, true, false));
+  c.push_back(generated(
+      "torus-small", "bumpy torus, 16K triangles", [] { return make_bumpy_torus(128, 64); }, true,
+      false));
+  c.push_back(generated(
+      "stadium-small", "teapot in a stadium, 9K + 1 triangles",
+      [] { return make_teapot_in_stadium(9216, 1000.0f); }, true, false));
+  c.push_back(generated(
+      "boxes-small", "10^3 axis-aligned boxes, 12K triangles",
+      [] { return make_box_grid(10, 10, 10); }, true, false));
+  c.push_back(generated(
+      "slivers-small", "3000 axis-aligned crossing slivers, width 3e-3",
+      [] { return make_crossing_slivers(3000, 3e-3f, 7); }, true, false));
   const std::pair<const char*, uint32_t> sizes[] = {
-      {"bunny", 69451},        {"dragon-res4", 11102},   {"dragon-res3", 47794},
-      {"dragon-res2", 202520}, {"dragon", 871414},       {"brainstem", 61666},
-      {"torus-4m", 4194304},   {"stadium-1m", 1048577},  {"boxes-1m", 1022208},
-      {"slivers-1m", 1048576}, {"torus-small", 16384},   {"stadium-small", 9217},
+      {"bunny", 69451},        {"dragon-res4", 11102},  {"dragon-res3", 47794},
+      {"dragon-res2", 202520}, {"dragon", 871414},      {"brainstem", 61666},
+      {"torus-4m", 4194304},   {"stadium-1m", 1048577}, {"boxes-1m", 1022208},
+      {"slivers-1m", 1048576}, {"torus-small", 16384},  {"stadium-small", 9217},
       {"boxes-small", 12000},  {"slivers-small", 3000}};
   for (SceneSpec& spec : c)
     for (const auto& [name, triangles] : sizes)
@@ -84,8 +92,8 @@ TriangleMesh from_mesh_data(const MeshData& data) {
   for (size_t k = 0; k + 2 < data.positions.size(); k += 3) {
     double p[3] = {data.positions[k], data.positions[k + 1], data.positions[k + 2]};
     for (int r = 0; r < 3; ++r)
-      mesh.positions[k + r] =
-          static_cast<float>(m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3]);
+      mesh.positions[k + r] = static_cast<float>(m[4 * r] * p[0] + m[4 * r + 1] * p[1] +
+                                                 m[4 * r + 2] * p[2] + m[4 * r + 3]);
   }
   return mesh;
 }

@@ -48,13 +48,17 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
   const uint32_t n = tri_count;
   uint64_t frame_bytes = 0;
   // PATHKD_PROFILE=1: finish the queue after each stage and print its time.
-  static const bool profile = [] { const char* e = std::getenv("PATHKD_PROFILE"); return e && *e == '1'; }();
+  static const bool profile = [] {
+    const char* e = std::getenv("PATHKD_PROFILE");
+    return e && *e == '1';
+  }();
   auto stage_start = start;
   auto stage = [&](const char* name) {
     if (!profile) return;
     queue.finish();
     auto now = std::chrono::steady_clock::now();
-    std::fprintf(stderr, "pathkd: %-12s %8.3f ms\n", name, std::chrono::duration<double, std::milli>(now - stage_start).count());
+    std::fprintf(stderr, "pathkd: %-12s %8.3f ms\n", name,
+                 std::chrono::duration<double, std::milli>(now - stage_start).count());
     stage_start = now;
   };
   auto frame_buffer = [&](size_t bytes) { return buffer(bytes, &frame_bytes); };
@@ -68,7 +72,9 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
       frame->leaf_first = frame_buffer(8);
       frame->leaf_lo = frame->leaf_hi = frame_buffer(12);
       frame->refs = frame->oversized = frame->sorted_tris = frame->sorted_ids = frame_buffer(4);
-      stats.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      stats.build_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+              .count();
       return std::make_shared<const Frame>(std::move(frame));
     }
     const uint32_t id_bits = std::max(1u, ceil_log2(n));
@@ -77,7 +83,8 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
 
     // 1. World positions and bounds.
     if (transforms_dirty) {
-      queue.enqueueWriteBuffer(transform_buffer, CL_FALSE, 0, transforms.size() * 4, transforms.data());
+      queue.enqueueWriteBuffer(transform_buffer, CL_FALSE, 0, transforms.size() * 4,
+                               transforms.data());
       transforms_dirty = false;
     }
     set_args(k.transform_vertices, local_pos, world_pos, transform_buffer, mesh_vertex_first_buffer,
@@ -141,7 +148,9 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     // tree (inside collapsed subtrees) keep the pattern.
     frame->nodes = frame_buffer(size_t(leaves - 1) * sizeof(detail::DeviceNode));
     const uint32_t all_ones = 0xFFFFFFFFu;
-    if (leaves > 1) queue.enqueueFillBuffer(frame->nodes, all_ones, 0, size_t(leaves - 1) * sizeof(detail::DeviceNode));
+    if (leaves > 1)
+      queue.enqueueFillBuffer(frame->nodes, all_ones, 0,
+                              size_t(leaves - 1) * sizeof(detail::DeviceNode));
     cl::Buffer& ranges = sorted;  // the sorted keys are dead after the gather
     set_args(k.node_ranges, codes, header, frame->grid_buffer, extract, frame->nodes, ranges);
     enqueue(queue, k.node_ranges, leaves);
@@ -180,10 +189,12 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     frame->refs = frame_buffer(size_t(total_refs) * 4);
     frame->oversized = frame_buffer(size_t(oversized) * 4);
     queue.enqueueFillBuffer(cursor, zero, 0, 4);
-    set_args(k.write_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer, tri_leaves,
-             inline_leaves, leaf_count, frame->leaf_first, frame->refs, frame->oversized, cursor, header);
+    set_args(k.write_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer,
+             tri_leaves, inline_leaves, leaf_count, frame->leaf_first, frame->refs,
+             frame->oversized, cursor, header);
     enqueue(queue, k.write_references, n);
-    queue.enqueueReadBuffer(frame->grid_buffer, CL_TRUE, 0, sizeof(detail::DeviceGrid), &frame->grid);
+    queue.enqueueReadBuffer(frame->grid_buffer, CL_TRUE, 0, sizeof(detail::DeviceGrid),
+                            &frame->grid);
 
     stage("write refs");
     frame->root = head[detail::kHeaderRoot];
@@ -194,15 +205,16 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     stats.references = total_refs;
     stats.oversized = oversized;
     for (int a = 0; a < 3; ++a) stats.code_bits[a] = frame->grid.bits[a];
-    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) + (uint64_t(leaf_total) + 1) * 4 +
-                       uint64_t(leaf_total) * 24 +
+    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) +
+                       (uint64_t(leaf_total) + 1) * 4 + uint64_t(leaf_total) * 24 +
                        uint64_t(total_refs) * 4 + uint64_t(oversized) * 4;
     stats.triangle_bytes = uint64_t(n) * 40;
     stats.peak_build_bytes = persistent_bytes + frame_bytes;
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "building a frame of " + std::to_string(n) + " triangles");
   }
-  stats.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  stats.build_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return std::make_shared<const Frame>(std::move(frame));
 }
 

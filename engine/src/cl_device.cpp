@@ -8,7 +8,9 @@ namespace pathkd::detail {
 
 const char* cl_status_name(cl_int status) {
   switch (status) {
-#define PATHKD_CASE(name) case name: return #name;
+#define PATHKD_CASE(name) \
+  case name:              \
+    return #name;
     PATHKD_CASE(CL_SUCCESS)
     PATHKD_CASE(CL_DEVICE_NOT_FOUND)
     PATHKD_CASE(CL_DEVICE_NOT_AVAILABLE)
@@ -39,7 +41,8 @@ const char* cl_status_name(cl_int status) {
     PATHKD_CASE(CL_INVALID_OPERATION)
     PATHKD_CASE(CL_PLATFORM_NOT_FOUND_KHR)
 #undef PATHKD_CASE
-    default: return "unknown OpenCL status";
+    default:
+      return "unknown OpenCL status";
   }
 }
 
@@ -111,9 +114,10 @@ ChosenDevice choose_device(const std::string& requested) {
   const Candidate* found = nullptr;
   if (selector.empty()) {
     found = first_where([](const Candidate& c) { return c.info.is_gpu; });
-    if (!found) found = first_where([](const Candidate& c) {
-      return (c.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
-    });
+    if (!found)
+      found = first_where([](const Candidate& c) {
+        return (c.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
+      });
     if (!found && !all.empty()) found = &all.front();
   } else if (selector == "gpu") {
     found = first_where([](const Candidate& c) { return c.info.is_gpu; });
@@ -125,14 +129,16 @@ ChosenDevice choose_device(const std::string& requested) {
              colon != std::string::npos &&
              selector.find_first_not_of("0123456789:") == std::string::npos) {
     size_t p = std::stoul(selector.substr(0, colon)), d = std::stoul(selector.substr(colon + 1));
-    found = first_where([&](const Candidate& c) { return c.platform_index == p && c.device_index == d; });
+    found = first_where(
+        [&](const Candidate& c) { return c.platform_index == p && c.device_index == d; });
   } else {
-    found = first_where([&](const Candidate& c) { return c.info.name.find(selector) != std::string::npos; });
+    found = first_where(
+        [&](const Candidate& c) { return c.info.name.find(selector) != std::string::npos; });
   }
   if (!found) {
-    throw Error(ErrorCode::kNotFound,
-                "no OpenCL device matches '" + (selector.empty() ? std::string("default") : selector) +
-                    "'; devices:" + describe(all));
+    throw Error(ErrorCode::kNotFound, "no OpenCL device matches '" +
+                                          (selector.empty() ? std::string("default") : selector) +
+                                          "'; devices:" + describe(all));
   }
   return pick(*found);
 }

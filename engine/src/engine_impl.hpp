@@ -32,20 +32,20 @@ struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
   uint32_t root = 0;
-  uint32_t node_slots = 0;   // split node entries (some unused: collapsed into leaves)
+  uint32_t node_slots = 0;  // split node entries (some unused: collapsed into leaves)
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
-  cl::Buffer nodes;          // DeviceNode[leaves - 1]
-  cl::Buffer leaf_first;     // uint[leaves + 1]
-  cl::Buffer leaf_lo;        // float[3 * leaves], box of each leaf's contents
-  cl::Buffer leaf_hi;        // float[3 * leaves]
-  cl::Buffer refs;           // uint[references], sorted triangle positions
-  cl::Buffer oversized;      // uint[oversized], sorted triangle positions
-  cl::Buffer sorted_tris;    // float[9 * triangles], Morton order
-  cl::Buffer sorted_ids;     // uint[triangles], global id of each sorted triangle
-  cl::Buffer mesh_tri_first; // uint[mesh_count + 1]
-  cl::Buffer sorted_keys;    // ulong[triangles], only with BuildConfig::keep_keys
+  cl::Buffer nodes;           // DeviceNode[leaves - 1]
+  cl::Buffer leaf_first;      // uint[leaves + 1]
+  cl::Buffer leaf_lo;         // float[3 * leaves], box of each leaf's contents
+  cl::Buffer leaf_hi;         // float[3 * leaves]
+  cl::Buffer refs;            // uint[references], sorted triangle positions
+  cl::Buffer oversized;       // uint[oversized], sorted triangle positions
+  cl::Buffer sorted_tris;     // float[9 * triangles], Morton order
+  cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
+  cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]
+  cl::Buffer sorted_keys;     // ulong[triangles], only with BuildConfig::keep_keys
 };
 
 namespace detail {

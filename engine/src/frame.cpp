@@ -16,7 +16,8 @@ const TreeStats& Frame::stats() const { return impl_->stats; }
 
 void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits) const {
   if (hits.size() != rays.size()) {
-    throw Error(ErrorCode::kInvalidArgument, "trace: " + std::to_string(rays.size()) + " rays but room for " +
+    throw Error(ErrorCode::kInvalidArgument, "trace: " + std::to_string(rays.size()) +
+                                                 " rays but room for " +
                                                  std::to_string(hits.size()) + " hits");
   }
   if (rays.empty()) return;
@@ -35,9 +36,10 @@ void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits
     cl::CommandQueue& queue = engine.trace_queue;
     queue.enqueueWriteBuffer(ray_buffer, CL_FALSE, 0, rays.size_bytes(), rays.data());
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
-    detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.leaf_lo, f.leaf_hi, f.refs, f.sorted_tris,
-                     f.sorted_ids, f.oversized, f.stats.oversized, f.root, f.grid_buffer,
-                     f.mesh_tri_first, f.mesh_count, f.stats.triangles, any, hit_buffer);
+    detail::set_args(kernel, ray_buffer, count, f.nodes, f.leaf_first, f.leaf_lo, f.leaf_hi, f.refs,
+                     f.sorted_tris, f.sorted_ids, f.oversized, f.stats.oversized, f.root,
+                     f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
+                     hit_buffer);
     detail::enqueue(queue, kernel, count);
     static_assert(sizeof(Hit) == detail::kHitWords * 4);
     queue.enqueueReadBuffer(hit_buffer, CL_TRUE, 0, size_t(count) * sizeof(Hit), hits.data());
@@ -74,22 +76,26 @@ HostTree Frame::download() const {
     if (n == 0) return tree;
 
     std::vector<detail::DeviceNode> nodes(f.node_slots);
-    if (!nodes.empty()) queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
+    if (!nodes.empty())
+      queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
     tree.nodes.reserve(nodes.size());
     for (const auto& d : nodes) {
       tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
     }
     tree.leaf_first.resize(size_t(f.stats.leaves) + 1);
-    queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4, tree.leaf_first.data());
+    queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4,
+                            tree.leaf_first.data());
     std::vector<uint32_t> ids(n);
     queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, ids.data());
     // References hold Morton-order positions; callers see global ids.
     tree.refs.resize(f.stats.references);
-    if (!tree.refs.empty()) queue.enqueueReadBuffer(f.refs, CL_TRUE, 0, tree.refs.size() * 4, tree.refs.data());
+    if (!tree.refs.empty())
+      queue.enqueueReadBuffer(f.refs, CL_TRUE, 0, tree.refs.size() * 4, tree.refs.data());
     for (uint32_t& r : tree.refs) r = ids[r];
     tree.oversized.resize(f.stats.oversized);
     if (!tree.oversized.empty()) {
-      queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4, tree.oversized.data());
+      queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4,
+                              tree.oversized.data());
     }
     for (uint32_t& r : tree.oversized) r = ids[r];
     std::vector<float> sorted(size_t(n) * 9);

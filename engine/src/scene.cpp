@@ -47,10 +47,9 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     tris += meshes[m].indices.size() / 3;
     verts += meshes[m].positions.size() / 3;
     if (tris > kMaxTriangles) {
-      throw Error(ErrorCode::kLimitExceeded, "scene: " + std::to_string(tris) +
-                                                 " triangles (through mesh " + std::to_string(m) +
-                                                 ") exceed the limit of " +
-                                                 std::to_string(kMaxTriangles),
+      throw Error(ErrorCode::kLimitExceeded,
+                  "scene: " + std::to_string(tris) + " triangles (through mesh " +
+                      std::to_string(m) + ") exceed the limit of " + std::to_string(kMaxTriangles),
                   m);
     }
   }
@@ -90,8 +89,10 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     transform_buffer = buffer(transforms.size() * 4, &persistent_bytes);
     mesh_vertex_first_buffer = buffer(mesh_vertex_first.size() * 4, &persistent_bytes);
     mesh_tri_first_buffer = buffer(mesh_tri_first.size() * 4, &persistent_bytes);
-    if (!positions.empty()) queue.enqueueWriteBuffer(local_pos, CL_TRUE, 0, positions.size() * 4, positions.data());
-    if (!indices.empty()) queue.enqueueWriteBuffer(tri_vertices, CL_TRUE, 0, indices.size() * 4, indices.data());
+    if (!positions.empty())
+      queue.enqueueWriteBuffer(local_pos, CL_TRUE, 0, positions.size() * 4, positions.data());
+    if (!indices.empty())
+      queue.enqueueWriteBuffer(tri_vertices, CL_TRUE, 0, indices.size() * 4, indices.data());
     queue.enqueueWriteBuffer(mesh_vertex_first_buffer, CL_TRUE, 0, mesh_vertex_first.size() * 4,
                              mesh_vertex_first.data());
     queue.enqueueWriteBuffer(mesh_tri_first_buffer, CL_TRUE, 0, mesh_tri_first.size() * 4,
@@ -123,7 +124,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
     cl::Program bounds = programs.get("bounds.cl"), morton = programs.get("morton.cl"),
                 scan = programs.get("scan.cl"), tree = programs.get("tree.cl"),
                 refs = programs.get("references.cl"),
-                sort = programs.get("radix_sort.cl", "-DRADIX_BITS=" + std::to_string(config.radix_bits));
+                sort = programs.get("radix_sort.cl",
+                                    "-DRADIX_BITS=" + std::to_string(config.radix_bits));
     k.transform_vertices = cl::Kernel(bounds, "transform_vertices");
     k.triangle_bounds_partial = cl::Kernel(bounds, "triangle_bounds_partial");
     k.grid_setup = cl::Kernel(morton, "grid_setup");
@@ -157,8 +159,10 @@ uint32_t Scene::triangle_count() const { return impl_->tri_count; }
 
 uint32_t Scene::vertex_count(uint32_t mesh) const {
   if (mesh >= impl_->mesh_count) {
-    throw Error(ErrorCode::kInvalidArgument, "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
-                                                 std::to_string(impl_->mesh_count) + ")", mesh);
+    throw Error(ErrorCode::kInvalidArgument,
+                "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
+                    std::to_string(impl_->mesh_count) + ")",
+                mesh);
   }
   return impl_->mesh_vertex_first[mesh + 1] - impl_->mesh_vertex_first[mesh];
 }
@@ -175,8 +179,8 @@ void Scene::set_positions(uint32_t mesh, std::span<const float> positions) {
   if (positions.empty()) return;
   try {
     impl_->queue.enqueueWriteBuffer(impl_->local_pos, CL_TRUE,
-                                    size_t(impl_->mesh_vertex_first[mesh]) * 12, positions.size() * 4,
-                                    positions.data());
+                                    size_t(impl_->mesh_vertex_first[mesh]) * 12,
+                                    positions.size() * 4, positions.data());
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "uploading positions of mesh " + std::to_string(mesh));
   }

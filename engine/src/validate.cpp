@@ -61,10 +61,10 @@ void validate_mesh(const MeshData& mesh, uint32_t mesh_index) {
                     std::to_string(mesh.indices.size()) + " is not a multiple of 3");
   }
   if (mesh.indices.size() / 3 > kMaxTriangles) {
-    throw Error(ErrorCode::kLimitExceeded,
-                "mesh " + std::to_string(mesh_index) + ": " +
-                    std::to_string(mesh.indices.size() / 3) + " triangles exceed the limit of " +
-                    std::to_string(kMaxTriangles));
+    throw Error(ErrorCode::kLimitExceeded, "mesh " + std::to_string(mesh_index) + ": " +
+                                               std::to_string(mesh.indices.size() / 3) +
+                                               " triangles exceed the limit of " +
+                                               std::to_string(kMaxTriangles));
   }
   const uint64_t vertex_count = mesh.positions.size() / 3;
   for (size_t i = 0; i < mesh.indices.size(); ++i) {

@@ -91,9 +91,13 @@ bool FrameDecoder::feed(std::span<const uint8_t> bytes, std::vector<MessageBuffe
     std::memcpy(dst.data(), bytes.data(), n);
     bytes = bytes.subspan(n);
     switch (commit(n)) {
-      case Status::kBadPrefix: return false;
-      case Status::kMessage: out.push_back(take_message()); break;
-      case Status::kNeedMore: break;
+      case Status::kBadPrefix:
+        return false;
+      case Status::kMessage:
+        out.push_back(take_message());
+        break;
+      case Status::kNeedMore:
+        break;
     }
   }
   return error_ == PrefixError::kNone;

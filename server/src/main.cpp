@@ -4,9 +4,9 @@
 #include <iostream>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <asio/ip/address.hpp>
-#include <spdlog/spdlog.h>
 
 #include "server.hpp"
 
@@ -17,7 +17,8 @@ bool parse_listen(const std::string& text, std::string& host, uint16_t& port) {
   const auto colon = text.rfind(':');
   if (colon == std::string::npos || colon + 1 == text.size()) return false;
   host = text.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   try {
     size_t used = 0;
     const unsigned long p = std::stoul(text.substr(colon + 1), &used);
@@ -64,7 +65,8 @@ int main(int argc, char** argv) {
                  "unanswered requests before the server stops reading a connection")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--idle-timeout", config.idle_timeout_s, "seconds of silence that close a connection")
+  app.add_option("--idle-timeout", config.idle_timeout_s,
+                 "seconds of silence that close a connection")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--write-timeout", config.write_timeout_s,
@@ -80,8 +82,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical or off")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
-  app.add_option("--auth-token-file", token_file,
-                 "file holding the token every Hello must present")
+  app.add_option("--auth-token-file", token_file, "file holding the token every Hello must present")
       ->check(CLI::ExistingFile);
   app.add_option("--device", device,
                  "OpenCL device: gpu, cpu, P:D or a name substring (default: $PATHKD_DEVICE, "
@@ -107,9 +108,10 @@ int main(int argc, char** argv) {
     }
   }
   if (config.auth_token.empty() && !asio::ip::make_address(config.host).is_loopback()) {
-    spdlog::warn("listening on non-loopback {} without --auth-token-file: anyone who can reach "
-                 "it can use the server",
-                 config.host);
+    spdlog::warn(
+        "listening on non-loopback {} without --auth-token-file: anyone who can reach "
+        "it can use the server",
+        config.host);
   }
   config.handle_signals = true;
 

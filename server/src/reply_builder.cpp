@@ -21,14 +21,13 @@ ReplyBuffer make_error(uint64_t request_id, const Failure& failure) {
   return finish_reply(fbb, request_id, wire::Message::Error, msg.Union());
 }
 
-ReplyBuffer make_welcome(uint64_t request_id, const std::string& device,
-                         const ServiceLimits& l) {
+ReplyBuffer make_welcome(uint64_t request_id, const std::string& device, const ServiceLimits& l) {
   flatbuffers::FlatBufferBuilder fbb(512);
   auto limits = wire::CreateLimits(fbb, l.max_message_bytes, l.max_rays_per_batch,
                                    l.max_triangles_per_scene, l.max_meshes_per_scene,
                                    l.max_scenes_per_connection, l.max_pipelined_requests);
-  auto msg = wire::CreateWelcomeDirect(fbb, wire::kProtocolVersion, PATHKD_VERSION,
-                                       device.c_str(), limits);
+  auto msg = wire::CreateWelcomeDirect(fbb, wire::kProtocolVersion, PATHKD_VERSION, device.c_str(),
+                                       limits);
   return finish_reply(fbb, request_id, wire::Message::Welcome, msg.Union());
 }
 
@@ -40,8 +39,8 @@ ReplyBuffer make_scene_created(uint64_t request_id, uint64_t scene, uint64_t fra
   return finish_reply(fbb, request_id, wire::Message::SceneCreated, msg.Union());
 }
 
-ReplyBuffer make_frame_built(uint64_t request_id, uint64_t scene, uint64_t frame,
-                             double build_ms, const TreeStats& stats) {
+ReplyBuffer make_frame_built(uint64_t request_id, uint64_t scene, uint64_t frame, double build_ms,
+                             const TreeStats& stats) {
   flatbuffers::FlatBufferBuilder fbb(256);
   auto s = wire::make_tree_stats(fbb, stats);
   auto msg = wire::CreateFrameBuilt(fbb, scene, frame, build_ms, s);

@@ -137,20 +137,25 @@ void RequestHandler::handle(wire::MessageBuffer message) {
   }
   auto owner = std::make_shared<const wire::MessageBuffer>(std::move(message));
   switch (type) {
-    case wire::Message::Hello: return on_hello(seq, id, *envelope->message_as_Hello());
+    case wire::Message::Hello:
+      return on_hello(seq, id, *envelope->message_as_Hello());
     case wire::Message::CreateScene:
       return on_create_scene(seq, id, *envelope->message_as_CreateScene());
     case wire::Message::UpdateFrame:
       return on_update_frame(seq, id, *envelope->message_as_UpdateFrame(), owner);
     case wire::Message::TraceRays:
       return on_trace(seq, id, *envelope->message_as_TraceRays(), owner);
-    case wire::Message::Stats: return on_stats(seq, id);
-    case wire::Message::DropScene: return on_drop_scene(seq, id, *envelope->message_as_DropScene());
-    default: break;
+    case wire::Message::Stats:
+      return on_stats(seq, id);
+    case wire::Message::DropScene:
+      return on_drop_scene(seq, id, *envelope->message_as_DropScene());
+    default:
+      break;
   }
   // Replies sent as requests, NONE, and types from a newer schema (the
   // verifier accepts unknown union types, leaving them to us).
-  const char* name = uint8_t(type) <= uint8_t(wire::Message::MAX) ? wire::EnumNameMessage(type) : "";
+  const char* name =
+      uint8_t(type) <= uint8_t(wire::Message::MAX) ? wire::EnumNameMessage(type) : "";
   fail(seq, id,
        {ErrorCode::UnknownMessage,
         fmt::format("message type {} ({}) is not a request", uint32_t(type),
@@ -268,8 +273,7 @@ void RequestHandler::on_update_frame(uint64_t seq, uint64_t id, const wire::Upda
                  int64_t(m.frame())});
   }
   auto self = shared_from_this();
-  scene->post_build([this, self, seq, id, scene = scene.get(), msg = &m,
-                     owner = std::move(owner)] {
+  scene->post_build([this, self, seq, id, scene = scene.get(), msg = &m, owner = std::move(owner)] {
     const uint64_t number = msg->frame();
     const auto t0 = Clock::now();
     try {
@@ -331,17 +335,16 @@ void RequestHandler::on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& 
       return;
     }
     context_.traces.post([this, self, seq, id, scene_id, msg, owner = std::move(owner),
-                          frame = std::move(frame), number] {
-      run_trace(seq, id, scene_id, *msg, frame, number);
-    });
+                          frame = std::move(frame),
+                          number] { run_trace(seq, id, scene_id, *msg, frame, number); });
   };
   uint64_t latest = 0;
   if (scene->acquire(m.min_frame(), std::move(handler), latest) ==
       SceneState::Acquire::kUnavailable) {
     fail(seq, id,
          {ErrorCode::FrameUnavailable,
-          fmt::format("frame {} of scene {} was never requested (latest frame: {})",
-                      m.min_frame(), scene_id, latest),
+          fmt::format("frame {} of scene {} was never requested (latest frame: {})", m.min_frame(),
+                      scene_id, latest),
           int64_t(m.min_frame())});
   }
 }

@@ -7,9 +7,9 @@
 #include <optional>
 #include <thread>
 
-#include <asio.hpp>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <asio.hpp>
 
 #include "reply_builder.hpp"
 #include "service_context.hpp"
@@ -61,10 +61,10 @@ struct Server::Impl {
   // Over the connection limit: one small Error, written at once (it fits any
   // socket buffer), then close.
   void refuse(asio::ip::tcp::socket socket) {
-    const Failure failure{wire::ErrorCode::LimitExceeded,
-                          fmt::format("the server holds {} connections, its limit",
-                                      config.max_connections),
-                          int64_t(config.max_connections)};
+    const Failure failure{
+        wire::ErrorCode::LimitExceeded,
+        fmt::format("the server holds {} connections, its limit", config.max_connections),
+        int64_t(config.max_connections)};
     context.stats.error_sent(uint32_t(failure.code));
     spdlog::warn("refused a connection: {}", failure.message);
     const ReplyBuffer reply = make_error(0, failure);

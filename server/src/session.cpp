@@ -32,9 +32,9 @@ Session::Session(asio::ip::tcp::socket socket, uint64_t session_id, ServiceConte
       write_timer_(socket_.get_executor()) {
   std::error_code ec;
   const auto remote = socket_.remote_endpoint(ec);
-  peer_ = ec ? fmt::format("connection {}", id_)
-             : fmt::format("connection {} ({}:{})", id_, remote.address().to_string(),
-                           remote.port());
+  peer_ =
+      ec ? fmt::format("connection {}", id_)
+         : fmt::format("connection {} ({}:{})", id_, remote.address().to_string(), remote.port());
 }
 
 Session::~Session() = default;
@@ -77,10 +77,9 @@ void Session::read_next() {
   reading_ = true;
   // read_some, not read: every chunk counts as activity for the idle timer,
   // so a large message arriving slowly is not mistaken for silence.
-  socket_.async_read_some(asio::buffer(buffer.data(), buffer.size()),
-                          [self = shared_from_this()](const std::error_code& ec, size_t n) {
-                            self->on_read(ec, n);
-                          });
+  socket_.async_read_some(
+      asio::buffer(buffer.data(), buffer.size()),
+      [self = shared_from_this()](const std::error_code& ec, size_t n) { self->on_read(ec, n); });
 }
 
 void Session::on_read(const std::error_code& ec, size_t n) {
@@ -92,7 +91,8 @@ void Session::on_read(const std::error_code& ec, size_t n) {
   }
   last_input_ = std::chrono::steady_clock::now();
   switch (decoder_.commit(n)) {
-    case wire::FrameDecoder::Status::kNeedMore: break;
+    case wire::FrameDecoder::Status::kNeedMore:
+      break;
     case wire::FrameDecoder::Status::kMessage:
       handler_->handle(decoder_.take_message());
       break;
@@ -122,7 +122,8 @@ void Session::write_next() {
   std::vector<asio::const_buffer> buffers;
   in_flight_ = std::min(writes_.size(), kMaxBuffersPerWrite);
   buffers.reserve(in_flight_);
-  for (size_t i = 0; i < in_flight_; ++i) buffers.emplace_back(writes_[i].data(), writes_[i].size());
+  for (size_t i = 0; i < in_flight_; ++i)
+    buffers.emplace_back(writes_[i].data(), writes_[i].size());
   writing_ = true;
   const uint64_t generation = ++write_generation_;
   write_timer_.expires_after(seconds(context_.config.write_timeout_s));

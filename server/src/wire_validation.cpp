@@ -63,9 +63,8 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
     }
     const uint64_t positions = mesh->positions() ? mesh->positions()->size() : 0;
     if (positions % 3 != 0) {
-      return invalid(fmt::format("mesh {}: {} position floats is not a multiple of 3", i,
-                                 positions),
-                     i);
+      return invalid(
+          fmt::format("mesh {}: {} position floats is not a multiple of 3", i, positions), i);
     }
     if (positions / 3 > kMaxVertices) {
       return Failure{ErrorCode::LimitExceeded,
@@ -109,9 +108,9 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
       if (!p) return invalid(fmt::format("positions entry {} is missing", k), k);
       const uint32_t mesh = p->mesh();
       if (mesh >= meshes) {
-        return invalid(fmt::format("positions entry {}: mesh {} out of range (scene has {})", k,
-                                   mesh, meshes),
-                       mesh);
+        return invalid(
+            fmt::format("positions entry {}: mesh {} out of range (scene has {})", k, mesh, meshes),
+            mesh);
       }
       if (!seen.insert(mesh).second) {
         return invalid(fmt::format("positions entry {}: mesh {} named twice", k, mesh), mesh);
@@ -119,13 +118,11 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
       const auto values = as_span(p->positions());
       if (values.size() != 3ull * vertex_counts[mesh]) {
         return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
-                                   values.size(), 3ull * vertex_counts[mesh],
-                                   vertex_counts[mesh]),
+                                   values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
                        mesh);
       }
       if (const int64_t bad = first_non_finite(values); bad >= 0) {
-        return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh,
-                                   bad / 3),
+        return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
                        bad / 3);
       }
     }
@@ -146,8 +143,7 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
       }
       const auto values = as_span(t->transform());
       if (values.size() != 12) {
-        return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh,
-                                   values.size()),
+        return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
                        mesh);
       }
       if (first_non_finite(values) >= 0) {
@@ -161,9 +157,9 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
 std::optional<Failure> check_ray_count(const wire::TraceRays& m, const ServiceLimits& limits) {
   const uint64_t floats = m.rays() ? m.rays()->size() : 0;
   if (floats % wire::kFloatsPerRay != 0) {
-    return invalid(fmt::format("{} ray floats is not a multiple of {}", floats,
-                               wire::kFloatsPerRay),
-                   int64_t(floats / wire::kFloatsPerRay));
+    return invalid(
+        fmt::format("{} ray floats is not a multiple of {}", floats, wire::kFloatsPerRay),
+        int64_t(floats / wire::kFloatsPerRay));
   }
   if (floats / wire::kFloatsPerRay > limits.max_rays_per_batch) {
     return Failure{ErrorCode::LimitExceeded,

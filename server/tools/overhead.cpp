@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include "pathkd/client/connection.hpp"
 #include "server.hpp"
@@ -94,7 +94,8 @@ int main(int argc, char** argv) {
   int small_repeats = 100;
   std::string device;
   CLI::App app{"pathkd-server-overhead: service cost over in-process engine calls"};
-  app.add_option("--resolution", resolution, "sphere rings (triangles: 4 * r^2)")->capture_default_str();
+  app.add_option("--resolution", resolution, "sphere rings (triangles: 4 * r^2)")
+      ->capture_default_str();
   app.add_option("--big-rays", big_rays, "rays of the large batch")->capture_default_str();
   app.add_option("--small-rays", small_rays, "rays of the latency batch")->capture_default_str();
   app.add_option("--big-repeats", big_repeats, "timed large batches")->capture_default_str();
@@ -120,30 +121,29 @@ int main(int argc, char** argv) {
   std::printf("scene: %u triangles\n", frame->stats().triangles);
 
   for (const bool away : {false, true})
-  for (const uint32_t n : {big_rays, small_rays}) {
-    const auto rays = camera_rays(n, 7, away);
-    const int repeats = n == big_rays ? big_repeats : small_repeats;
-    std::vector<pathkd::Hit> hits(n);
-    const Timing local = time_calls(repeats, [&] {
-      frame->trace(rays, pathkd::TraceMode::kClosest, hits);
-    });
-    size_t mismatches = 0;
-    const Timing remote = time_calls(repeats, [&] {
+    for (const uint32_t n : {big_rays, small_rays}) {
+      const auto rays = camera_rays(n, 7, away);
+      const int repeats = n == big_rays ? big_repeats : small_repeats;
+      std::vector<pathkd::Hit> hits(n);
+      const Timing local =
+          time_calls(repeats, [&] { frame->trace(rays, pathkd::TraceMode::kClosest, hits); });
+      size_t mismatches = 0;
+      const Timing remote = time_calls(repeats, [&] {
+        const auto reply = client.trace(scene_id, rays);
+        if (reply.size() != n) mismatches = n;
+      });
+      // Same frame, same rays: the hits agree.
       const auto reply = client.trace(scene_id, rays);
-      if (reply.size() != n) mismatches = n;
-    });
-    // Same frame, same rays: the hits agree.
-    const auto reply = client.trace(scene_id, rays);
-    for (uint32_t i = 0; i < n; ++i) {
-      mismatches += reply.hits()[i].prim != hits[i].prim || reply.hits()[i].t != hits[i].t;
+      for (uint32_t i = 0; i < n; ++i) {
+        mismatches += reply.hits()[i].prim != hits[i].prim || reply.hits()[i].t != hits[i].t;
+      }
+      std::printf(
+          "%8u rays %s, closest: in-process median %.3f ms (p99 %.3f) | via server median %.3f ms "
+          "(p99 %.3f) | added %.3f ms = %+.1f%% | %.2f Mrays/s via server | mismatches %zu\n",
+          n, away ? "(missing)" : "(camera) ", local.median, local.p99, remote.median, remote.p99,
+          remote.median - local.median, 100.0 * (remote.median - local.median) / local.median,
+          n / remote.median / 1000.0, mismatches);
     }
-    std::printf(
-        "%8u rays %s, closest: in-process median %.3f ms (p99 %.3f) | via server median %.3f ms "
-        "(p99 %.3f) | added %.3f ms = %+.1f%% | %.2f Mrays/s via server | mismatches %zu\n",
-        n, away ? "(missing)" : "(camera) ", local.median, local.p99, remote.median, remote.p99, remote.median - local.median,
-        100.0 * (remote.median - local.median) / local.median, n / remote.median / 1000.0,
-        mismatches);
-  }
   const auto stats = client.stats();
   std::printf("server stats: rays traced %llu, engine trace rate %.2f Mrays/s\n",
               (unsigned long long)stats.rays_traced, stats.rays_per_second / 1e6);

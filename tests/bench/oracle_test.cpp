@@ -63,7 +63,8 @@ TEST(Oracle, SeededRaysThroughEdgesOfAClosedMeshNeverEscape) {
     double len = std::sqrt(double(v[0]) * v[0] + double(v[2]) * v[2]);
     float c[3] = {float(v[0] / len), 0.0f, float(v[2] / len)};
     for (float s : {0.0f, 0.5f}) {
-      float target[3] = {v[0] + s * (w[0] - v[0]), v[1] + s * (w[1] - v[1]), v[2] + s * (w[2] - v[2])};
+      float target[3] = {v[0] + s * (w[0] - v[0]), v[1] + s * (w[1] - v[1]),
+                         v[2] + s * (w[2] - v[2])};
       rays.push_back(ray(c[0], c[1], c[2], target[0] - c[0], target[1] - c[1], target[2] - c[2]));
     }
   }
@@ -79,7 +80,7 @@ TEST(Oracle, RayInThePlaneMisses) {
 TEST(Oracle, IntervalIsInclusive) {
   TriangleMesh m = unit_square();
   std::vector<Ray> rays = {ray(0.6f, 0.2f, 2, 0, 0, -1, 2.0f, 2.0f),   // t == tmin == tmax
-                           ray(0.6f, 0.2f, 2, 0, 0, -1, 2.5f, kInf),  // behind tmin
+                           ray(0.6f, 0.2f, 2, 0, 0, -1, 2.5f, kInf),   // behind tmin
                            ray(0.6f, 0.2f, 2, 0, 0, -1, 0.0f, 1.5f)};  // beyond tmax
   auto hits = oracle_closest(m, rays, 1);
   EXPECT_TRUE(hits[0].hit());

@@ -60,7 +60,8 @@ TEST(BenchQuick, PathkdAgreesWithTheOracleOnEveryRay) {
     EXPECT_GT(r["oracle_rays"].get<uint64_t>(), 0u);
     EXPECT_EQ(r["oracle_mismatch_rays"].get<uint64_t>(), 0u)
         << r["scene"] << " " << r["config"] << ": closest " << r["oracle_mismatch_closest"]
-        << ", any " << r["oracle_mismatch_any"] << "; first: " << r["oracle_mismatch_examples"].dump();
+        << ", any " << r["oracle_mismatch_any"]
+        << "; first: " << r["oracle_mismatch_examples"].dump();
     ++checked;
   }
   EXPECT_GT(checked, 0);

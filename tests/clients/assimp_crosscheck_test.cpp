@@ -2,9 +2,9 @@
 // assimp, an independent glTF loader.
 #include <gtest/gtest.h>
 
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Importer.hpp>
 #include <filesystem>
 
 #include "pathkd/anim/gltf_loader.hpp"
@@ -26,7 +26,8 @@ TEST(AssimpCrossCheck, TriangleCountsAndBindPoseBounds) {
     double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
       const aiMesh* mesh = scene->mMeshes[m];
-      for (unsigned f = 0; f < mesh->mNumFaces; ++f) ai_triangles += mesh->mFaces[f].mNumIndices == 3;
+      for (unsigned f = 0; f < mesh->mNumFaces; ++f)
+        ai_triangles += mesh->mFaces[f].mNumIndices == 3;
       for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
         const aiVector3D& p = mesh->mVertices[v];
         const double c[3] = {p.x, p.y, p.z};

@@ -54,7 +54,8 @@ Outcome run_isolated(const std::string& path) {
   char buf[4096];
   for (;;) {
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                          deadline - std::chrono::steady_clock::now()).count());
+                                          deadline - std::chrono::steady_clock::now())
+                                          .count());
     if (left <= 0) {
       kill(pid, SIGKILL);
       waitpid(pid, nullptr, 0);
@@ -70,7 +71,8 @@ Outcome run_isolated(const std::string& path) {
   close(fds[0]);
   int status = 0;
   waitpid(pid, &status, 0);
-  if (WIFSIGNALED(status)) return {false, o.report, "killed by signal " + std::to_string(WTERMSIG(status))};
+  if (WIFSIGNALED(status))
+    return {false, o.report, "killed by signal " + std::to_string(WTERMSIG(status))};
   o.finished = WIFEXITED(status) && WEXITSTATUS(status) == 0;
   if (!o.finished) o.failure = "exit status " + std::to_string(status);
   return o;
@@ -103,7 +105,8 @@ TEST(BadInput, AssimpTestModelsLoadOrAreRefusedClearly) {
     const Outcome o = run_isolated(path);
     const std::string rel = path.substr(std::string(kModels).size() + 1);
     ASSERT_TRUE(o.failure.empty()) << rel << ": " << o.failure;
-    ASSERT_TRUE(o.report.rfind("OK ", 0) == 0 || o.report.rfind("ERR ", 0) == 0) << rel << ": " << o.report;
+    ASSERT_TRUE(o.report.rfind("OK ", 0) == 0 || o.report.rfind("ERR ", 0) == 0)
+        << rel << ": " << o.report;
     if (o.report.rfind("ERR ", 0) == 0) {
       ++refused;
       // A clear message names the file and says more than a word.

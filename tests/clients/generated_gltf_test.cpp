@@ -64,12 +64,15 @@ std::string write_arm(bool second_set) {
                      : w.add_floats({1, 0, 0, 0, 1, 0, 0, 0, 0.5, 0.5, 0, 0, 1, 0, 0, 0}, "VEC4");
   json attributes = {{"POSITION", pos}, {"JOINTS_0", j0}, {"WEIGHTS_0", w0}};
   if (second_set) {
-    attributes["JOINTS_1"] = w.add_uints({0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 5121);
-    attributes["WEIGHTS_1"] = w.add_floats({0, 0, 0, 0, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0}, "VEC4");
+    attributes["JOINTS_1"] =
+        w.add_uints({0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 5121);
+    attributes["WEIGHTS_1"] =
+        w.add_floats({0, 0, 0, 0, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0}, "VEC4");
   }
   // Vertex 3 (1, 2, 0) hangs on joint 1 alone; vertex 0 on joint 0.
-  const int ibm = w.add_floats({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1,
-                                1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -2, 0, 1}, "MAT4");
+  const int ibm = w.add_floats({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0,  0, 1,
+                                1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -2, 0, 1},
+                               "MAT4");
   const int times = w.add_floats({0, 1}, "SCALAR");
   const float h = float(std::sqrt(0.5));
   const int rots = w.add_floats({0, 0, 0, 1, 0, 0, h, h}, "VEC4");
@@ -82,7 +85,8 @@ std::string write_arm(bool second_set) {
       O({{"translation", {0, 1, 0}}}),                              // 3: joint 1 (world y = 2)
   });
   d["skins"] = A({O({{"joints", {2, 3}}, {"inverseBindMatrices", ibm}})});
-  d["animations"] = A({O({{"name", "bend"}, {"samplers", A({sampler(times, rots, "LINEAR")})},
+  d["animations"] = A({O({{"name", "bend"},
+                          {"samplers", A({sampler(times, rots, "LINEAR")})},
                           {"channels", A({channel(0, 3, "rotation")})}})});
   d["scenes"] = A({O({{"nodes", {0, 1}}})});
   d["scene"] = 0;
@@ -169,7 +173,8 @@ TEST(GeneratedMorph, DefaultNodeAndAnimatedWeights) {
   const json prim = O({{"attributes", O({{"POSITION", pos}})},
                        {"targets", A({O({{"POSITION", t0}}), O({{"POSITION", t1}})})}});
   d["meshes"] = A({O({{"primitives", A({prim})}, {"weights", {0.5, 0}}})});
-  d["nodes"] = A({O({{"mesh", 0}}), O({{"mesh", 0}, {"weights", {0, 1}}, {"translation", {0, 5, 0}}})});
+  d["nodes"] =
+      A({O({{"mesh", 0}}), O({{"mesh", 0}, {"weights", {0, 1}}, {"translation", {0, 5, 0}}})});
   d["animations"] = A({O({{"samplers", A({sampler(times, weights, "LINEAR")})},
                           {"channels", A({channel(0, 0, "weights")})}})});
   d["scenes"] = A({O({{"nodes", {0, 1}}})});
@@ -201,13 +206,16 @@ TEST(GeneratedMorph, SparseTargetsReplaceOnlyTheirElements) {
   std::memcpy(vals.data(), v, 12);
   const int vview = w.add_view(vals);
   json& d = w.doc();
-  d["accessors"].push_back(O({{"componentType", 5126}, {"count", 3}, {"type", "VEC3"},
-                              {"sparse", O({{"count", 1},
-                                            {"indices", O({{"bufferView", iview}, {"componentType", 5123}})},
-                                            {"values", O({{"bufferView", vview}})}})}}));
+  d["accessors"].push_back(
+      O({{"componentType", 5126},
+         {"count", 3},
+         {"type", "VEC3"},
+         {"sparse", O({{"count", 1},
+                       {"indices", O({{"bufferView", iview}, {"componentType", 5123}})},
+                       {"values", O({{"bufferView", vview}})}})}}));
   const int target = static_cast<int>(d["accessors"].size()) - 1;
   d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})},
-                                            {"targets", A({O({{"POSITION", target}})})}})})},
+                                           {"targets", A({O({{"POSITION", target}})})}})})},
                       {"weights", {1}}})});
   d["nodes"] = A({O({{"mesh", 0}})});
   d["scenes"] = A({O({{"nodes", {0}}})});
@@ -223,12 +231,14 @@ TEST(GeneratedTopology, StripsFansListsAndNonIndexed) {
   const int order = w.add_uints({0, 1, 2, 3, 4}, "SCALAR", 5125);
   json& d = w.doc();
   const json attributes = O({{"POSITION", pos}});
-  d["meshes"] = A({O({{"primitives", A({
-                         O({{"attributes", attributes}, {"indices", order}, {"mode", 5}}),  // strip
-                         O({{"attributes", attributes}, {"mode", 6}}),  // fan, no indices
-                         O({{"attributes", attributes}, {"mode", 1}}),  // lines: skipped
-                         O({{"attributes", attributes}, {"indices", order}, {"mode", 4}}),  // 5: bad
-                     })}})});
+  d["meshes"] =
+      A({O({{"primitives",
+             A({
+                 O({{"attributes", attributes}, {"indices", order}, {"mode", 5}}),  // strip
+                 O({{"attributes", attributes}, {"mode", 6}}),  // fan, no indices
+                 O({{"attributes", attributes}, {"mode", 1}}),  // lines: skipped
+                 O({{"attributes", attributes}, {"indices", order}, {"mode", 4}}),  // 5: bad
+             })}})});
   d["nodes"] = A({O({{"mesh", 0}})});
   d["scenes"] = A({O({{"nodes", {0}}})});
   // A TRIANGLES primitive whose count is not a multiple of 3 is refused.
@@ -261,7 +271,8 @@ void expect_refused(const std::string& name, const std::function<void(GltfWriter
   const int times = w.add_floats({0, 1}, "SCALAR");
   const int moves = w.add_floats({0, 0, 0, 1, 0, 0}, "VEC3");
   json& d = w.doc();
-  d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}, {"indices", idx}})})}})});
+  d["meshes"] =
+      A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}, {"indices", idx}})})}})});
   d["nodes"] = A({O({{"mesh", 0}})});
   d["scenes"] = A({O({{"nodes", {0}}})});
   d["animations"] = A({O({{"samplers", A({sampler(times, moves, "LINEAR")})},
@@ -280,54 +291,95 @@ void expect_refused(const std::string& name, const std::function<void(GltfWriter
 }  // namespace
 
 TEST(GeneratedErrors, MalformedFilesAreRefusedWithTheirProblemNamed) {
-  expect_refused("index", [](GltfWriter& w) { w.doc()["meshes"][0]["primitives"][0]["indices"] = w.add_uints({0, 1, 7}, "SCALAR", 5125); },
-                 "index 2 = 7 is out of range");
-  expect_refused("cycle", [](GltfWriter& w) {
-    w.doc()["nodes"] = A({O({{"mesh", 0}}), O({{"children", {2}}}), O({{"children", {1}}})});
-  }, "cycle");
-  expect_refused("two_parents", [](GltfWriter& w) {
-    w.doc()["nodes"] = A({O({{"mesh", 0}, {"children", {2}}}), O({{"children", {2}}}), json::object()});
-    w.doc()["scenes"][0]["nodes"] = {0, 1};
-  }, "two parents");
-  expect_refused("nan", [](GltfWriter& w) {
-    w.doc()["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = w.add_floats({0, 0, 0, NAN, 0, 0, 0, 1, 0}, "VEC3");
-  }, "element 1 component 0 is not finite");
-  expect_refused("times", [](GltfWriter& w) {
-    w.doc()["animations"][0]["samplers"][0]["input"] = w.add_floats({1, 0}, "SCALAR");
-  }, "keyframe times decrease");
-  expect_refused("outputs", [](GltfWriter& w) {
-    w.doc()["animations"][0]["samplers"][0]["output"] = w.add_floats({0, 0, 0}, "VEC3");
-  }, "output values do not fit");
-  expect_refused("interpolation", [](GltfWriter& w) {
-    w.doc()["animations"][0]["samplers"][0]["interpolation"] = "BEZIER";
-  }, "\"BEZIER\" is not STEP, LINEAR or CUBICSPLINE");
-  expect_refused("range", [](GltfWriter& w) { w.doc()["accessors"][0]["count"] = 4; },
-                 "need 48 bytes but bufferView 0 has 36");
-  expect_refused("view", [](GltfWriter& w) { w.doc()["accessors"][0]["bufferView"] = 99; },
-                 "bufferView 99");
-  expect_refused("mesh", [](GltfWriter& w) { w.doc()["nodes"][0]["mesh"] = 3; }, "mesh 3, which does not exist");
-  expect_refused("matrix_animated", [](GltfWriter& w) {
-    w.doc()["nodes"][0]["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-  }, "which has a matrix");
-  expect_refused("weights", [](GltfWriter& w) {
-    w.doc()["animations"][0]["channels"][0]["target"]["path"] = "weights";
-    w.doc()["animations"][0]["samplers"][0]["output"] = w.add_floats({0, 1}, "SCALAR");
-  }, "no morph targets");
-  expect_refused("joint", [](GltfWriter& w) {
-    auto& prim = w.doc()["meshes"][0]["primitives"][0];
-    prim["attributes"]["JOINTS_0"] = w.add_uints({0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 5121);
-    prim["attributes"]["WEIGHTS_0"] = w.add_floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4");
-    w.doc()["nodes"].push_back(json::object());
-    w.doc()["nodes"][0]["skin"] = 0;
-    w.doc()["skins"] = A({O({{"joints", {1}}})});
-    w.doc()["scenes"][0]["nodes"] = {0, 1};
-  }, "vertex 1 names joint 5 but skin 0 has 1");
-  expect_refused("draco", [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"KHR_draco_mesh_compression"}); },
-                 "KHR_draco_mesh_compression");
-  expect_refused("unknown_extension", [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"EXT_future_geometry"}); },
-                 "requires extension EXT_future_geometry");
-  expect_refused("type", [](GltfWriter& w) { w.doc()["accessors"][0]["type"] = "VEC2"; },
-                 "type is VEC2, expected VEC3");
+  expect_refused(
+      "index",
+      [](GltfWriter& w) {
+        w.doc()["meshes"][0]["primitives"][0]["indices"] = w.add_uints({0, 1, 7}, "SCALAR", 5125);
+      },
+      "index 2 = 7 is out of range");
+  expect_refused(
+      "cycle",
+      [](GltfWriter& w) {
+        w.doc()["nodes"] = A({O({{"mesh", 0}}), O({{"children", {2}}}), O({{"children", {1}}})});
+      },
+      "cycle");
+  expect_refused(
+      "two_parents",
+      [](GltfWriter& w) {
+        w.doc()["nodes"] =
+            A({O({{"mesh", 0}, {"children", {2}}}), O({{"children", {2}}}), json::object()});
+        w.doc()["scenes"][0]["nodes"] = {0, 1};
+      },
+      "two parents");
+  expect_refused(
+      "nan",
+      [](GltfWriter& w) {
+        w.doc()["meshes"][0]["primitives"][0]["attributes"]["POSITION"] =
+            w.add_floats({0, 0, 0, NAN, 0, 0, 0, 1, 0}, "VEC3");
+      },
+      "element 1 component 0 is not finite");
+  expect_refused(
+      "times",
+      [](GltfWriter& w) {
+        w.doc()["animations"][0]["samplers"][0]["input"] = w.add_floats({1, 0}, "SCALAR");
+      },
+      "keyframe times decrease");
+  expect_refused(
+      "outputs",
+      [](GltfWriter& w) {
+        w.doc()["animations"][0]["samplers"][0]["output"] = w.add_floats({0, 0, 0}, "VEC3");
+      },
+      "output values do not fit");
+  expect_refused(
+      "interpolation",
+      [](GltfWriter& w) { w.doc()["animations"][0]["samplers"][0]["interpolation"] = "BEZIER"; },
+      "\"BEZIER\" is not STEP, LINEAR or CUBICSPLINE");
+  expect_refused(
+      "range", [](GltfWriter& w) { w.doc()["accessors"][0]["count"] = 4; },
+      "need 48 bytes but bufferView 0 has 36");
+  expect_refused(
+      "view", [](GltfWriter& w) { w.doc()["accessors"][0]["bufferView"] = 99; }, "bufferView 99");
+  expect_refused(
+      "mesh", [](GltfWriter& w) { w.doc()["nodes"][0]["mesh"] = 3; },
+      "mesh 3, which does not exist");
+  expect_refused(
+      "matrix_animated",
+      [](GltfWriter& w) {
+        w.doc()["nodes"][0]["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+      },
+      "which has a matrix");
+  expect_refused(
+      "weights",
+      [](GltfWriter& w) {
+        w.doc()["animations"][0]["channels"][0]["target"]["path"] = "weights";
+        w.doc()["animations"][0]["samplers"][0]["output"] = w.add_floats({0, 1}, "SCALAR");
+      },
+      "no morph targets");
+  expect_refused(
+      "joint",
+      [](GltfWriter& w) {
+        auto& prim = w.doc()["meshes"][0]["primitives"][0];
+        prim["attributes"]["JOINTS_0"] =
+            w.add_uints({0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 5121);
+        prim["attributes"]["WEIGHTS_0"] =
+            w.add_floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4");
+        w.doc()["nodes"].push_back(json::object());
+        w.doc()["nodes"][0]["skin"] = 0;
+        w.doc()["skins"] = A({O({{"joints", {1}}})});
+        w.doc()["scenes"][0]["nodes"] = {0, 1};
+      },
+      "vertex 1 names joint 5 but skin 0 has 1");
+  expect_refused(
+      "draco",
+      [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"KHR_draco_mesh_compression"}); },
+      "KHR_draco_mesh_compression");
+  expect_refused(
+      "unknown_extension",
+      [](GltfWriter& w) { w.doc()["extensionsRequired"] = A({"EXT_future_geometry"}); },
+      "requires extension EXT_future_geometry");
+  expect_refused(
+      "type", [](GltfWriter& w) { w.doc()["accessors"][0]["type"] = "VEC2"; },
+      "type is VEC2, expected VEC3");
 }
 
 TEST(GeneratedErrors, AppearanceExtensionsMayBeRequired) {
@@ -353,7 +405,8 @@ TEST(GeneratedErrors, UnreadableFilesAreIoErrors) {
   }
   const std::string garbage = pathkd::test::temp_path("garbage.glb");
   const std::string bytes("glTF\x02\0\0\0 garbage", 16);
-  std::ofstream(garbage, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  std::ofstream(garbage, std::ios::binary)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   try {
     load_gltf(garbage);
     FAIL();
@@ -374,8 +427,10 @@ TEST(GeneratedLimits, DeepHierarchiesLoadInLinearTime) {
   const int n = 200000;
   for (int i = 0; i < n; ++i) {
     json node = O({{"translation", {0, 0.001, 0}}});
-    if (i + 1 < n) node["children"] = A({i + 1});
-    else node["mesh"] = 0;
+    if (i + 1 < n)
+      node["children"] = A({i + 1});
+    else
+      node["mesh"] = 0;
     nodes.push_back(node);
   }
   d["nodes"] = nodes;
@@ -396,7 +451,8 @@ TEST(GeneratedLimits, AliasedMorphTargetsCannotExhaustMemory) {
   json& d = w.doc();
   json targets = json::array();
   for (int t = 0; t < 2000; ++t) targets.push_back(O({{"POSITION", pos}}));
-  d["meshes"] = A({O({{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}, {"targets", targets}})})}})});
+  d["meshes"] = A({O(
+      {{"primitives", A({O({{"attributes", O({{"POSITION", pos}})}, {"targets", targets}})})}})});
   d["nodes"] = A({O({{"mesh", 0}})});
   d["scenes"] = A({O({{"nodes", {0}}})});
   try {

@@ -1,9 +1,9 @@
 #include "gltf_writer.hpp"
 
+#include <unistd.h>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 namespace pathkd::test {
 namespace {
@@ -44,7 +44,8 @@ GltfWriter::GltfWriter() {
 
 int GltfWriter::add_view(const std::vector<uint8_t>& bytes) {
   while (bin_.size() % 4) bin_.push_back(0);
-  doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes.size()}});
+  doc_["bufferViews"].push_back(
+      {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", bytes.size()}});
   bin_.insert(bin_.end(), bytes.begin(), bytes.end());
   return static_cast<int>(doc_["bufferViews"].size()) - 1;
 }
@@ -53,8 +54,10 @@ int GltfWriter::add_floats(const std::vector<float>& values, const std::string& 
   std::vector<uint8_t> bytes(values.size() * 4);
   std::memcpy(bytes.data(), values.data(), bytes.size());
   const int view = add_view(bytes);
-  doc_["accessors"].push_back({{"bufferView", view}, {"componentType", 5126},
-                               {"count", values.size() / components(type)}, {"type", type}});
+  doc_["accessors"].push_back({{"bufferView", view},
+                               {"componentType", 5126},
+                               {"count", values.size() / components(type)},
+                               {"type", type}});
   return static_cast<int>(doc_["accessors"].size()) - 1;
 }
 
@@ -64,8 +67,10 @@ int GltfWriter::add_uints(const std::vector<uint32_t>& values, const std::string
   std::vector<uint8_t> bytes(values.size() * size);
   for (size_t i = 0; i < values.size(); ++i) std::memcpy(&bytes[i * size], &values[i], size);
   const int view = add_view(bytes);
-  doc_["accessors"].push_back({{"bufferView", view}, {"componentType", component_type},
-                               {"count", values.size() / components(type)}, {"type", type}});
+  doc_["accessors"].push_back({{"bufferView", view},
+                               {"componentType", component_type},
+                               {"count", values.size() / components(type)},
+                               {"type", type}});
   return static_cast<int>(doc_["accessors"].size()) - 1;
 }
 

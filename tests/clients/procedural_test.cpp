@@ -39,12 +39,15 @@ TEST(Procedural, RibbonTwistsAndWavesInClosedForm) {
     for (uint32_t iy : {0u, n / 3, n}) {
       const double x = -2 + spacing * k;
       const double y = -1 + 2.0 * iy / n;
-      const double z = 0.625 * 0.25 * std::sin(2 * std::numbers::pi * x / 1.3) * std::cos(std::numbers::pi * y / 2);
+      const double z = 0.625 * 0.25 * std::sin(2 * std::numbers::pi * x / 1.3) *
+                       std::cos(std::numbers::pi * y / 2);
       const size_t v = size_t{iy} * (n + 1) + ix;
       const auto p = a.positions(0);
       EXPECT_NEAR(p[3 * v], x, 1e-5) << "joint " << k;
-      EXPECT_NEAR(p[3 * v + 1], y * std::cos(angle) - z * std::sin(angle), 1e-5) << "joint " << k << " iy " << iy;
-      EXPECT_NEAR(p[3 * v + 2], y * std::sin(angle) + z * std::cos(angle), 1e-5) << "joint " << k << " iy " << iy;
+      EXPECT_NEAR(p[3 * v + 1], y * std::cos(angle) - z * std::sin(angle), 1e-5)
+          << "joint " << k << " iy " << iy;
+      EXPECT_NEAR(p[3 * v + 2], y * std::sin(angle) + z * std::cos(angle), 1e-5)
+          << "joint " << k << " iy " << iy;
     }
   }
 }

@@ -20,10 +20,22 @@ RefMat mul(const RefMat& a, const RefMat& b) {
 // Rotation matrix of a unit quaternion (x, y, z, w), row-major.
 RefMat rotation(const std::vector<double>& q) {
   const double x = q[0], y = q[1], z = q[2], w = q[3];
-  return {1 - 2 * y * y - 2 * z * z, 2 * x * y - 2 * w * z, 2 * x * z + 2 * w * y, 0,
-          2 * x * y + 2 * w * z, 1 - 2 * x * x - 2 * z * z, 2 * y * z - 2 * w * x, 0,
-          2 * x * z - 2 * w * y, 2 * y * z + 2 * w * x, 1 - 2 * x * x - 2 * y * y, 0,
-          0, 0, 0, 1};
+  return {1 - 2 * y * y - 2 * z * z,
+          2 * x * y - 2 * w * z,
+          2 * x * z + 2 * w * y,
+          0,
+          2 * x * y + 2 * w * z,
+          1 - 2 * x * x - 2 * z * z,
+          2 * y * z - 2 * w * x,
+          0,
+          2 * x * z - 2 * w * y,
+          2 * y * z + 2 * w * x,
+          1 - 2 * x * x - 2 * y * y,
+          0,
+          0,
+          0,
+          0,
+          1};
 }
 
 std::vector<double> textbook_slerp(std::vector<double> a, std::vector<double> b, double s) {
@@ -48,12 +60,18 @@ std::vector<double> textbook_slerp(std::vector<double> a, std::vector<double> b,
 
 int type_components(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: throw std::runtime_error("reference: unsupported accessor type");
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      throw std::runtime_error("reference: unsupported accessor type");
   }
 }
 
@@ -62,7 +80,8 @@ int type_components(int type) {
 ReferenceEvaluator::ReferenceEvaluator(const std::string& path) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int,
-                           const unsigned char*, int, void*) { return true; }, nullptr);
+                           const unsigned char*, int, void*) { return true; },
+                        nullptr);
   std::string err, warn;
   const bool glb = path.size() > 4 && path.substr(path.size() - 4) == ".glb";
   const bool ok = glb ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
@@ -87,13 +106,29 @@ std::vector<double> ReferenceEvaluator::read(int index) const {
       const unsigned char* p = base + e * stride + c * csize;
       double value = 0;
       switch (a.componentType) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; std::memcpy(&f, p, 4); value = f; break; }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: value = a.normalized ? *p / 255.0 : *p; break;
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-          uint16_t u; std::memcpy(&u, p, 2); value = a.normalized ? u / 65535.0 : u; break;
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+          float f;
+          std::memcpy(&f, p, 4);
+          value = f;
+          break;
         }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t u; std::memcpy(&u, p, 4); value = u; break; }
-        default: throw std::runtime_error("reference: unsupported component type");
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+          value = a.normalized ? *p / 255.0 : *p;
+          break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+          uint16_t u;
+          std::memcpy(&u, p, 2);
+          value = a.normalized ? u / 65535.0 : u;
+          break;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+          uint32_t u;
+          std::memcpy(&u, p, 4);
+          value = u;
+          break;
+        }
+        default:
+          throw std::runtime_error("reference: unsupported component type");
       }
       out[e * n + c] = value;
     }
@@ -139,7 +174,8 @@ std::vector<double> ReferenceEvaluator::channel_value(int anim, int channel, dou
     return a;
   }
   const double s2 = s01 * s01, s3 = s2 * s01;
-  std::vector<double> p0 = value(k, 1), m0 = value(k, 2), p1 = value(k + 1, 1), m1 = value(k + 1, 0);
+  std::vector<double> p0 = value(k, 1), m0 = value(k, 2), p1 = value(k + 1, 1),
+                      m1 = value(k + 1, 0);
   std::vector<double> r(n);
   for (size_t i = 0; i < n; ++i) {
     r[i] = (2 * s3 - 3 * s2 + 1) * p0[i] + (s3 - 2 * s2 + s01) * td * m0[i] +
@@ -256,12 +292,14 @@ std::vector<double> ReferenceEvaluator::positions(int node, int anim, double t) 
 
 int ReferenceEvaluator::first_mesh_node() const {
   const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
-  std::vector<int> stack(model.scenes.at(scene).nodes.rbegin(), model.scenes.at(scene).nodes.rend());
+  std::vector<int> stack(model.scenes.at(scene).nodes.rbegin(),
+                         model.scenes.at(scene).nodes.rend());
   while (!stack.empty()) {
     const int n = stack.back();
     stack.pop_back();
     if (model.nodes[n].mesh >= 0) return n;
-    for (auto c = model.nodes[n].children.rbegin(); c != model.nodes[n].children.rend(); ++c) stack.push_back(*c);
+    for (auto c = model.nodes[n].children.rbegin(); c != model.nodes[n].children.rend(); ++c)
+      stack.push_back(*c);
   }
   return -1;
 }

@@ -29,7 +29,9 @@ struct Image {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;
   const uint8_t* at(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
-  bool background(int x, int y) const { return at(x, y)[0] == 40 && at(x, y)[1] == 40 && at(x, y)[2] == 40; }
+  bool background(int x, int y) const {
+    return at(x, y)[0] == 40 && at(x, y)[1] == 40 && at(x, y)[2] == 40;
+  }
 };
 
 Image load(const std::string& path) {
@@ -54,7 +56,9 @@ TEST(RenderEndToEnd, MeshFileFacingTheCameraFillsTheCenter) {
   std::ofstream(obj) << "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3\nf 1 3 4\n";
   const std::string png = pathkd::test::temp_path("square.png");
   std::string out;
-  ASSERT_EQ(run(kRender + " " + obj + " --out " + png + " --width 64 --height 64 --view 0 0 1", &out), 0) << out;
+  ASSERT_EQ(
+      run(kRender + " " + obj + " --out " + png + " --width 64 --height 64 --view 0 0 1", &out), 0)
+      << out;
   const Image img = load(png);
   ASSERT_EQ(img.width, 64);
   EXPECT_FALSE(img.background(32, 32));
@@ -63,7 +67,11 @@ TEST(RenderEndToEnd, MeshFileFacingTheCameraFillsTheCenter) {
   EXPECT_TRUE(img.background(0, 0));
   // Depth: a plane facing the camera is nearest at its center.
   const std::string depth = pathkd::test::temp_path("square_depth.png");
-  ASSERT_EQ(run(kRender + " " + obj + " --out " + depth + " --width 64 --height 64 --view 0 0 1 --shade depth", &out), 0) << out;
+  ASSERT_EQ(run(kRender + " " + obj + " --out " + depth +
+                    " --width 64 --height 64 --view 0 0 1 --shade depth",
+                &out),
+            0)
+      << out;
   const Image d = load(depth);
   EXPECT_GT(d.at(32, 32)[0], d.at(22, 22)[0]);
 }
@@ -76,17 +84,23 @@ TEST(RenderEndToEnd, AnimationSequenceWritesOneImagePerFrameAndMoves) {
   const int times = w.add_floats({0, 1}, "SCALAR");
   const int moves = w.add_floats({0, 0, 0, 0, 3, 0}, "VEC3");
   auto& d = w.doc();
-  d["meshes"] = nlohmann::json::parse(R"([{"primitives":[{"attributes":{"POSITION":)" + std::to_string(pos) +
-                                      R"(},"indices":)" + std::to_string(idx) + "}]}]");
+  d["meshes"] =
+      nlohmann::json::parse(R"([{"primitives":[{"attributes":{"POSITION":)" + std::to_string(pos) +
+                            R"(},"indices":)" + std::to_string(idx) + "}]}]");
   d["nodes"] = nlohmann::json::parse(R"([{"mesh":0}])");
   d["scenes"] = nlohmann::json::parse(R"([{"nodes":[0]}])");
-  d["animations"] = nlohmann::json::parse(R"([{"samplers":[{"input":)" + std::to_string(times) +
-                                          R"(,"output":)" + std::to_string(moves) +
-                                          R"(}],"channels":[{"sampler":0,"target":{"node":0,"path":"translation"}}]}])");
+  d["animations"] = nlohmann::json::parse(
+      R"([{"samplers":[{"input":)" + std::to_string(times) + R"(,"output":)" +
+      std::to_string(moves) +
+      R"(}],"channels":[{"sampler":0,"target":{"node":0,"path":"translation"}}]}])");
   const std::string file = w.write(pathkd::test::temp_path("slide_render.gltf"));
   const std::string png = pathkd::test::temp_path("slide.png");
   std::string out;
-  ASSERT_EQ(run(kRender + " " + file + " --out " + png + " --width 48 --height 48 --frames 3 --time 0 --view 0 0 1", &out), 0) << out;
+  ASSERT_EQ(run(kRender + " " + file + " --out " + png +
+                    " --width 48 --height 48 --frames 3 --time 0 --view 0 0 1",
+                &out),
+            0)
+      << out;
   std::vector<Image> frames;
   for (int k = 0; k < 3; ++k) {
     char name[32];

@@ -35,9 +35,11 @@ std::pair<int, std::string> run(const std::string& command) {
 
 TEST(ReplayEndToEnd, ProceduralTwoClientsWritesTheSummary) {
   const std::string json_path = pathkd::test::temp_path("replay.json");
-  const auto [status, out] = run(std::string(PATHKD_REPLAY_EXE) + " --spawn-server " + PATHKD_SERVER_EXE +
-                                 " --frames 6 --clients 2 --width 64 --height 48 --rays 1000 --grid 40"
-                                 " --json " + json_path);
+  const auto [status, out] =
+      run(std::string(PATHKD_REPLAY_EXE) + " --spawn-server " + PATHKD_SERVER_EXE +
+          " --frames 6 --clients 2 --width 64 --height 48 --rays 1000 --grid 40"
+          " --json " +
+          json_path);
   ASSERT_EQ(status, 0) << out;
   EXPECT_NE(out.find("frame_latency_ms"), std::string::npos) << out;
   std::ifstream in(json_path);
@@ -133,22 +135,26 @@ TEST(ReplayEndToEnd, GltfFileReplays) {
   const int times = w.add_floats({0, 1}, "SCALAR");
   const int moves = w.add_floats({0, 0, 0, 0, 0, 2}, "VEC3");
   auto& d = w.doc();
-  d["meshes"] = nlohmann::json::parse(R"([{"primitives":[{"attributes":{"POSITION":)" + std::to_string(pos) +
-                                      R"(},"indices":)" + std::to_string(idx) + "}]}]");
+  d["meshes"] =
+      nlohmann::json::parse(R"([{"primitives":[{"attributes":{"POSITION":)" + std::to_string(pos) +
+                            R"(},"indices":)" + std::to_string(idx) + "}]}]");
   d["nodes"] = nlohmann::json::parse(R"([{"mesh":0}])");
   d["scenes"] = nlohmann::json::parse(R"([{"nodes":[0]}])");
-  d["animations"] = nlohmann::json::parse(R"([{"name":"slide","samplers":[{"input":)" + std::to_string(times) +
-                                          R"(,"output":)" + std::to_string(moves) +
-                                          R"(}],"channels":[{"sampler":0,"target":{"node":0,"path":"translation"}}]}])");
+  d["animations"] = nlohmann::json::parse(
+      R"([{"name":"slide","samplers":[{"input":)" + std::to_string(times) + R"(,"output":)" +
+      std::to_string(moves) +
+      R"(}],"channels":[{"sampler":0,"target":{"node":0,"path":"translation"}}]}])");
   const std::string file = w.write(pathkd::test::temp_path("slide.gltf"));
-  const auto [status, out] = run(std::string(PATHKD_REPLAY_EXE) + " " + file + " --spawn-server " +
-                                 PATHKD_SERVER_EXE + " --frames 4 --width 16 --height 16 --animation slide");
+  const auto [status, out] =
+      run(std::string(PATHKD_REPLAY_EXE) + " " + file + " --spawn-server " + PATHKD_SERVER_EXE +
+          " --frames 4 --width 16 --height 16 --animation slide");
   EXPECT_EQ(status, 0) << out;
   EXPECT_NE(out.find("0 deformed, 1 rigid"), std::string::npos) << out;
 }
 
 TEST(ReplayEndToEnd, UnreachableServerFailsClearly) {
-  const auto [status, out] = run(std::string(PATHKD_REPLAY_EXE) + " --server 127.0.0.1:1 --frames 1");
+  const auto [status, out] =
+      run(std::string(PATHKD_REPLAY_EXE) + " --server 127.0.0.1:1 --frames 1");
   EXPECT_NE(status, 0);
   EXPECT_NE(out.find("stopped early"), std::string::npos) << out;
 }

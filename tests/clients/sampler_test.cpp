@@ -49,8 +49,9 @@ TEST(Sampler, LinearInterpolatesAndClamps) {
 TEST(Sampler, CubicSplineScalesTangentsByTheKeyInterval) {
   // Keys at 0 and 2 s, values 0 and 1, out-tangent of key 0 = 1 per second,
   // in-tangent of key 1 = 0. At u = 0.5: 0.5*0 + 2*0.125*1 + 0.5*1 + 2*(-0.125)*0.
-  const Sampler s = scalar(Interpolation::kCubicSpline, {0, 2}, {/*a0*/ 9, /*v0*/ 0, /*b0*/ 1,
-                                                                 /*a1*/ 0, /*v1*/ 1, /*b1*/ 9});
+  const Sampler s = scalar(Interpolation::kCubicSpline, {0, 2},
+                           {/*a0*/ 9, /*v0*/ 0, /*b0*/ 1,
+                            /*a1*/ 0, /*v1*/ 1, /*b1*/ 9});
   EXPECT_NEAR(at(s, 1), 0.75, 1e-12);
   EXPECT_DOUBLE_EQ(at(s, 0), 0);
   EXPECT_DOUBLE_EQ(at(s, 2), 1);
@@ -84,8 +85,7 @@ TEST(Sampler, CubicSplineRotationIsNormalized) {
   s.interpolation = Interpolation::kCubicSpline;
   s.components = 4;
   s.input = {0, 1};
-  s.output = {0, 0, 0, 0, /*v0*/ 0, 0, 0, 1, 0, 0, 0, 0,
-              0, 0, 0, 0, /*v1*/ 0, 0, 1, 0, 0, 0, 0, 0};
+  s.output = {0, 0, 0, 0, /*v0*/ 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, /*v1*/ 0, 0, 1, 0, 0, 0, 0, 0};
   std::vector<double> q(4);
   sample(s, ChannelPath::kRotation, 0.5, q);
   EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.0, 1e-12);

@@ -17,9 +17,9 @@ std::string asset(const std::string& relative) {
   return std::string(PATHKD_SHARED_DATA) + "/animated/" + relative;
 }
 
-#define REQUIRE_ASSET(path)                                                              \
-  if (!std::filesystem::exists(path))                                                    \
-  GTEST_SKIP() << "shared data not found: " << (path)                                    \
+#define REQUIRE_ASSET(path)                           \
+  if (!std::filesystem::exists(path))                 \
+  GTEST_SKIP() << "shared data not found: " << (path) \
                << " (set -DPATHKD_SHARED_DATA=<folder of ../shared/data>)"
 
 double scene_size(const std::vector<double>& p) {
@@ -54,7 +54,10 @@ void compare_skinned(const std::string& path) {
     size_t worst_v = 0;
     for (size_t i = 0; i < expected.size(); ++i) {
       const double e = std::abs(got[i] - expected[i]);
-      if (e > worst) { worst = e; worst_v = i / 3; }
+      if (e > worst) {
+        worst = e;
+        worst_v = i / 3;
+      }
     }
     EXPECT_LE(worst, tol) << path << " t=" << t << ": vertex " << worst_v << " off by " << worst;
   }
@@ -63,7 +66,8 @@ void compare_skinned(const std::string& path) {
   const std::vector<float> mid(a.positions(0).begin(), a.positions(0).end());
   a.evaluate(0);
   double moved = 0;
-  for (size_t i = 0; i < mid.size(); ++i) moved = std::max(moved, double(std::abs(mid[i] - a.positions(0)[i])));
+  for (size_t i = 0; i < mid.size(); ++i)
+    moved = std::max(moved, double(std::abs(mid[i] - a.positions(0)[i])));
   EXPECT_GT(moved, 0) << path << " does not move";
 }
 
@@ -159,7 +163,8 @@ TEST(SharedAssets, MorphStressTestWeights) {
       }
       const std::vector<double> p = ref.positions(node, static_cast<int>(anim), t);
       ASSERT_EQ(a.positions(0).size(), p.size());
-      for (size_t i = 0; i < p.size(); ++i) ASSERT_NEAR(a.positions(0)[i], p[i], 1e-4) << "t=" << t << " i=" << i;
+      for (size_t i = 0; i < p.size(); ++i)
+        ASSERT_NEAR(a.positions(0)[i], p[i], 1e-4) << "t=" << t << " i=" << i;
     }
     EXPECT_GT(max_weight, 0.5) << model.animations[anim].name << " never drives its targets";
   }

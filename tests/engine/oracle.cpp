@@ -130,7 +130,8 @@ OracleScene make_oracle_scene(std::span<const MeshData> meshes) {
         if (!identity) {
           for (int row = 0; row < 3; ++row) {
             double m = std::fabs(mesh.transform[row * 4 + 3]);
-            for (int col = 0; col < 3; ++col) m += std::fabs(mesh.transform[row * 4 + col] * p[col]);
+            for (int col = 0; col < 3; ++col)
+              m += std::fabs(mesh.transform[row * 4 + col] * p[col]);
             mag = std::max(mag, m);
           }
         }
@@ -152,8 +153,7 @@ std::string Comparison::summary() const {
   return os.str();
 }
 
-Oracle::Oracle(OracleScene scene, Tolerance tolerance)
-    : scene_(std::move(scene)), tol_(tolerance) {
+Oracle::Oracle(OracleScene scene, Tolerance tolerance) : scene_(std::move(scene)), tol_(tolerance) {
   diagonal_ = scene_.bounds.diagonal();
   if (!scene_.bounds.empty()) centre_ = 0.5 * (scene_.bounds.lo + scene_.bounds.hi);
   prepared_.reserve(scene_.tris.size());
@@ -347,7 +347,8 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
   const bool engine_miss = hit.prim == kInvalidId;
   if (engine_miss) {
     if (hit.mesh != kInvalidId) why << "miss (prim invalid) but mesh = " << hit.mesh << "; ";
-    if (mode == TraceMode::kClosest && !(hit.t == INFINITY)) why << "miss but t = " << hit.t << "; ";
+    if (mode == TraceMode::kClosest && !(hit.t == INFINITY))
+      why << "miss but t = " << hit.t << "; ";
     if (pass.closest != kInvalidId) why << "engine missed; " << describe_oracle();
     if (why.str().empty() && pass.ambiguous_strict_hit) info->excused = true;
     return why.str();
@@ -373,8 +374,10 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
 
   // Closest hit: a real hit at its reported t ...
   const double t = hit.t;
-  const double slack = 4 * FLT_EPSILON * std::max({std::fabs(t), std::fabs(double(ray.tmin)),
-                                                   std::fabs(double(ray.tmax))}) + DBL_MIN;
+  const double slack =
+      4 * FLT_EPSILON *
+          std::max({std::fabs(t), std::fabs(double(ray.tmin)), std::fabs(double(ray.tmax))}) +
+      DBL_MIN;
   if (!std::isfinite(t) || t < double(ray.tmin) - slack || t > double(ray.tmax) + slack) {
     why << "hit t " << t << " outside [tmin, tmax]; ";
   }
@@ -388,8 +391,8 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
     const double kappa = h_min > 0 ? std::min(1e4, p.size / h_min) : 1e4;
     const double tol_point = tol_d + margin * kappa;
     if (dist > tol_point) {
-      why << "point at reported t " << t << " lies " << dist << " from tri " << g
-          << " (tolerance " << tol_point << "); ";
+      why << "point at reported t " << t << " lies " << dist << " from tri " << g << " (tolerance "
+          << tol_point << "); ";
     }
     const double bm = 1e-5;
     if (!(hit.u >= -bm && hit.v >= -bm && hit.u + hit.v <= 1 + bm)) {
@@ -410,8 +413,8 @@ std::string Oracle::check(const Ray& ray, const Hit& hit, TraceMode mode, CheckI
         << " (tol_t " << tol_t << ")";
   }
   if (why.str().empty()) {
-    const bool same = pass.closest == g ||
-                      (pass.closest != kInvalidId && std::fabs(pass.closest_t - t) <= tol_t);
+    const bool same =
+        pass.closest == g || (pass.closest != kInvalidId && std::fabs(pass.closest_t - t) <= tol_t);
     info->excused = !same;
   }
   return why.str();

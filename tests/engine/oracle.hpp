@@ -65,7 +65,7 @@ struct OracleScene {
   /// Per triangle: magnitude of the transform's terms (|M||p| + |t|) when its mesh has a
   /// non-identity transform, else 0; a float transform errs by about 1e-7 of this.
   std::vector<double> transform_magnitude;
-  Box bounds;                         ///< bounds of all vertices
+  Box bounds;  ///< bounds of all vertices
   /// Global id of (mesh, prim), or kInvalidId when out of range.
   uint32_t global_id(uint32_t mesh, uint32_t prim) const;
 };
@@ -95,10 +95,10 @@ enum class PairStatus : uint8_t { kMiss, kHit, kAmbiguous };
 /// The oracle's view of one (ray, triangle) pair.
 struct PairResult {
   PairStatus status = PairStatus::kMiss;
-  double t = INFINITY;   ///< plane intersection distance (meaningful unless parallel)
-  double u = 0, v = 0;   ///< barycentric weights of vertices 1 and 2
-  double t_unc = 0;      ///< uncertainty of t from float-level geometry error (grazing rays)
-  bool parallel = false; ///< ray parallel to the triangle, or the triangle degenerate
+  double t = INFINITY;    ///< plane intersection distance (meaningful unless parallel)
+  double u = 0, v = 0;    ///< barycentric weights of vertices 1 and 2
+  double t_unc = 0;       ///< uncertainty of t from float-level geometry error (grazing rays)
+  bool parallel = false;  ///< ray parallel to the triangle, or the triangle degenerate
 };
 
 /// The oracle's closest-hit answer for a ray.
@@ -106,15 +106,15 @@ struct OracleHit {
   uint32_t tri = kInvalidId;  ///< closest definite hit (global id), kInvalidId if none
   double t = INFINITY;
   double u = 0, v = 0;
-  uint32_t ambiguous = 0;     ///< number of ambiguous pairs
+  uint32_t ambiguous = 0;  ///< number of ambiguous pairs
 };
 
 /// Outcome of comparing the engine's hits with the oracle.
 struct Comparison {
   uint64_t rays = 0;
-  uint64_t oracle_hits = 0;     ///< rays with a definite oracle hit
+  uint64_t oracle_hits = 0;  ///< rays with a definite oracle hit
   uint64_t engine_hits = 0;
-  uint64_t excused = 0;         ///< engine and oracle differ, excused by an ambiguous pair
+  uint64_t excused = 0;  ///< engine and oracle differ, excused by an ambiguous pair
   uint64_t failures = 0;
   std::vector<std::string> reports;  ///< the first failures, each with its ray index
   /// One line: counts.
@@ -135,7 +135,8 @@ class Oracle {
   /// What check() found besides agreement.
   struct CheckInfo {
     bool oracle_hit = false;  ///< the oracle has a definite hit
-    bool excused = false;     ///< engine differs from the definite answer; an ambiguous pair explains it
+    bool excused =
+        false;  ///< engine differs from the definite answer; an ambiguous pair explains it
   };
   /// Checks one engine hit against the contract; empty when it agrees, else why not.
   std::string check(const Ray& ray, const Hit& hit, TraceMode mode, CheckInfo* info) const;
@@ -146,20 +147,20 @@ class Oracle {
  private:
   struct Prepared {
     V3 a, b, c;
-    V3 n;            // cross(b - a, c - a)
+    V3 n;  // cross(b - a, c - a)
     double n_len;
-    double h[3];     // heights from each vertex to its opposite edge
+    double h[3];  // heights from each vertex to its opposite edge
     bool degenerate;
     Box box;
-    V3 centre;       // of the box
-    double size;     // box diagonal
-    double xf;       // transform magnitude
+    V3 centre;    // of the box
+    double size;  // box diagonal
+    double xf;    // transform magnitude
   };
   /// Per-ray data shared by all pair tests.
   struct RayCtx {
     V3 o, d;
     double d_len = 0;
-    double margin = 0;   ///< bound on every pair's float-level spatial margin
+    double margin = 0;      ///< bound on every pair's float-level spatial margin
     double s0 = 0, s1 = 0;  ///< ray segment inside the (expanded) scene box
     V3 inv_d;               ///< 1 / d per axis (inf for zero components)
     bool in_box = false;

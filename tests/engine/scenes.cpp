@@ -174,7 +174,8 @@ TestScene box_grid(uint32_t n) {
   for (uint32_t i = 0; i < n; ++i) {
     for (uint32_t j = 0; j < n; ++j) {
       for (uint32_t k = 0; k < n; ++k) {
-        const bool corner = (i == 0 && j == 0 && k == 0) || (i == n - 1 && j == n - 1 && k == n - 1);
+        const bool corner =
+            (i == 0 && j == 0 && k == 0) || (i == n - 1 && j == n - 1 && k == n - 1);
         if (!corner && (i + 2 * j + 4 * k) % 3 == 1) continue;
         add_closed_box(s.meshes[0], 1, {double(i), double(j), double(k)},
                        {double(i + 1), double(j + 1), double(k + 1)});
@@ -206,8 +207,8 @@ void add_plane_quads(TestScene& scene, std::span<const std::pair<uint32_t, float
 
 TestScene degenerate_triangles(uint64_t seed, uint32_t count, bool points) {
   Rng rng(seed);
-  TestScene s{std::string(points ? "zero-area" : "zero-area (no points)") + " and needles(seed=" +
-                  std::to_string(seed) + ")",
+  TestScene s{std::string(points ? "zero-area" : "zero-area (no points)") +
+                  " and needles(seed=" + std::to_string(seed) + ")",
               {{}}};
   MeshData& m = s.meshes[0];
   for (uint32_t k = 0; k < count; ++k) {
@@ -215,24 +216,33 @@ TestScene degenerate_triangles(uint64_t seed, uint32_t count, bool points) {
     const V3 b = a + uniform(rng, 0.01, 0.2) * random_unit(rng);
     const V3 e = b - a;
     switch (k % 6) {
-      case 0: push_triangle(m, a, a, b); break;                 // two equal vertices
-      case 1:                                                   // a point
-        if (points) push_triangle(m, a, a, a); else push_triangle(m, b, a, b);
+      case 0:
+        push_triangle(m, a, a, b);
+        break;  // two equal vertices
+      case 1:   // a point
+        if (points)
+          push_triangle(m, a, a, a);
+        else
+          push_triangle(m, b, a, b);
         break;
-      case 2: push_triangle(m, a, a + 0.375 * e, b); break;     // collinear
-      case 3: {                                                 // needle, width 1e-6 of its length
+      case 2:
+        push_triangle(m, a, a + 0.375 * e, b);
+        break;   // collinear
+      case 3: {  // needle, width 1e-6 of its length
         V3 w = cross(e, random_unit(rng));
         w = (1e-6 * length(e) / std::max(length(w), 1e-30)) * w;
         push_triangle(m, a, b, a + 0.5 * e + w);
         break;
       }
-      case 4: {                                                 // needle, width 1e-3
+      case 4: {  // needle, width 1e-3
         V3 w = cross(e, random_unit(rng));
         w = (1e-3 * length(e) / std::max(length(w), 1e-30)) * w;
         push_triangle(m, a, b, a + 0.5 * e + w);
         break;
       }
-      default: push_triangle(m, a, b, a + uniform(rng, 0.01, 0.2) * random_unit(rng)); break;
+      default:
+        push_triangle(m, a, b, a + uniform(rng, 0.01, 0.2) * random_unit(rng));
+        break;
     }
   }
   return s;
@@ -281,12 +291,12 @@ TestScene scaled_scene(TestScene scene, float scale) {
 
 TestScene icosphere(uint32_t subdivisions, float radius, V3 centre) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<V3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                       {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<V3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                       {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
   std::vector<std::array<uint32_t, 3>> f = {
-      {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+      {0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
       {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-      {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+      {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (V3& p : v) p = (1.0 / length(p)) * p;
   for (uint32_t s = 0; s < subdivisions; ++s) {
     std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
@@ -326,12 +336,18 @@ Box scene_bounds(const TestScene& scene) { return make_oracle_scene(scene.meshes
 
 const char* ray_kind_name(RayKind kind) {
   switch (kind) {
-    case RayKind::kRandom: return "random";
-    case RayKind::kAimed: return "aimed";
-    case RayKind::kInside: return "inside";
-    case RayKind::kAxisParallel: return "axis-parallel";
-    case RayKind::kWindow: return "window";
-    case RayKind::kUnnormalized: return "unnormalized";
+    case RayKind::kRandom:
+      return "random";
+    case RayKind::kAimed:
+      return "aimed";
+    case RayKind::kInside:
+      return "inside";
+    case RayKind::kAxisParallel:
+      return "axis-parallel";
+    case RayKind::kWindow:
+      return "window";
+    case RayKind::kUnnormalized:
+      return "unnormalized";
   }
   return "?";
 }
@@ -347,7 +363,9 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
   const bool can_aim = !os.tris.empty();
   std::vector<Ray> rays;
   rays.reserve(count);
-  auto outside_origin = [&] { return centre + (diag * uniform(rng, 0.75, 2.0)) * random_unit(rng); };
+  auto outside_origin = [&] {
+    return centre + (diag * uniform(rng, 0.75, 2.0)) * random_unit(rng);
+  };
   for (size_t i = 0; i < count; ++i) {
     switch (kind) {
       case RayKind::kRandom: {
@@ -409,17 +427,39 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
         if (w == 6) {
           // Behind the origin: start past the target looking away; the window is at negative t.
           o = target + l * d;
-          rays.push_back(make_ray(o, d, float(-2 * l), uniform(rng) < 0.5 ? 0.0f : float(-0.5 * l)));
+          rays.push_back(
+              make_ray(o, d, float(-2 * l), uniform(rng) < 0.5 ? 0.0f : float(-0.5 * l)));
           break;
         }
         switch (w) {
-          case 0: tmin = 0; tmax = float(0.5 * l); break;              // ends before the target
-          case 1: tmin = float(0.9 * l); tmax = float(1.1 * l); break; // contains it
-          case 2: tmin = float(1.5 * l); tmax = INFINITY; break;       // starts after it
-          case 3: tmin = float(0.999 * l); tmax = float(1.001 * l); break;
-          case 4: tmin = float(uniform(rng, 0, 2) * l); tmax = tmin + float(uniform(rng, 0, 1) * l); break;
-          case 5: tmin = float(l); tmax = float(l); break;                 // a single point
-          default: tmin = float(1.1 * l); tmax = float(0.9 * l); break;   // inverted: misses
+          case 0:
+            tmin = 0;
+            tmax = float(0.5 * l);
+            break;  // ends before the target
+          case 1:
+            tmin = float(0.9 * l);
+            tmax = float(1.1 * l);
+            break;  // contains it
+          case 2:
+            tmin = float(1.5 * l);
+            tmax = INFINITY;
+            break;  // starts after it
+          case 3:
+            tmin = float(0.999 * l);
+            tmax = float(1.001 * l);
+            break;
+          case 4:
+            tmin = float(uniform(rng, 0, 2) * l);
+            tmax = tmin + float(uniform(rng, 0, 1) * l);
+            break;
+          case 5:
+            tmin = float(l);
+            tmax = float(l);
+            break;  // a single point
+          default:
+            tmin = float(1.1 * l);
+            tmax = float(0.9 * l);
+            break;  // inverted: misses
         }
         rays.push_back(make_ray(o, d, tmin, tmax));
         break;
@@ -430,7 +470,8 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
 }
 
 std::vector<Ray> rays_on_planes(uint64_t seed, size_t count,
-                                std::span<const std::pair<uint32_t, float>> planes, const Box& box) {
+                                std::span<const std::pair<uint32_t, float>> planes,
+                                const Box& box) {
   Rng rng(seed);
   std::vector<Ray> rays;
   if (planes.empty()) return rays;
@@ -447,7 +488,7 @@ std::vector<Ray> rays_on_planes(uint64_t seed, size_t count,
 
 std::vector<Ray> mixed_rays(uint64_t seed, size_t per_kind, const TestScene& scene) {
   std::vector<Ray> all;
-  const RayKind kinds[] = {RayKind::kRandom, RayKind::kAimed, RayKind::kInside,
+  const RayKind kinds[] = {RayKind::kRandom,       RayKind::kAimed,  RayKind::kInside,
                            RayKind::kAxisParallel, RayKind::kWindow, RayKind::kUnnormalized};
   for (RayKind k : kinds) {
     std::vector<Ray> r = make_rays(k, seed * 16 + uint64_t(k), per_kind, scene);

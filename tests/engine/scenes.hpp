@@ -69,13 +69,13 @@ Box scene_bounds(const TestScene& scene);
 
 /// Ray kinds for ray sets.
 enum class RayKind {
-  kRandom,         ///< origins around the scene, random directions, [0, inf)
-  kAimed,          ///< from outside the scene towards random points on random triangles
-  kInside,         ///< origins inside the scene's bounds, random directions
-  kAxisParallel,   ///< directions with one or two zero components (+0 and -0)
-  kWindow,         ///< aimed rays with finite tmin/tmax windows around and away from the hit,
-                   ///< empty and inverted windows, and windows at negative t (behind the origin)
-  kUnnormalized,   ///< aimed rays with direction lengths from 1e-3 to 1e3
+  kRandom,        ///< origins around the scene, random directions, [0, inf)
+  kAimed,         ///< from outside the scene towards random points on random triangles
+  kInside,        ///< origins inside the scene's bounds, random directions
+  kAxisParallel,  ///< directions with one or two zero components (+0 and -0)
+  kWindow,        ///< aimed rays with finite tmin/tmax windows around and away from the hit,
+                  ///< empty and inverted windows, and windows at negative t (behind the origin)
+  kUnnormalized,  ///< aimed rays with direction lengths from 1e-3 to 1e3
 };
 /// `count` rays of one kind over `scene` (seeded).
 std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const TestScene& scene);

@@ -41,7 +41,8 @@ TEST(OracleSelfTest, AcceptsTheRightHitAndRejectsWrongOnes) {
   EXPECT_NE(check(o, down, {1, 0, 0.6f, 0.3f, 0}), "") << "wrong barycentrics";
   EXPECT_NE(check(o, down, {1, 1, 0.25f, 0.25f, 0}), "") << "a prim that does not exist";
   EXPECT_NE(check(o, down, {1, 0, 0.25f, 0.25f, kInvalidId}), "") << "prim with an invalid mesh";
-  EXPECT_EQ(check(o, down, {1, 0, 0, 0, 1}, TraceMode::kAny), "") << "any hit: the farther one is fine";
+  EXPECT_EQ(check(o, down, {1, 0, 0, 0, 1}, TraceMode::kAny), "")
+      << "any hit: the farther one is fine";
   EXPECT_NE(check(o, down, kMiss, TraceMode::kAny), "");
   // tmax before the first triangle: the second is out too.
   const Ray short_ray{{0.25f, 0.25f, 1}, 0, {0, 0, -1}, 0.5f};
@@ -148,14 +149,18 @@ TEST_F(TreeSelfTest, MovedTriangleIsFound) {
 TEST(BoxOverlapSelfTest, KnownCases) {
   const Box unit{{0, 0, 0}, {1, 1, 1}};
   EXPECT_TRUE(triangle_box_overlap({V3{0.5, 0.5, 0.5}, V3{2, 2, 2}, V3{3, 0, 0}}, unit));
-  EXPECT_TRUE(triangle_box_overlap({V3{-1, -1, 0.5}, V3{3, -1, 0.5}, V3{-1, 3, 0.5}}, unit)) << "large, no vertex inside";
+  EXPECT_TRUE(triangle_box_overlap({V3{-1, -1, 0.5}, V3{3, -1, 0.5}, V3{-1, 3, 0.5}}, unit))
+      << "large, no vertex inside";
   EXPECT_FALSE(triangle_box_overlap({V3{3.1, 0, 0}, V3{0, 3.1, 0}, V3{0, 0, 3.1}}, unit))
       << "plane x+y+z=3.1 misses the unit cube";
-  EXPECT_TRUE(triangle_box_overlap({V3{1, 2, 0}, V3{1, -1, 0}, V3{1, 0, 3}}, unit)) << "touching the face x = 1";
+  EXPECT_TRUE(triangle_box_overlap({V3{1, 2, 0}, V3{1, -1, 0}, V3{1, 0, 3}}, unit))
+      << "touching the face x = 1";
   EXPECT_FALSE(triangle_box_overlap({V3{1.001, 2, 0}, V3{1.001, -1, 0}, V3{1.001, 0, 3}}, unit));
   // Box-axis overlap but separated by an edge cross axis.
-  EXPECT_FALSE(triangle_box_overlap({V3{2.55, -0.5, 0.5}, V3{-0.5, 2.55, 0.5}, V3{2.55, 2.55, 0.5}}, unit));
-  EXPECT_TRUE(triangle_box_overlap({V3{1.95, -0.5, 0.5}, V3{-0.5, 1.95, 0.5}, V3{1.95, 1.95, 0.5}}, unit));
+  EXPECT_FALSE(
+      triangle_box_overlap({V3{2.55, -0.5, 0.5}, V3{-0.5, 2.55, 0.5}, V3{2.55, 2.55, 0.5}}, unit));
+  EXPECT_TRUE(
+      triangle_box_overlap({V3{1.95, -0.5, 0.5}, V3{-0.5, 1.95, 0.5}, V3{1.95, 1.95, 0.5}}, unit));
 }
 
 }  // namespace

@@ -141,8 +141,8 @@ TEST(Hits, DegenerateRays) {
   for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
     const std::vector<Hit> hits = b.frame->trace(rays, mode);
     for (size_t i = 0; i < hits.size(); ++i) {
-      EXPECT_EQ(hits[i].prim, kInvalidId) << "ray " << i << " " << describe_ray(rays[i]) << " -> "
-                                          << describe_hit(hits[i]);
+      EXPECT_EQ(hits[i].prim, kInvalidId)
+          << "ray " << i << " " << describe_ray(rays[i]) << " -> " << describe_hit(hits[i]);
     }
   }
   std::vector<Ray> nan_rays = make_rays(RayKind::kAimed, 63, 64, s);

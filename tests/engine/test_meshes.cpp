@@ -10,12 +10,14 @@ namespace pathkd::test {
 namespace {
 
 /// Loads `relative` under the shared data folder, or skips the test.
-#define LOAD_OR_SKIP(var, relative)                                                      \
-  const std::string dir_##var = shared_data_dir();                                       \
+#define LOAD_OR_SKIP(var, relative)                                                        \
+  const std::string dir_##var = shared_data_dir();                                         \
   if (dir_##var.empty()) GTEST_SKIP() << "shared data folder absent (PATHKD_SHARED_DATA)"; \
-  const std::string path_##var = dir_##var + "/" + (relative);                           \
-  if (!std::filesystem::exists(path_##var)) GTEST_SKIP() << path_##var << " absent";     \
-  TestScene var{relative, {load_test_mesh(path_##var)}}
+  const std::string path_##var = dir_##var + "/" + (relative);                             \
+  if (!std::filesystem::exists(path_##var)) GTEST_SKIP() << path_##var << " absent";       \
+  TestScene var {                                                                          \
+    relative, { load_test_mesh(path_##var) }                                               \
+  }
 
 /// Issue 2's memory targets, which are properties of the build, not timings:
 /// the finished tree (nodes, leaf table and boxes, references) at most 32 bytes
@@ -44,10 +46,11 @@ void check_mesh(const TestScene& s, uint32_t expected_triangles, size_t rays_per
   expect_hits_match_both(*b.frame, oracle, rays, s.name);
   const TreeStats& st = b.frame->stats();
   expect_memory_budget(st, s.name);
-  std::printf("[ info ] %s: %u triangles, %u nodes, %u leaves, depth %u, %.3f refs/triangle, "
-              "%u oversized, build %.2f ms\n",
-              s.name.c_str(), st.triangles, st.nodes, st.leaves, st.max_depth,
-              st.refs_per_triangle(), st.oversized, st.build_ms);
+  std::printf(
+      "[ info ] %s: %u triangles, %u nodes, %u leaves, depth %u, %.3f refs/triangle, "
+      "%u oversized, build %.2f ms\n",
+      s.name.c_str(), st.triangles, st.nodes, st.leaves, st.max_depth, st.refs_per_triangle(),
+      st.oversized, st.build_ms);
 }
 
 TEST(Meshes, StanfordBunny) {

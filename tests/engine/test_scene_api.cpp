@@ -18,9 +18,9 @@ namespace {
 bool same_hits(const std::vector<Hit>& a, const std::vector<Hit>& b, std::string* first) {
   if (a.size() != b.size()) return false;
   for (size_t i = 0; i < a.size(); ++i) {
-    const bool same = a[i].prim == b[i].prim && a[i].mesh == b[i].mesh &&
-                      std::memcmp(&a[i].t, &b[i].t, 4) == 0 && std::memcmp(&a[i].u, &b[i].u, 4) == 0 &&
-                      std::memcmp(&a[i].v, &b[i].v, 4) == 0;
+    const bool same =
+        a[i].prim == b[i].prim && a[i].mesh == b[i].mesh && std::memcmp(&a[i].t, &b[i].t, 4) == 0 &&
+        std::memcmp(&a[i].u, &b[i].u, 4) == 0 && std::memcmp(&a[i].v, &b[i].v, 4) == 0;
     if (!same) {
       *first = "ray " + std::to_string(i) + ": " + describe_hit(a[i]) + " vs " + describe_hit(b[i]);
       return false;
@@ -38,7 +38,8 @@ std::string canonical_tree(const HostTree& t) {
     stack.pop_back();
     if (child_is_leaf(ref)) {
       const uint32_t k = child_index(ref);
-      std::vector<uint32_t> ids(t.refs.begin() + t.leaf_first[k], t.refs.begin() + t.leaf_first[k + 1]);
+      std::vector<uint32_t> ids(t.refs.begin() + t.leaf_first[k],
+                                t.refs.begin() + t.leaf_first[k + 1]);
       std::sort(ids.begin(), ids.end());
       out += "L";
       for (uint32_t id : ids) out += " " + std::to_string(id);
@@ -82,7 +83,8 @@ TEST(SceneApi, RebuildDeterminism) {
   auto f1 = a.build(), f2 = a.build(), f3 = b.build();
   const std::vector<Ray> rays = mixed_rays(77, 500, s);
   for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
-    const std::vector<Hit> h1 = f1->trace(rays, mode), h2 = f2->trace(rays, mode), h3 = f3->trace(rays, mode);
+    const std::vector<Hit> h1 = f1->trace(rays, mode), h2 = f2->trace(rays, mode),
+                           h3 = f3->trace(rays, mode);
     std::string first;
     EXPECT_TRUE(same_hits(h1, h2, &first)) << "two builds of one scene differ: " << first;
     EXPECT_TRUE(same_hits(h1, h3, &first)) << "builds of two equal scenes differ: " << first;
@@ -142,7 +144,8 @@ TEST(SceneApi, UpdatesRebuildAndOldFramesStay) {
   std::vector<MeshData> cur = m;
   for (int frame = 1; frame <= 4; ++frame) {
     SCOPED_TRACE("frame " + std::to_string(frame));
-    for (float& p : cur[1].positions) p += float(std::uniform_real_distribution<double>(-0.02, 0.02)(rng));
+    for (float& p : cur[1].positions)
+      p += float(std::uniform_real_distribution<double>(-0.02, 0.02)(rng));
     scene.set_positions(1, cur[1].positions);
     cur[0].transform = rotation_z(0.1 * frame, 1.0, {0.05 * frame, 0, 0});
     scene.set_transform(0, cur[0].transform);
@@ -167,7 +170,7 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
     std::vector<float>& p = cur[0].positions;
     p = m[0].positions;
     for (size_t i = 0; i < p.size(); ++i) {
-      if (frame == 0) p[i] = 0.25f;                 // one point
+      if (frame == 0) p[i] = 0.25f;                // one point
       if (frame == 1 && i % 3 == 1) p[i] = 0.5f;   // flat in y
       if (frame == 2) p[i] = p[i] * 1e-3f + 7.0f;  // tiny and offset
     }
@@ -213,7 +216,8 @@ INSTANTIATE_TEST_SUITE_P(Scales, ExtremeScales, ::testing::Values(1e-12, 1e13, 1
                            char buf[32];
                            std::snprintf(buf, sizeof buf, "%g", info.param);
                            std::string n = buf;
-                           for (char& ch : n) if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
                            return n;
                          });
 

@@ -35,7 +35,8 @@ TEST_P(SoupStages, KeysSortTreeAndReferences) {
   const BuildConfig cfg = keys_config();
   Built b = build(s, cfg);
   EXPECT_EQ(b.frame->stats().triangles, n);
-  HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, n), s.name);
+  HostTree tree =
+      expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, n), s.name);
   EXPECT_FALSE(tree.sorted_keys.empty());
 }
 
@@ -77,8 +78,8 @@ TEST(Stages, FlatAxisGetsNoCodeBits) {
   for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 3.0f;
   Built b = build(s, keys_config());
   const HostTree tree = b.frame->download();
-  EXPECT_EQ(tree.grid.bits[2], 0u) << "bits x/y/z " << tree.grid.bits[0] << "/" << tree.grid.bits[1]
-                                   << "/" << tree.grid.bits[2];
+  EXPECT_EQ(tree.grid.bits[2], 0u)
+      << "bits x/y/z " << tree.grid.bits[0] << "/" << tree.grid.bits[1] << "/" << tree.grid.bits[2];
   EXPECT_GT(tree.grid.bits[0] + tree.grid.bits[1], 0u);
 }
 
@@ -102,8 +103,8 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
   BuildConfig cfg = keys_config();
   cfg.max_code_bits = 9;
   Built b = build(s, cfg);
-  const HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 2000),
-                                       s.name + " max_code_bits 9");
+  const HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes),
+                                       options_for(cfg, 2000), s.name + " max_code_bits 9");
   EXPECT_LE(tree.grid.code_bits, 9u);
   EXPECT_LT(b.frame->stats().leaves, 2000u);
   Oracle oracle(make_oracle_scene(s.meshes));
@@ -164,7 +165,8 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(ConfigCase{"max_leaf_size_1", with(&BuildConfig::max_leaf_size, 1)},
                       ConfigCase{"max_leaf_size_64", with(&BuildConfig::max_leaf_size, 64)},
                       ConfigCase{"max_leaf_size_5000", with(&BuildConfig::max_leaf_size, 5000)},
-                      ConfigCase{"max_leaves_per_triangle_0", with(&BuildConfig::max_leaves_per_triangle, 0)},
+                      ConfigCase{"max_leaves_per_triangle_0",
+                                 with(&BuildConfig::max_leaves_per_triangle, 0)},
                       ConfigCase{"max_leaves_per_triangle_100000",
                                  with(&BuildConfig::max_leaves_per_triangle, 100000)},
                       ConfigCase{"max_code_bits_0", with(&BuildConfig::max_code_bits, 0)},

@@ -39,8 +39,8 @@ Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span
   for (const std::string& r : c.reports) os << "\n  " << r;
   EXPECT_EQ(c.failures, 0u) << what << " [" << mode_name << "]: " << c.summary() << os.str();
   // Excuses are for rare edge-grazing rays: if they are common the test would prove little.
-  EXPECT_LE(double(c.excused), max_excused * double(c.rays) + 2) << what << " [" << mode_name << "]: too many excused rays, "
-                                         << c.summary();
+  EXPECT_LE(double(c.excused), max_excused * double(c.rays) + 2)
+      << what << " [" << mode_name << "]: too many excused rays, " << c.summary();
   return c;
 }
 
@@ -50,8 +50,8 @@ void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<
   expect_hits_match(frame, oracle, rays, TraceMode::kAny, what, max_excused);
 }
 
-HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene, const TreeCheckOptions& options,
-                        const std::string& what) {
+HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene,
+                        const TreeCheckOptions& options, const std::string& what) {
   HostTree tree = frame.download();
   const TreeReport r = check_tree(tree, frame.stats(), scene, options);
   EXPECT_TRUE(r.ok()) << what << ": " << r.text();
@@ -150,11 +150,15 @@ const std::vector<NamedScene>& adversarial_scenes() {
       {"ZeroAreaAndNeedles", [] { return degenerate_triangles(11); }, 0.3},
       {"ZeroAreaNoPointsAndNeedles", [] { return degenerate_triangles(12, 1500, false); }, 0.3},
       {"TeapotInStadium", [] { return teapot_in_stadium(13); }, 0.35},
-      {"OffsetBy1e6", [] { return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f); }},
+      {"OffsetBy1e6",
+       [] {
+         return offset_scene(random_soup(17, 1500, {100.0f, 0.01f, 0.1f}), 1e6f);
+       }},
       {"ScaledTo1e-6", [] { return scaled_scene(random_soup(19, 1500), 1e-6f); }},
       {"ScaledTo1e-9", [] { return scaled_scene(random_soup(20, 1000), 1e-9f); }},
       {"ScaledTo1e12", [] { return scaled_scene(random_soup(21, 1000), 1e12f); }},
-      {"LineScene", [] {
+      {"LineScene",
+       [] {
          // Every vertex on the x axis: two flat axes, zero-area triangles only.
          TestScene s = random_soup(22, 500);
          for (size_t i = 0; i < s.meshes[0].positions.size(); ++i) {
@@ -162,13 +166,17 @@ const std::vector<NamedScene>& adversarial_scenes() {
          }
          s.name = "line (y = z = 0.5)";
          return s;
-       }, 1.0},
-      {"FlatScene", [] {
+       },
+       1.0},
+      {"FlatScene",
+       [] {
          TestScene s = random_soup(23, 1500);
-         for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 0.25f;
+         for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3)
+           s.meshes[0].positions[i] = 0.25f;
          s.name = "flat soup (z = 0.25)";
          return s;
-       }, 0.5},
+       },
+       0.5},
   };
   return scenes;
 }

@@ -40,8 +40,8 @@ Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span
 void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
                             const std::string& what, double max_excused = 0.05);
 /// Downloads the frame's tree and runs check_tree; failures reported with `what`.
-HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene, const TreeCheckOptions& options,
-                        const std::string& what);
+HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene,
+                        const TreeCheckOptions& options, const std::string& what);
 
 /// The folder of the shared meshes (PATHKD_SHARED_DATA), or empty when it does not exist.
 std::string shared_data_dir();

@@ -14,7 +14,9 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 /// Runs f, expecting pathkd::Error with `code`; returns it (a default Error when none was thrown).
 template <class F>
@@ -39,8 +41,8 @@ void expect_names(const Error& e, int64_t index, int64_t alt, uint32_t mesh) {
       << "element() " << e.element() << ", expected " << index << " or " << alt << "; " << msg;
   EXPECT_TRUE(contains(msg, std::to_string(index)) || contains(msg, std::to_string(alt)))
       << "message does not name element " << index << " / " << alt << ": " << msg;
-  EXPECT_TRUE(contains(msg, "mesh " + std::to_string(mesh))) << "message does not name mesh " << mesh
-                                                             << ": " << msg;
+  EXPECT_TRUE(contains(msg, "mesh " + std::to_string(mesh)))
+      << "message does not name mesh " << mesh << ": " << msg;
 }
 
 /// Three valid meshes (soups); tests break one of them.
@@ -80,7 +82,8 @@ TEST(Validation, IndexOutOfRangeNamesIndex) {
   const uint32_t vertices = uint32_t(m[1].positions.size() / 3);
   m[1].indices[3 * 1111 + 2] = vertices;  // one past the end
   m[1].indices[3 * 1500] = vertices + 7;
-  expect_scene_refused(m, ErrorCode::kInvalidArgument, 3 * 1111 + 2, 1111, 1, "index == vertex count");
+  expect_scene_refused(m, ErrorCode::kInvalidArgument, 3 * 1111 + 2, 1111, 1,
+                       "index == vertex count");
   m = three_meshes();
   m[0].indices[5] = 0xFFFFFFFFu;
   expect_scene_refused(m, ErrorCode::kInvalidArgument, 5, 1, 0, "index 0xFFFFFFFF");
@@ -90,9 +93,10 @@ TEST(Validation, IndexCountNotMultipleOfThree) {
   std::vector<MeshData> m = three_meshes();
   m[2].indices.push_back(0);
   const std::string count = std::to_string(m[2].indices.size());
-  const Error e = expect_error([&] { Scene s(engine(), m); }, ErrorCode::kInvalidArgument,
-                               "index count % 3");
-  EXPECT_TRUE(contains(e.what(), count)) << "message does not name the count " << count << ": " << e.what();
+  const Error e =
+      expect_error([&] { Scene s(engine(), m); }, ErrorCode::kInvalidArgument, "index count % 3");
+  EXPECT_TRUE(contains(e.what(), count))
+      << "message does not name the count " << count << ": " << e.what();
   EXPECT_TRUE(contains(e.what(), "mesh 2")) << e.what();
 }
 
@@ -119,8 +123,8 @@ TEST(Validation, TooManyTrianglesInOneMesh) {
   }
   std::vector<MeshData> meshes;
   meshes.push_back(std::move(m));
-  const Error e = expect_error([&] { Scene s(engine(), std::move(meshes)); }, ErrorCode::kLimitExceeded,
-                               "Scene over kMaxTriangles");
+  const Error e = expect_error([&] { Scene s(engine(), std::move(meshes)); },
+                               ErrorCode::kLimitExceeded, "Scene over kMaxTriangles");
   EXPECT_TRUE(contains(e.what(), std::to_string(kMaxTriangles)) ||
               contains(e.what(), std::to_string(kMaxTriangles + 1)))
       << e.what();
@@ -134,8 +138,9 @@ TEST(Validation, TooManyTrianglesAcrossMeshes) {
     m.indices.assign(3 * (size_t(kMaxTriangles / 2) + 1), 0u);
   }
   EXPECT_NO_THROW(validate_mesh(meshes[0], 0));
-  const Error e = expect_error([&] { Scene s(engine(), std::move(meshes)); }, ErrorCode::kLimitExceeded,
-                               "Scene over kMaxTriangles across two meshes");
+  const Error e =
+      expect_error([&] { Scene s(engine(), std::move(meshes)); }, ErrorCode::kLimitExceeded,
+                   "Scene over kMaxTriangles across two meshes");
   EXPECT_TRUE(contains(e.what(), std::to_string(kMaxTriangles))) << e.what();
 }
 
@@ -164,7 +169,8 @@ class UpdateValidation : public ::testing::Test {
     const std::vector<Hit> h = again->trace(rays_, TraceMode::kClosest);
     size_t differ = 0;
     for (size_t i = 0; i < h.size(); ++i) {
-      if (h[i].prim != hits_[i].prim || h[i].mesh != hits_[i].mesh || h[i].t != hits_[i].t) ++differ;
+      if (h[i].prim != hits_[i].prim || h[i].mesh != hits_[i].mesh || h[i].t != hits_[i].t)
+        ++differ;
     }
     EXPECT_EQ(differ, 0u) << what << ": a refused update changed the scene";
     // The old frame still serves queries unchanged.
@@ -182,11 +188,14 @@ class UpdateValidation : public ::testing::Test {
 TEST_F(UpdateValidation, SetPositionsWrongCount) {
   std::vector<float> p = three_meshes()[1].positions;
   p.resize(p.size() - 3);
-  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument, "one vertex short");
+  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument,
+               "one vertex short");
   p.resize(p.size() + 6);
-  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument, "one vertex extra");
+  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument,
+               "one vertex extra");
   p.resize(p.size() - 2);
-  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument, "not a multiple of 3");
+  expect_error([&] { scene_->set_positions(1, p); }, ErrorCode::kInvalidArgument,
+               "not a multiple of 3");
   expect_unchanged("wrong counts");
 }
 
@@ -200,7 +209,8 @@ TEST_F(UpdateValidation, SetPositionsNaNIsAllOrNothing) {
                                "set_positions NaN");
   expect_names(e, int64_t(last), int64_t(3 * last + 1), 2);
   p[3 * last + 1] = kInf;
-  expect_error([&] { scene_->set_positions(2, p); }, ErrorCode::kInvalidArgument, "set_positions Inf");
+  expect_error([&] { scene_->set_positions(2, p); }, ErrorCode::kInvalidArgument,
+               "set_positions Inf");
   expect_unchanged("NaN positions");
 }
 
@@ -221,7 +231,8 @@ TEST_F(UpdateValidation, SetTransformNaNOrInf) {
   EXPECT_EQ(e.element(), 10);
   EXPECT_TRUE(contains(e.what(), "mesh 0")) << e.what();
   t[10] = -kInf;
-  expect_error([&] { scene_->set_transform(0, t); }, ErrorCode::kInvalidArgument, "set_transform Inf");
+  expect_error([&] { scene_->set_transform(0, t); }, ErrorCode::kInvalidArgument,
+               "set_transform Inf");
   expect_error([&] { scene_->set_transform(5, kIdentityTransform); }, ErrorCode::kInvalidArgument,
                "set_transform bad mesh");
   expect_unchanged("NaN transform");

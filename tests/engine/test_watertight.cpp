@@ -10,7 +10,9 @@
 namespace pathkd::test {
 namespace {
 
-double uni(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+double uni(Rng& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
 
 V3 unit(Rng& rng) {
   for (;;) {
@@ -21,7 +23,8 @@ V3 unit(Rng& rng) {
 }
 
 Ray ray_from(V3 o, V3 d) {
-  return {{float(o.x), float(o.y), float(o.z)}, 0.0f, {float(d.x), float(d.y), float(d.z)}, INFINITY};
+  return {
+      {float(o.x), float(o.y), float(o.z)}, 0.0f, {float(d.x), float(d.y), float(d.z)}, INFINITY};
 }
 
 /// Interior rays: a third random, a third aimed at vertices, a third at edge points.
@@ -42,7 +45,8 @@ std::vector<Ray> interior_rays(uint64_t seed, size_t count, const TestScene& s,
       d = V3{a[0], a[1], a[2]} - o;  // through a vertex
     } else if (i % 3 == 2) {
       const double w = (i % 2) ? 0.5 : uni(rng, 0, 1);
-      d = (V3{a[0], a[1], a[2]} + w * (V3{b[0], b[1], b[2]} - V3{a[0], a[1], a[2]})) - o;  // an edge
+      d = (V3{a[0], a[1], a[2]} + w * (V3{b[0], b[1], b[2]} - V3{a[0], a[1], a[2]})) -
+          o;  // an edge
     }
     if (i % 7 == 0) d[int(i % 3)] = (i % 2) ? 0.0 : -0.0;  // axis-parallel
     if (length(d) == 0) d = {1, 0, 0};
@@ -54,7 +58,8 @@ std::vector<Ray> interior_rays(uint64_t seed, size_t count, const TestScene& s,
 /// What the oracle says about a leaked ray: its closest definite hit.
 std::string oracle_view(const Oracle& oracle, const Ray& ray) {
   const OracleHit h = oracle.closest(ray);
-  if (h.tri == kInvalidId) return " (oracle: no definite hit, " + std::to_string(h.ambiguous) + " ambiguous)";
+  if (h.tri == kInvalidId)
+    return " (oracle: no definite hit, " + std::to_string(h.ambiguous) + " ambiguous)";
   return " (oracle: tri " + std::to_string(h.tri) + " t " + std::to_string(h.t) + " u " +
          std::to_string(h.u) + " v " + std::to_string(h.v) + ", " + std::to_string(h.ambiguous) +
          " ambiguous)";
@@ -62,8 +67,9 @@ std::string oracle_view(const Oracle& oracle, const Ray& ray) {
 
 /// Counts escapes; reports the first few with their rays and the oracle's view of them.
 void expect_no_leaks(const Frame& frame, std::span<const Ray> rays, TraceMode mode,
-                     const std::string& what, bool (*plausible)(const Ray&, const Hit&, const void*),
-                     const void* ctx, const Oracle& oracle) {
+                     const std::string& what,
+                     bool (*plausible)(const Ray&, const Hit&, const void*), const void* ctx,
+                     const Oracle& oracle) {
   const std::vector<Hit> hits = frame.trace(rays, mode);
   uint64_t leaks = 0, implausible = 0;
   uint64_t leaks_by_kind[3] = {0, 0, 0};
@@ -83,8 +89,9 @@ void expect_no_leaks(const Frame& frame, std::span<const Ray> rays, TraceMode mo
     }
   }
   EXPECT_EQ(leaks, 0u) << what << ": " << leaks << " of " << rays.size() << " rays escaped ("
-                       << leaks_by_kind[0] << " random, " << leaks_by_kind[1] << " through vertices, "
-                       << leaks_by_kind[2] << " through edges; ray index % 3)" << first;
+                       << leaks_by_kind[0] << " random, " << leaks_by_kind[1]
+                       << " through vertices, " << leaks_by_kind[2]
+                       << " through edges; ray index % 3)" << first;
   EXPECT_EQ(implausible, 0u) << what << ": " << implausible << " hits off the surface" << first;
 }
 
@@ -125,7 +132,8 @@ TEST(Watertight, Icosphere) {
   Built b = build(s);
   const Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = interior_rays(1, 400000, s, sphere_origin, &ctx);
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", sphere_plausible, &ctx, oracle);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", sphere_plausible, &ctx,
+                  oracle);
   const std::vector<Ray> any = interior_rays(2, 200000, s, sphere_origin, &ctx);
   expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", sphere_plausible, &ctx, oracle);
 }
@@ -137,8 +145,8 @@ TEST(Watertight, IcosphereWithDeviceTransform) {
   // Rotation about (1,1,1)/sqrt(3) by 0.7 rad (Rodrigues), times 3.
   const double ax = 1 / std::sqrt(3.0);
   const double t = 1 - c;
-  const double r[9] = {t * ax * ax + c,      t * ax * ax - sn * ax, t * ax * ax + sn * ax,
-                       t * ax * ax + sn * ax, t * ax * ax + c,      t * ax * ax - sn * ax,
+  const double r[9] = {t * ax * ax + c,       t * ax * ax - sn * ax, t * ax * ax + sn * ax,
+                       t * ax * ax + sn * ax, t * ax * ax + c,       t * ax * ax - sn * ax,
                        t * ax * ax - sn * ax, t * ax * ax + sn * ax, t * ax * ax + c};
   for (int row = 0; row < 3; ++row) {
     for (int col = 0; col < 3; ++col) ctx.xf[row * 4 + col] = float(k * r[row * 3 + col]);
@@ -161,7 +169,8 @@ TEST(Watertight, IcosphereWithDeviceTransform) {
     const V3 d = apply_xf(lin, V3{ray.dir[0], ray.dir[1], ray.dir[2]});
     ray = ray_from(o, d);
   }
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " transformed", sphere_plausible, &ctx, oracle);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " transformed", sphere_plausible,
+                  &ctx, oracle);
 }
 
 struct BoxCtx {
@@ -209,7 +218,8 @@ TEST(Watertight, ClosedBoxOnGridPlanes) {
   o.config = b.config;
   expect_tree_ok(*b.frame, os, o, s.name);
   const std::vector<Ray> rays = interior_rays(4, 300000, s, box_origin, &ctx);
-  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", box_plausible, &ctx, oracle);
+  expect_no_leaks(*b.frame, rays, TraceMode::kClosest, s.name + " closest", box_plausible, &ctx,
+                  oracle);
   const std::vector<Ray> any = interior_rays(5, 100000, s, box_origin, &ctx);
   expect_no_leaks(*b.frame, any, TraceMode::kAny, s.name + " any", box_plausible, &ctx, oracle);
 }

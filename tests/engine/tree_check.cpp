@@ -101,7 +101,8 @@ Walk walk(const HostTree& tree, TreeReport& report) {
         continue;
       }
       if (f.depth >= 200) {
-        report.error("tree deeper than 200 internal nodes (cycle?) at node " + std::to_string(index));
+        report.error("tree deeper than 200 internal nodes (cycle?) at node " +
+                     std::to_string(index));
         w.malformed = true;
         stack.pop_back();
         continue;
@@ -157,7 +158,8 @@ Box root_box(const HostTree& tree) {
 double shrink_amount(const HostTree& tree, double shrink_rel) {
   const Box root = root_box(tree);
   double magnitude = 0;
-  for (int a = 0; a < 3; ++a) magnitude = std::max({magnitude, std::fabs(root.lo[a]), std::fabs(root.hi[a])});
+  for (int a = 0; a < 3; ++a)
+    magnitude = std::max({magnitude, std::fabs(root.lo[a]), std::fabs(root.hi[a])});
   return shrink_rel * (root.diagonal() + magnitude);
 }
 
@@ -234,8 +236,9 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
   }
   for (int a = 0; a < 3; ++a) {
     if (stats.code_bits[a] != g.bits[a]) {
-      report.error("stats.code_bits[" + std::to_string(a) + "] " + std::to_string(stats.code_bits[a]) +
-                   " != grid.bits " + std::to_string(g.bits[a]));
+      report.error("stats.code_bits[" + std::to_string(a) + "] " +
+                   std::to_string(stats.code_bits[a]) + " != grid.bits " +
+                   std::to_string(g.bits[a]));
     }
     if (g.bits[a] > 0 && !(g.cell[a] > 0 && std::isfinite(g.cell[a]))) {
       report.error("grid cell[" + std::to_string(a) + "] = " + std::to_string(g.cell[a]));
@@ -261,7 +264,8 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
       ++count[a];
     }
     for (int a = 0; a < 3; ++a) {
-      if (count[a] != g.bits[a]) report.error("axis " + std::to_string(a) + " has the wrong bit count");
+      if (count[a] != g.bits[a])
+        report.error("axis " + std::to_string(a) + " has the wrong bit count");
     }
   }
   if (!options.config.keep_keys) return;
@@ -282,7 +286,8 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
       report.error("key " + std::to_string(i) + " holds id " + std::to_string(id));
       continue;
     }
-    if (seen[id]++) report.error("triangle id " + std::to_string(id) + " appears twice in the keys");
+    if (seen[id]++)
+      report.error("triangle id " + std::to_string(id) + " appears twice in the keys");
     const uint64_t code = g.id_bits >= 64 ? 0 : keys[i] >> g.id_bits;
     if (g.code_bits < 64 && (code >> g.code_bits) != 0) {
       report.error("key " + std::to_string(i) + " has code bits above code_bits");
@@ -310,9 +315,8 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
       } else {
         std::ostringstream os;
         os.precision(12);
-        os << "triangle " << id << " axis " << a << ": centroid " << c << " quantizes to "
-           << host_q << " on the host, engine code says " << q << " (cell [" << lo << ", " << hi
-           << "])";
+        os << "triangle " << id << " axis " << a << ": centroid " << c << " quantizes to " << host_q
+           << " on the host, engine code says " << q << " (cell [" << lo << ", " << hi << "])";
         report.error(os.str());
       }
     }
@@ -358,7 +362,8 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
   // Root bounds hold every triangle.
   for (size_t i = 0; i + 2 < tree.triangles.size(); i += 3) {
     for (int a = 0; a < 3; ++a) {
-      if (!(tree.triangles[i + a] >= tree.bounds_lo[a] && tree.triangles[i + a] <= tree.bounds_hi[a])) {
+      if (!(tree.triangles[i + a] >= tree.bounds_lo[a] &&
+            tree.triangles[i + a] <= tree.bounds_hi[a])) {
         report.error("vertex of triangle " + std::to_string(i / 9) + " outside the root bounds");
         i = tree.triangles.size();
         break;
@@ -381,8 +386,8 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
   }
   if (!w.malformed) {
     if (reached_nodes != stats.nodes) {
-      report.error("stats.nodes " + std::to_string(stats.nodes) + " != nodes reached from the root " +
-                   std::to_string(reached_nodes));
+      report.error("stats.nodes " + std::to_string(stats.nodes) +
+                   " != nodes reached from the root " + std::to_string(reached_nodes));
     }
     if (reached_leaves != stats.leaves) {
       report.error("stats.leaves " + std::to_string(stats.leaves) +
@@ -430,7 +435,8 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
       stack.push_back({nd.right, r});
     }
   }
-  // References: ids in range, no duplicates in a leaf, bounded per triangle, oversized unreferenced.
+  // References: ids in range, no duplicates in a leaf, bounded per triangle, oversized
+  // unreferenced.
   std::vector<uint32_t> per_tri(n, 0);
   for (uint32_t k = 0; k < leaves; ++k) {
     std::vector<uint32_t> ids(tree.refs.begin() + tree.leaf_first[k],
@@ -438,12 +444,13 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     std::sort(ids.begin(), ids.end());
     for (size_t i = 0; i < ids.size(); ++i) {
       if (ids[i] >= n) {
-        report.error("leaf " + std::to_string(k) + " references triangle " + std::to_string(ids[i]));
+        report.error("leaf " + std::to_string(k) + " references triangle " +
+                     std::to_string(ids[i]));
         continue;
       }
       if (i > 0 && ids[i] == ids[i - 1]) {
-        report.error("leaf " + std::to_string(k) + " references triangle " + std::to_string(ids[i]) +
-                     " twice");
+        report.error("leaf " + std::to_string(k) + " references triangle " +
+                     std::to_string(ids[i]) + " twice");
         continue;
       }
       ++per_tri[ids[i]];
@@ -523,8 +530,9 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
         uint32_t axis, bit;
         double plane;
         split_of(a, &axis, &plane, &bit);
-        const double tol = 4 * float_ulp(std::max(std::fabs(plane), std::fabs(double(g.origin[axis])))) +
-                           1e-6 * double(g.cell[axis]);
+        const double tol =
+            4 * float_ulp(std::max(std::fabs(plane), std::fabs(double(g.origin[axis])))) +
+            1e-6 * double(g.cell[axis]);
         if (axis == nd.axis && std::fabs(double(nd.plane) - plane) <= tol) {
           last = a;
           found = true;
@@ -561,7 +569,8 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
     const bool solid = shrunk_region(w.leaf_region[leaf.index], root_box(tree), shrink, &region);
     for (uint32_t key = first_key[next_code]; solid && key < first_key[last + 1]; ++key) {
       const uint32_t id = uint32_t(tree.sorted_keys[key] & id_mask);
-      if (!refs.count(id) && !oversized.count(id) && triangle_box_overlap(triangle(tree, id), region)) {
+      if (!refs.count(id) && !oversized.count(id) &&
+          triangle_box_overlap(triangle(tree, id), region)) {
         report.error("leaf " + std::to_string(leaf.index) + " (distinct codes " +
                      std::to_string(next_code) + ".." + std::to_string(last) +
                      ") does not reference triangle " + std::to_string(id) + " of its codes");
@@ -668,7 +677,8 @@ void check_centroid_leaves(const HostTree& tree, TreeReport& report) {
       stack.pop_back();
       if (child_is_leaf(ref)) {
         const uint32_t k = child_index(ref);
-        found = std::find(tree.refs.begin() + tree.leaf_first[k], tree.refs.begin() + tree.leaf_first[k + 1],
+        found = std::find(tree.refs.begin() + tree.leaf_first[k],
+                          tree.refs.begin() + tree.leaf_first[k + 1],
                           t) != tree.refs.begin() + tree.leaf_first[k + 1];
         continue;
       }

@@ -18,9 +18,9 @@ std::string model(const char* relative) {
   return std::filesystem::exists(path) ? path.string() : std::string();
 }
 
-#define REQUIRE_MODEL(var, relative)                                                        \
-  const std::string var = model(relative);                                                  \
-  if (var.empty()) {                                                                        \
+#define REQUIRE_MODEL(var, relative)                                                         \
+  const std::string var = model(relative);                                                   \
+  if (var.empty()) {                                                                         \
     GTEST_SKIP() << (kModels / relative) << " is absent (Debian package assimp-testmodels)"; \
   }
 

@@ -66,15 +66,19 @@ class GltfBuilder {
       for (float c : p) append(bytes, c);
     }
     const int view = add_view(bytes);
-    return add_accessor({{"bufferView", view}, {"componentType", kFloat},
-                         {"count", points.size()}, {"type", "VEC3"}});
+    return add_accessor({{"bufferView", view},
+                         {"componentType", kFloat},
+                         {"count", points.size()},
+                         {"type", "VEC3"}});
   }
   int add_indices_u16(const std::vector<uint16_t>& indices) {
     std::string bytes;
     for (uint16_t i : indices) append(bytes, i);
     const int view = add_view(bytes);
-    return add_accessor({{"bufferView", view}, {"componentType", kUint16},
-                         {"count", indices.size()}, {"type", "SCALAR"}});
+    return add_accessor({{"bufferView", view},
+                         {"componentType", kUint16},
+                         {"count", indices.size()},
+                         {"type", "SCALAR"}});
   }
 
   json& doc() { return doc_; }
@@ -127,14 +131,15 @@ GltfBuilder scene_builder() {
   const int quad_indices = b.add_indices_u16({0, 1, 2, 0, 2, 3});
   const int strip = b.add_positions({{0, 0, 1}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}});
   const int fan = b.add_positions({{0, 0, 2}, {1, 0, 2}, {1, 1, 2}, {0, 1, 2}, {-1, 1, 2}});
-  b.doc()["meshes"] = json::array({{{"primitives", json::array({
-      {{"attributes", {{"POSITION", quad}}}, {"indices", quad_indices}},
-      {{"attributes", {{"POSITION", strip}}}, {"mode", 5}},
-      {{"attributes", {{"POSITION", fan}}}, {"mode", 6}},
-      {{"attributes", {{"POSITION", quad}}}, {"mode", 1}},
-  })}}});
-  b.doc()["nodes"] = json::array({{{"translation", {10, 0, 0}}, {"children", {1}}},
-                                  {{"scale", {2, 2, 2}}, {"mesh", 0}}});
+  b.doc()["meshes"] = json::array(
+      {{{"primitives", json::array({
+                           {{"attributes", {{"POSITION", quad}}}, {"indices", quad_indices}},
+                           {{"attributes", {{"POSITION", strip}}}, {"mode", 5}},
+                           {{"attributes", {{"POSITION", fan}}}, {"mode", 6}},
+                           {{"attributes", {{"POSITION", quad}}}, {"mode", 1}},
+                       })}}});
+  b.doc()["nodes"] = json::array(
+      {{{"translation", {10, 0, 0}}, {"children", {1}}}, {{"scale", {2, 2, 2}}, {"mesh", 0}}});
   b.doc()["scenes"] = json::array({{{"nodes", {0}}}});
   b.doc()["scene"] = 0;
   return b;
@@ -191,7 +196,8 @@ std::string quad_on_node(json node, json extra = json::object()) {
   const int quad = b.add_positions({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
   const int indices = b.add_indices_u16({0, 1, 2, 0, 2, 3});
   b.doc()["meshes"] = json::array(
-      {{{"primitives", json::array({{{"attributes", {{"POSITION", quad}}}, {"indices", indices}}})}}});
+      {{{"primitives",
+         json::array({{{"attributes", {{"POSITION", quad}}}, {"indices", indices}}})}}});
   node["mesh"] = 0;
   b.doc()["nodes"] = json::array({node});
   b.doc()["scenes"] = json::array({{{"nodes", {0}}}});
@@ -206,7 +212,8 @@ void expect_near(const Vec& got, const Vec& want) {
 TEST(GltfReader, RotationQuaternionAndMatrix) {
   TempDir dir;
   const double h = std::sqrt(0.5);
-  write_file(dir.path("rot.gltf"), quad_on_node({{"rotation", {0, 0, h, h}}, {"translation", {0, 0, 3}}}));
+  write_file(dir.path("rot.gltf"),
+             quad_on_node({{"rotation", {0, 0, h, h}}, {"translation", {0, 0, 3}}}));
   const MeshData rotated = load_mesh(dir.path("rot.gltf"));
   expect_near(vertex(rotated, 1), {0, 1, 3});  // 90 degrees about z, then translated
   expect_near(vertex(rotated, 2), {-1, 1, 3});
@@ -225,8 +232,8 @@ TEST(GltfReader, SkinnedNodeIgnoresItsOwnTransform) {
   const int quad = b.add_positions({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
   b.doc()["meshes"] = json::array(
       {{{"primitives", json::array({{{"attributes", {{"POSITION", quad}}}, {"mode", 6}}})}}});
-  b.doc()["nodes"] = json::array({{{"mesh", 0}, {"skin", 0}, {"translation", {5, 0, 0}}},
-                                  {{"translation", {0, 9, 0}}}});
+  b.doc()["nodes"] = json::array(
+      {{{"mesh", 0}, {"skin", 0}, {"translation", {5, 0, 0}}}, {{"translation", {0, 9, 0}}}});
   b.doc()["skins"] = json::array({{{"joints", {1}}}});
   b.doc()["scenes"] = json::array({{{"nodes", {0, 1}}}});
   write_file(dir.path("skin.gltf"), b.gltf_embedded());
@@ -243,12 +250,16 @@ TEST(GltfReader, SparsePositionsWithoutABufferView) {
   for (float c : {7.0f, 8.0f, 9.0f}) append(value_bytes, c);
   const int index_view = b.add_view(index_bytes);
   const int value_view = b.add_view(value_bytes);
-  const int sparse = b.add_accessor(
-      {{"componentType", kFloat}, {"count", 3}, {"type", "VEC3"},
-       {"sparse", {{"count", 1},
-                   {"indices", {{"bufferView", index_view}, {"componentType", kUint8}}},
-                   {"values", {{"bufferView", value_view}}}}}});
-  b.doc()["meshes"] = json::array({{{"primitives", json::array({{{"attributes", {{"POSITION", sparse}}}}})}}});
+  const int sparse =
+      b.add_accessor({{"componentType", kFloat},
+                      {"count", 3},
+                      {"type", "VEC3"},
+                      {"sparse",
+                       {{"count", 1},
+                        {"indices", {{"bufferView", index_view}, {"componentType", kUint8}}},
+                        {"values", {{"bufferView", value_view}}}}}});
+  b.doc()["meshes"] =
+      json::array({{{"primitives", json::array({{{"attributes", {{"POSITION", sparse}}}}})}}});
   b.doc()["nodes"] = json::array({{{"mesh", 0}}});
   b.doc()["scenes"] = json::array({{{"nodes", {0}}}});
   write_file(dir.path("sparse.gltf"), b.gltf_embedded());
@@ -274,7 +285,8 @@ TEST(GltfMalformed, IndexOutOfRange) {
   const int quad = b.add_positions({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}});
   const int indices = b.add_indices_u16({0, 1, 2, 0, 2, 9});
   b.doc()["meshes"] = json::array(
-      {{{"primitives", json::array({{{"attributes", {{"POSITION", quad}}}, {"indices", indices}}})}}});
+      {{{"primitives",
+         json::array({{{"attributes", {{"POSITION", quad}}}, {"indices", indices}}})}}});
   b.doc()["nodes"] = json::array({{{"mesh", 0}}});
   b.doc()["scenes"] = json::array({{{"nodes", {0}}}});
   expect_gltf_error(b.gltf_embedded(), ErrorCode::kParseError,

@@ -48,17 +48,16 @@ TEST(ObjReader, NegativeIndicesCountBackFromTheLastVertexReadSoFar) {
 
 TEST(ObjReader, CornerFormsCommentsOtherStatementsAndCrlf) {
   TempDir dir;
-  const MeshData mesh = load_obj_text(
-      dir,
-      "# a comment\r\n"
-      "mtllib none.mtl\r\n"
-      "o thing\r\ng group\r\ns off\r\nusemtl red\r\n"
-      "v 0 0 0 1.0\r\nv 1 0 0 0.5 0.5 0.5\r\nv 0 1 0\r\nv 1 1 0\r\n"
-      "vt 0 0\r\nvt 1 0\r\nvt 0 1\r\nvn 0 0 1\r\n"
-      "f 1/1 2/2 3/3\r\n"
-      "f 1//1 2//1 3//1   # trailing comment\r\n"
-      "f 2/2/1 4/1/1 \\\r\n 3/3/1\r\n"
-      "l 1 2\r\np 1\r\n");
+  const MeshData mesh = load_obj_text(dir,
+                                      "# a comment\r\n"
+                                      "mtllib none.mtl\r\n"
+                                      "o thing\r\ng group\r\ns off\r\nusemtl red\r\n"
+                                      "v 0 0 0 1.0\r\nv 1 0 0 0.5 0.5 0.5\r\nv 0 1 0\r\nv 1 1 0\r\n"
+                                      "vt 0 0\r\nvt 1 0\r\nvt 0 1\r\nvn 0 0 1\r\n"
+                                      "f 1/1 2/2 3/3\r\n"
+                                      "f 1//1 2//1 3//1   # trailing comment\r\n"
+                                      "f 2/2/1 4/1/1 \\\r\n 3/3/1\r\n"
+                                      "l 1 2\r\np 1\r\n");
   ASSERT_EQ(mesh.indices.size(), 9u);
   EXPECT_EQ(triangle(mesh, 0), (Tri{0, 1, 2}));
   EXPECT_EQ(triangle(mesh, 1), (Tri{0, 1, 2}));
@@ -98,8 +97,7 @@ TEST_P(ObjMalformed, RaisesParseErrorNamingTheLine) {
   TempDir dir;
   const std::string path = dir.path("bad.obj");
   write_file(path, GetParam().text);
-  expect_error([&] { load_mesh(path); }, ErrorCode::kParseError,
-               {path, GetParam().needle});
+  expect_error([&] { load_mesh(path); }, ErrorCode::kParseError, {path, GetParam().needle});
 }
 
 INSTANTIATE_TEST_SUITE_P(

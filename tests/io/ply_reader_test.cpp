@@ -144,8 +144,9 @@ TEST(PlyReader, GzippedBinaryAndAscii) {
 TEST(PlyReader, PointCloudWithoutFacesHasNoTriangles) {
   TempDir dir;
   const std::string path = dir.path("points.ply");
-  write_file(path, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
-                   "property float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n");
+  write_file(path,
+             "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+             "property float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n");
   const MeshData mesh = load_mesh(path);
   EXPECT_EQ(mesh.positions.size(), 6u);
   EXPECT_TRUE(mesh.indices.empty());
@@ -174,16 +175,18 @@ TEST(PlyMalformed, BinaryWithTrailingBytes) {
 }
 
 TEST(PlyMalformed, IndexOutOfRange) {
-  expect_ply_error("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                   "property float y\nproperty float z\nelement face 1\n"
-                   "property list uchar int vertex_indices\nend_header\n"
-                   "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
-                   {"element 'face' 0", "line 13", "vertex index 3 out of range"});
-  expect_ply_error("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                   "property float y\nproperty float z\nelement face 1\n"
-                   "property list uchar int vertex_indices\nend_header\n"
-                   "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n",
-                   {"vertex index -1 out of range"});
+  expect_ply_error(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+      {"element 'face' 0", "line 13", "vertex index 3 out of range"});
+  expect_ply_error(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n",
+      {"vertex index -1 out of range"});
 }
 
 TEST(PlyMalformed, BadHeaders) {
@@ -197,18 +200,21 @@ TEST(PlyMalformed, BadHeaders) {
   expect_ply_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n",
                    {"line 4", "unknown type"});
   expect_ply_error("ply\nformat ascii 1.0\nelement vertex -5\nend_header\n", {"element count"});
-  expect_ply_error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                   "property float y\nend_header\n0 0\n",
-                   {"no property 'z'"});
+  expect_ply_error(
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+      "property float y\nend_header\n0 0\n",
+      {"no property 'z'"});
   expect_ply_error("ply\nelement vertex 0\nend_header\n", {"no 'format'"});
-  expect_ply_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
-                   "property float z\nelement face 1\nproperty list float int vertex_indices\n"
-                   "end_header\n",
-                   {"count type"});
-  expect_ply_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
-                   "property float z\nelement face 1\nproperty list uchar float vertex_indices\n"
-                   "end_header\n",
-                   {"list of integers"});
+  expect_ply_error(
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list float int vertex_indices\n"
+      "end_header\n",
+      {"count type"});
+  expect_ply_error(
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar float vertex_indices\n"
+      "end_header\n",
+      {"list of integers"});
   expect_ply_error("ply\nformat ascii 1.0\nelement face 0\nend_header\n", {"no 'vertex' element"});
 }
 

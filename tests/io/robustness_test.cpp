@@ -13,8 +13,8 @@ namespace {
 
 TEST(MeshIo, MissingFileIsAnIoError) {
   TempDir dir;
-  for (const char* name : {"absent.obj", "absent.ply", "absent.ply.gz", "absent.off",
-                           "absent.gltf", "absent.glb"}) {
+  for (const char* name :
+       {"absent.obj", "absent.ply", "absent.ply.gz", "absent.off", "absent.gltf", "absent.glb"}) {
     const std::string path = dir.path(name);
     expect_error([&] { load_mesh(path); }, ErrorCode::kIoError, {path, "cannot open"});
   }
@@ -28,7 +28,8 @@ TEST(MeshIo, DirectoryIsAnIoError) {
 }
 
 TEST(MeshIo, UnknownExtensionIsAParseError) {
-  expect_error([] { load_mesh("mesh.stl"); }, ErrorCode::kParseError, {"mesh.stl", "unknown mesh format"});
+  expect_error([] { load_mesh("mesh.stl"); }, ErrorCode::kParseError,
+               {"mesh.stl", "unknown mesh format"});
   EXPECT_EQ(mesh_format_from_path("A/B.PLY.GZ"), MeshFormat::kPly);
   EXPECT_EQ(mesh_format_from_path("x.GLB"), MeshFormat::kGlb);
 }
@@ -48,7 +49,9 @@ TEST(MeshIo, EmptyFiles) {
 std::string mutate(const std::string& bytes, std::mt19937& rng) {
   std::string out = bytes;
   switch (rng() % 3) {
-    case 0: out.resize(rng() % (out.size() + 1)); break;
+    case 0:
+      out.resize(rng() % (out.size() + 1));
+      break;
     case 1:
       for (int k = 0; k < 4 && !out.empty(); ++k) out[rng() % out.size()] ^= char(1 + rng() % 255);
       break;

@@ -22,8 +22,9 @@ class SharedMeshes : public testing::TestWithParam<SharedMesh> {};
 TEST_P(SharedMeshes, TriangleCountMatchesTheDataReadme) {
   const std::filesystem::path path = std::filesystem::path(PATHKD_SHARED_DATA) / GetParam().path;
   if (!std::filesystem::exists(path)) {
-    GTEST_SKIP() << "shared mesh " << path << " is absent (PATHKD_SHARED_DATA="
-                 << PATHKD_SHARED_DATA << "); this test needs ../shared/data";
+    GTEST_SKIP() << "shared mesh " << path
+                 << " is absent (PATHKD_SHARED_DATA=" << PATHKD_SHARED_DATA
+                 << "); this test needs ../shared/data";
   }
   const MeshData mesh = load_mesh(path.string());
   EXPECT_EQ(mesh.indices.size() / 3, GetParam().triangles);

@@ -43,7 +43,8 @@ struct RunResult {
 
 RunResult run_trace(const TempDir& dir, const std::string& args) {
   const std::string err_path = dir.path("stderr.txt");
-  const std::string command = std::string("'") + PATHKD_TRACE_EXE + "' " + args + " 2> '" + err_path + "'";
+  const std::string command =
+      std::string("'") + PATHKD_TRACE_EXE + "' " + args + " 2> '" + err_path + "'";
   const int status = std::system(command.c_str());
   RunResult result;
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -88,7 +89,9 @@ OracleHit intersect(const Triangle& tri, const RayRecord& ray) {
     z[1] = x[2] * y[0] - x[0] * y[2];
     z[2] = x[0] * y[1] - x[1] * y[0];
   };
-  const auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+  const auto dot = [](const double* x, const double* y) {
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+  };
   double pv[3], qv[3];
   cross(d, e2, pv);
   const double det = dot(e1, pv);
@@ -239,9 +242,9 @@ TEST(TraceCli, ClosestHitsMatchBruteForceAndStatsDescribeTheRun) {
   const Scene scene = make_scene(kSeed, kSoup);
   const std::vector<RayRecord> rays = make_rays(kSeed, scene, kRays);
   write_inputs(dir, scene, rays);
-  const RunResult run = run_trace(dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " +
-                                           dir.path("out.bin") + " --rebuilds 3 --stats " +
-                                           dir.path("stats.json"));
+  const RunResult run =
+      run_trace(dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + dir.path("out.bin") +
+                         " --rebuilds 3 --stats " + dir.path("stats.json"));
   ASSERT_EQ(run.exit_code, 0) << "seed " << kSeed << "\n" << run.err;
   const std::vector<HitRecord> hits = read_hits(dir.path("out.bin"), rays.size());
   ASSERT_EQ(hits.size(), rays.size());
@@ -255,9 +258,11 @@ TEST(TraceCli, ClosestHitsMatchBruteForceAndStatsDescribeTheRun) {
     if (want.prim < 0 || got.prim == kMiss) {
       if ((want.prim < 0) != (got.prim == kMiss)) {
         // Only a hit grazing an edge may be seen by one test and not the other.
-        const bool grazing = want.prim >= 0 ? want.hit.edge < kEdgeTolerance
-                             : got.prim < scene.triangles.size() &&
-                                   intersect(scene.triangles[got.prim], rays[i]).edge > -kEdgeTolerance;
+        const bool grazing =
+            want.prim >= 0
+                ? want.hit.edge < kEdgeTolerance
+                : got.prim < scene.triangles.size() &&
+                      intersect(scene.triangles[got.prim], rays[i]).edge > -kEdgeTolerance;
         EXPECT_TRUE(grazing) << "oracle prim " << want.prim << ", tool prim " << got.prim;
         ++tolerated;
       } else {
@@ -310,10 +315,11 @@ TEST(TraceCli, ClosestHitsMatchBruteForceAndStatsDescribeTheRun) {
   EXPECT_GE(stats.at("max_depth").get<uint64_t>(), 1u);
   // Every triangle is referenced by at least one leaf or by the oversized list.
   EXPECT_GE(stats.at("refs_per_triangle").get<double>(), 1.0);
-  EXPECT_NEAR(stats.at("refs_per_triangle").get<double>(),
-              double(stats.at("references").get<uint64_t>() + stats.at("oversized").get<uint64_t>()) /
-                  triangles,
-              1e-9);
+  EXPECT_NEAR(
+      stats.at("refs_per_triangle").get<double>(),
+      double(stats.at("references").get<uint64_t>() + stats.at("oversized").get<uint64_t>()) /
+          triangles,
+      1e-9);
   EXPECT_GT(stats.at("tree_bytes").get<uint64_t>(), 0u);
   EXPECT_GE(stats.at("peak_build_bytes").get<uint64_t>(), stats.at("tree_bytes").get<uint64_t>());
   EXPECT_FALSE(stats.at("device").get<std::string>().empty());
@@ -359,8 +365,8 @@ TEST(TraceCli, EmptyMeshMissesEveryRayAndEmptyRaysGiveEmptyOut) {
   std::string bytes(rays.size() * sizeof(RayRecord), '\0');
   std::memcpy(bytes.data(), rays.data(), bytes.size());
   write_file(dir.path("rays.bin"), bytes);
-  RunResult run = run_trace(dir, dir.path("empty.obj") + " " + dir.path("rays.bin") + " " +
-                                     dir.path("out.bin"));
+  RunResult run = run_trace(
+      dir, dir.path("empty.obj") + " " + dir.path("rays.bin") + " " + dir.path("out.bin"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   for (const HitRecord& h : read_hits(dir.path("out.bin"), rays.size())) {
     EXPECT_EQ(h.prim, kMiss);
@@ -369,7 +375,8 @@ TEST(TraceCli, EmptyMeshMissesEveryRayAndEmptyRaysGiveEmptyOut) {
 
   write_file(dir.path("mesh.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   write_file(dir.path("none.bin"), "");
-  run = run_trace(dir, dir.path("mesh.obj") + " " + dir.path("none.bin") + " " + dir.path("out2.bin"));
+  run = run_trace(dir,
+                  dir.path("mesh.obj") + " " + dir.path("none.bin") + " " + dir.path("out2.bin"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_TRUE(std::filesystem::exists(dir.path("out2.bin")));
   EXPECT_EQ(std::filesystem::file_size(dir.path("out2.bin")), 0u);
@@ -398,15 +405,18 @@ TEST(TraceCli, ErrorsGoToStderrWithNonZeroExitAndNoOut) {
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("multiple of the 32-byte"), std::string::npos) << run.err;
 
-  run = run_trace(dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + dir.path("rays.bin"));
+  run = run_trace(dir,
+                  dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + dir.path("rays.bin"));
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_EQ(std::filesystem::file_size(dir.path("rays.bin")), 32u) << "OUT overwrote its input";
 
-  run = run_trace(dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + out + " --mode nearest");
+  run = run_trace(
+      dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + out + " --mode nearest");
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("--mode"), std::string::npos) << run.err;
 
-  run = run_trace(dir, dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + out + " --rebuilds 0");
+  run = run_trace(dir,
+                  dir.path("mesh.obj") + " " + dir.path("rays.bin") + " " + out + " --rebuilds 0");
   EXPECT_EQ(run.exit_code, 2);
 
   run = run_trace(dir, dir.path("mesh.obj"));

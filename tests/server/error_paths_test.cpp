@@ -67,8 +67,8 @@ TEST_F(ErrorPaths, PositionsCountMismatch) {
   std::vector<float> short_positions(meshes_[0].positions.begin(), meshes_[0].positions.end() - 3);
   FrameUpdate update;
   update.positions.push_back({0, short_positions});
-  const auto e = expect_error([&] { conn_.update_frame(scene_, 1, update); },
-                              ErrorCode::InvalidArgument);
+  const auto e =
+      expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
   EXPECT_EQ(e.element(), 0);  // the mesh
   expect_previous_frame_serves();
   // The refused frame number was not consumed.

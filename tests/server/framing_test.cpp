@@ -117,7 +117,8 @@ TEST(Framing, GatheredTraceIsTheSameMessage) {
   auto gathered = client::encode_trace_gathered(42, 7, rays, pathkd::TraceMode::kAny, 3);
   ASSERT_EQ(plain.size(), gathered.buffer.size());
   ASSERT_LE(gathered.rays_offset + rays.size() * sizeof(Ray), gathered.buffer.size());
-  std::memcpy(gathered.buffer.data() + gathered.rays_offset, rays.data(), rays.size() * sizeof(Ray));
+  std::memcpy(gathered.buffer.data() + gathered.rays_offset, rays.data(),
+              rays.size() * sizeof(Ray));
   EXPECT_EQ(0, std::memcmp(plain.data(), gathered.buffer.data(), plain.size()));
 }
 

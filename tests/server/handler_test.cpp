@@ -52,7 +52,8 @@ class Harness {
   // The next reply; `close_after` gets the handler's close flag.
   Reply next(bool* close_after = nullptr) {
     std::unique_lock lock(mutex_);
-    const bool got = arrived_.wait_for(lock, std::chrono::seconds(60), [&] { return !replies_.empty(); });
+    const bool got =
+        arrived_.wait_for(lock, std::chrono::seconds(60), [&] { return !replies_.empty(); });
     if (!got) throw std::runtime_error("no reply within 60 s");
     auto [buffer, close] = std::move(replies_.front());
     replies_.pop_front();

@@ -87,7 +87,8 @@ TEST(Sessions, EightClientsPipelineHundredFramesWithQueries) {
           if (reply.request_id != ids[i]) throw std::runtime_error("reply out of order");
           const uint64_t f = i / 2 + 1;
           if (i % 2 == 0) {
-            if (reply.get<client::FrameBuilt>().frame != f) throw std::runtime_error("wrong frame built");
+            if (reply.get<client::FrameBuilt>().frame != f)
+              throw std::runtime_error("wrong frame built");
           } else {
             const auto& hits = reply.get<client::Hits>();
             if (hits.size() != rays.size()) throw std::runtime_error("hit count");
@@ -209,7 +210,8 @@ TEST(Sessions, ConnectionsOverTheLimitAreRefused) {
   auto c = server.connect();
   auto reply = c.read_reply();
   ASSERT_TRUE(reply.is_error());
-  EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code, uint32_t(wire::ErrorCode::LimitExceeded));
+  EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code,
+            uint32_t(wire::ErrorCode::LimitExceeded));
   EXPECT_THROW(c.read_reply(), client::ConnectionError);
   // A slot frees when a connection closes.
   a.close();

@@ -120,8 +120,8 @@ void expect_same_hits(std::span<const Hit> expected, std::span<const Hit> actual
     if (!ok) {
       ++bad;
       ADD_FAILURE() << "ray " << i << ": expected (t " << e.t << ", mesh " << e.mesh << ", prim "
-                    << e.prim << "), got (t " << a.t << ", mesh " << a.mesh << ", prim "
-                    << a.prim << ")";
+                    << e.prim << "), got (t " << a.t << ", mesh " << a.mesh << ", prim " << a.prim
+                    << ")";
     }
   }
 }

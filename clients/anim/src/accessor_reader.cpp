@@ -33,14 +33,22 @@ uint32_t component_size(int component_type) {
 
 const char* type_name(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return "SCALAR";
-    case TINYGLTF_TYPE_VEC2: return "VEC2";
-    case TINYGLTF_TYPE_VEC3: return "VEC3";
-    case TINYGLTF_TYPE_VEC4: return "VEC4";
-    case TINYGLTF_TYPE_MAT2: return "MAT2";
-    case TINYGLTF_TYPE_MAT3: return "MAT3";
-    case TINYGLTF_TYPE_MAT4: return "MAT4";
-    default: return "an unknown type";
+    case TINYGLTF_TYPE_SCALAR:
+      return "SCALAR";
+    case TINYGLTF_TYPE_VEC2:
+      return "VEC2";
+    case TINYGLTF_TYPE_VEC3:
+      return "VEC3";
+    case TINYGLTF_TYPE_VEC4:
+      return "VEC4";
+    case TINYGLTF_TYPE_MAT2:
+      return "MAT2";
+    case TINYGLTF_TYPE_MAT3:
+      return "MAT3";
+    case TINYGLTF_TYPE_MAT4:
+      return "MAT4";
+    default:
+      return "an unknown type";
   }
 }
 
@@ -54,27 +62,28 @@ const unsigned char* view_range(const tinygltf::Model& model, int view_index, ui
   }
   const tinygltf::BufferView& view = model.bufferViews[static_cast<size_t>(view_index)];
   if (view.buffer < 0 || static_cast<size_t>(view.buffer) >= model.buffers.size()) {
-    fail(what, accessor, "bufferView " + std::to_string(view_index) + " names buffer " +
-                             std::to_string(view.buffer) + ", which does not exist");
+    fail(what, accessor,
+         "bufferView " + std::to_string(view_index) + " names buffer " +
+             std::to_string(view.buffer) + ", which does not exist");
   }
   const tinygltf::Buffer& buffer = model.buffers[static_cast<size_t>(view.buffer)];
   const uint64_t size = buffer.data.size();
   if (view.byteOffset > size || view.byteLength > size - view.byteOffset) {
-    fail(what, accessor, "bufferView " + std::to_string(view_index) + " (offset " +
-                             std::to_string(view.byteOffset) + ", length " +
-                             std::to_string(view.byteLength) + ") exceeds buffer " +
-                             std::to_string(view.buffer) + " of " + std::to_string(size) +
-                             " bytes");
+    fail(what, accessor,
+         "bufferView " + std::to_string(view_index) + " (offset " +
+             std::to_string(view.byteOffset) + ", length " + std::to_string(view.byteLength) +
+             ") exceeds buffer " + std::to_string(view.buffer) + " of " + std::to_string(size) +
+             " bytes");
   }
   // count >= 1 here; the products stay far below 2^64 because count and stride
   // were bounded by the caller.
   const uint64_t end = offset + (count - 1) * stride + element;
   if (end > view.byteLength) {
-    fail(what, accessor, std::to_string(count) + " elements of " + std::to_string(element) +
-                             " bytes, stride " + std::to_string(stride) + ", from offset " +
-                             std::to_string(offset) + " need " + std::to_string(end) +
-                             " bytes but bufferView " + std::to_string(view_index) + " has " +
-                             std::to_string(view.byteLength));
+    fail(what, accessor,
+         std::to_string(count) + " elements of " + std::to_string(element) + " bytes, stride " +
+             std::to_string(stride) + ", from offset " + std::to_string(offset) + " need " +
+             std::to_string(end) + " bytes but bufferView " + std::to_string(view_index) + " has " +
+             std::to_string(view.byteLength));
   }
   return buffer.data.data() + view.byteOffset + offset;
 }
@@ -146,21 +155,30 @@ struct AccessorReader::Raw {
 
 uint32_t AccessorReader::components_of(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT2:
+      return 4;
+    case TINYGLTF_TYPE_MAT3:
+      return 9;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
 size_t AccessorReader::count(int index, const std::string& what) const {
   if (index < 0 || static_cast<size_t>(index) >= model_.accessors.size()) {
-    fail(what, index, "the accessor does not exist (the file has " +
-                          std::to_string(model_.accessors.size()) + ")");
+    fail(what, index,
+         "the accessor does not exist (the file has " + std::to_string(model_.accessors.size()) +
+             ")");
   }
   return model_.accessors[static_cast<size_t>(index)].count;
 }
@@ -169,8 +187,8 @@ AccessorReader::Raw AccessorReader::locate(int index, int type, const std::strin
   count(index, what);
   const tinygltf::Accessor& a = model_.accessors[static_cast<size_t>(index)];
   if (a.type != type) {
-    fail(what, index, std::string("type is ") + type_name(a.type) + ", expected " +
-                          type_name(type));
+    fail(what, index,
+         std::string("type is ") + type_name(a.type) + ", expected " + type_name(type));
   }
   Raw raw;
   raw.accessor = &a;
@@ -199,16 +217,17 @@ AccessorReader::Raw AccessorReader::locate(int index, int type, const std::strin
   }
   const uint64_t view_stride = model_.bufferViews[static_cast<size_t>(a.bufferView)].byteStride;
   if (view_stride != 0 && (view_stride < element || view_stride > 252)) {
-    fail(what, index, "byteStride " + std::to_string(view_stride) + " is invalid for " +
-                          std::to_string(element) + "-byte elements");
+    fail(what, index,
+         "byteStride " + std::to_string(view_stride) + " is invalid for " +
+             std::to_string(element) + "-byte elements");
   }
   if (a.byteOffset % raw.csize != 0) {
-    fail(what, index, "byteOffset " + std::to_string(a.byteOffset) +
-                          " is not a multiple of the component size");
+    fail(what, index,
+         "byteOffset " + std::to_string(a.byteOffset) + " is not a multiple of the component size");
   }
   raw.stride = view_stride ? view_stride : element;
-  raw.data = view_range(model_, a.bufferView, a.byteOffset, a.count, raw.stride, element, what,
-                        index);
+  raw.data =
+      view_range(model_, a.bufferView, a.byteOffset, a.count, raw.stride, element, what, index);
   return raw;
 }
 
@@ -217,8 +236,8 @@ std::vector<float> AccessorReader::read_floats(int index, int type, const std::s
   const Raw raw = locate(index, type, what);
   const tinygltf::Accessor& a = *raw.accessor;
   if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !a.normalized && !allow_integers) {
-    fail(what, index, "componentType " + std::to_string(a.componentType) +
-                          " must be FLOAT or normalized");
+    fail(what, index,
+         "componentType " + std::to_string(a.componentType) + " must be FLOAT or normalized");
   }
   const size_t n = a.count * raw.components;
   std::vector<float> out(n, 0.0f);
@@ -248,8 +267,8 @@ std::vector<float> AccessorReader::read_floats(int index, int type, const std::s
     }
     const uint64_t element = uint64_t{raw.components} * raw.csize;
     const unsigned char* ip =
-        view_range(model_, a.sparse.indices.bufferView, a.sparse.indices.byteOffset,
-                   sparse_count, isize, isize, what + " sparse indices", index);
+        view_range(model_, a.sparse.indices.bufferView, a.sparse.indices.byteOffset, sparse_count,
+                   isize, isize, what + " sparse indices", index);
     const unsigned char* vp =
         view_range(model_, a.sparse.values.bufferView, a.sparse.values.byteOffset, sparse_count,
                    element, element, what + " sparse values", index);
@@ -257,8 +276,9 @@ std::vector<float> AccessorReader::read_floats(int index, int type, const std::s
     for (int s = 0; s < sparse_count; ++s) {
       const uint32_t target = read_unsigned(ip + s * isize, itype);
       if (target >= a.count || int64_t{target} <= previous) {
-        fail(what, index, "sparse index " + std::to_string(s) + " = " + std::to_string(target) +
-                              " is out of range or not increasing");
+        fail(what, index,
+             "sparse index " + std::to_string(s) + " = " + std::to_string(target) +
+                 " is out of range or not increasing");
       }
       previous = target;
       for (uint32_t c = 0; c < raw.components; ++c) {
@@ -269,8 +289,9 @@ std::vector<float> AccessorReader::read_floats(int index, int type, const std::s
   }
   for (size_t i = 0; i < n; ++i) {
     if (!std::isfinite(out[i])) {
-      fail(what, index, "element " + std::to_string(i / raw.components) + " component " +
-                            std::to_string(i % raw.components) + " is not finite");
+      fail(what, index,
+           "element " + std::to_string(i / raw.components) + " component " +
+               std::to_string(i % raw.components) + " is not finite");
     }
   }
   return out;
@@ -283,8 +304,9 @@ std::vector<uint32_t> AccessorReader::read_uints(int index, int type,
   if (a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
       a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
       a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) {
-    fail(what, index, "componentType " + std::to_string(a.componentType) +
-                          " must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT");
+    fail(what, index,
+         "componentType " + std::to_string(a.componentType) +
+             " must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT");
   }
   if (a.sparse.isSparse) fail(what, index, "sparse integer accessors are not supported");
   if (!raw.data) fail(what, index, "has no bufferView");

@@ -102,7 +102,8 @@ void Animator::evaluate(double time) {
   }
   for (uint32_t i : order_) {
     const Node& node = model_.nodes[i];
-    const Mat4 local = node.matrix ? *node.matrix : compose_trs(translation_[i], rotation_[i], scale_[i]);
+    const Mat4 local =
+        node.matrix ? *node.matrix : compose_trs(translation_[i], rotation_[i], scale_[i]);
     world_[i] = node.parent >= 0 ? world_[node.parent] * local : local;
   }
   for (InstanceState& inst : instances_) {

@@ -46,8 +46,9 @@ std::vector<pathkd::Ray> primary_rays(const Camera& c, uint32_t width, uint32_t 
     for (uint32_t x = 0; x < width; ++x) {
       const double sx = ((x + 0.5) / width * 2 - 1) * half_w;
       const double sy = (1 - (y + 0.5) / height * 2) * half_h;
-      const Vec3 d = unit({forward.x + sx * right.x + sy * up.x, forward.y + sx * right.y + sy * up.y,
-                           forward.z + sx * right.z + sy * up.z});
+      const Vec3 d =
+          unit({forward.x + sx * right.x + sy * up.x, forward.y + sx * right.y + sy * up.y,
+                forward.z + sx * right.z + sy * up.z});
       pathkd::Ray& r = rays[size_t{y} * width + x];
       r.org[0] = static_cast<float>(c.eye.x);
       r.org[1] = static_cast<float>(c.eye.y);

@@ -40,8 +40,8 @@ bool supported_extension(const std::string& name) {
                              "EXT_lights_", "MSFT_texture_"}) {
     if (name.rfind(prefix, 0) == 0) return true;
   }
-  return name == "KHR_mesh_quantization" || name == "KHR_techniques_webgl" || name == "KHR_technique_webgl" || name == "KHR_xmp" ||
-         name == "KHR_xmp_json_ld";
+  return name == "KHR_mesh_quantization" || name == "KHR_techniques_webgl" ||
+         name == "KHR_technique_webgl" || name == "KHR_xmp" || name == "KHR_xmp_json_ld";
 }
 
 std::string trim(std::string s) {
@@ -140,25 +140,30 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
     if (target_count < 0) {
       target_count = static_cast<int64_t>(p.targets.size());
     } else if (target_count != static_cast<int64_t>(p.targets.size())) {
-      fail(what + " has " + std::to_string(p.targets.size()) + " morph targets but an earlier "
-               "primitive has " + std::to_string(target_count) +
-               " (glTF requires the same number in every primitive)", pi);
+      fail(what + " has " + std::to_string(p.targets.size()) +
+               " morph targets but an earlier "
+               "primitive has " +
+               std::to_string(target_count) + " (glTF requires the same number in every primitive)",
+           pi);
     }
   }
   if (target_count < 0) target_count = 0;
   if (target_count > kMaxMorphTargets) {
     fail(mw + " has " + std::to_string(target_count) + " morph targets, over the limit of " +
-             std::to_string(kMaxMorphTargets), mi);
+             std::to_string(kMaxMorphTargets),
+         mi);
   }
   mesh.influences = 4 * sets;
   mesh.targets.resize(static_cast<size_t>(target_count));
   if (!gmesh.weights.empty() && gmesh.weights.size() != mesh.targets.size()) {
     fail(mw + " has " + std::to_string(gmesh.weights.size()) + " weights for " +
-             std::to_string(mesh.targets.size()) + " morph targets", mi);
+             std::to_string(mesh.targets.size()) + " morph targets",
+         mi);
   }
   check_finite(gmesh.weights, mw + " weights");
   mesh.default_weights.assign(mesh.targets.size(), 0.0f);
-  for (size_t k = 0; k < gmesh.weights.size(); ++k) mesh.default_weights[k] = static_cast<float>(gmesh.weights[k]);
+  for (size_t k = 0; k < gmesh.weights.size(); ++k)
+    mesh.default_weights[k] = static_cast<float>(gmesh.weights[k]);
 
   uint64_t morph_floats = 0;
   for (size_t pi = 0; pi < gmesh.primitives.size(); ++pi) {
@@ -176,7 +181,8 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
       for (size_t k = 0; k < order.size(); ++k) {
         if (order[k] >= n) {
           fail(what + ": index " + std::to_string(k) + " = " + std::to_string(order[k]) +
-                   " is out of range (" + std::to_string(n) + " vertices)", k);
+                   " is out of range (" + std::to_string(n) + " vertices)",
+               k);
         }
       }
     } else {
@@ -186,7 +192,8 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
     const int mode = p.mode == -1 ? kModeTriangles : p.mode;
     if (!append_triangles(mode, order, static_cast<uint32_t>(base), mesh.indices)) {
       fail(what + ": TRIANGLES with " + std::to_string(order.size()) +
-               " vertices, not a multiple of 3", pi);
+               " vertices, not a multiple of 3",
+           pi);
     }
     mesh.positions.insert(mesh.positions.end(), positions.begin(), positions.end());
     // Skin influences: this primitive's sets, zero weights for the rest.
@@ -197,10 +204,13 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
     for (uint32_t s = 0; s < my_sets; ++s) {
       const std::string sj = "JOINTS_" + std::to_string(s);
       const std::string sw = "WEIGHTS_" + std::to_string(s);
-      const std::vector<uint32_t> joints = reader.read_uints(attribute(p, sj), TINYGLTF_TYPE_VEC4, what + " " + sj);
-      const std::vector<float> weights = reader.read_floats(attribute(p, sw), TINYGLTF_TYPE_VEC4, what + " " + sw);
+      const std::vector<uint32_t> joints =
+          reader.read_uints(attribute(p, sj), TINYGLTF_TYPE_VEC4, what + " " + sj);
+      const std::vector<float> weights =
+          reader.read_floats(attribute(p, sw), TINYGLTF_TYPE_VEC4, what + " " + sw);
       if (joints.size() != 4 * n || weights.size() != 4 * n) {
-        fail(what + ": " + sj + " or " + sw + " count differs from POSITION's " + std::to_string(n), pi);
+        fail(what + ": " + sj + " or " + sw + " count differs from POSITION's " + std::to_string(n),
+             pi);
       }
       for (size_t v = 0; v < n; ++v) {
         for (uint32_t c = 0; c < 4; ++c) {
@@ -221,17 +231,20 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
         target.resize(target.size() + 3 * n, 0.0f);
         continue;
       }
-      const std::vector<float> d = reader.read_floats(it->second, TINYGLTF_TYPE_VEC3,
-                                                      what + " target " + std::to_string(t) + " POSITION", true);
+      const std::vector<float> d =
+          reader.read_floats(it->second, TINYGLTF_TYPE_VEC3,
+                             what + " target " + std::to_string(t) + " POSITION", true);
       if (d.size() != 3 * n) {
         fail(what + ": morph target " + std::to_string(t) + " has " + std::to_string(d.size() / 3) +
-                 " displacements for " + std::to_string(n) + " vertices", t);
+                 " displacements for " + std::to_string(n) + " vertices",
+             t);
       }
       target.insert(target.end(), d.begin(), d.end());
       morph_floats += d.size();
       if (morph_floats > kMaxMorphFloats) {
         fail(mw + ": morph targets exceed the limit of " + std::to_string(kMaxMorphFloats) +
-                 " displacement values", mi);
+                 " displacement values",
+             mi);
       }
     }
   }
@@ -248,11 +261,13 @@ Skin convert_skin(const tinygltf::Model& gm, const AccessorReader& reader, size_
   }
   skin.inverse_bind.resize(skin.joints.size());
   if (gs.inverseBindMatrices >= 0) {
-    const std::vector<float> m = reader.read_floats(gs.inverseBindMatrices, TINYGLTF_TYPE_MAT4,
-                                                    "skin " + std::to_string(si) + " inverseBindMatrices");
+    const std::vector<float> m =
+        reader.read_floats(gs.inverseBindMatrices, TINYGLTF_TYPE_MAT4,
+                           "skin " + std::to_string(si) + " inverseBindMatrices");
     if (m.size() / 16 < skin.joints.size()) {
       fail("skin " + std::to_string(si) + " has " + std::to_string(m.size() / 16) +
-               " inverse bind matrices for " + std::to_string(skin.joints.size()) + " joints", si);
+               " inverse bind matrices for " + std::to_string(skin.joints.size()) + " joints",
+           si);
     }
     for (size_t j = 0; j < skin.joints.size(); ++j) {
       std::copy(m.begin() + 16 * j, m.begin() + 16 * (j + 1), skin.inverse_bind[j].m.begin());
@@ -277,10 +292,14 @@ Animation convert_animation(const tinygltf::Model& gm, const AccessorReader& rea
     }
     Channel ch;
     ch.node = static_cast<uint32_t>(gc.target_node);
-    if (gc.target_path == "translation") ch.path = ChannelPath::kTranslation;
-    else if (gc.target_path == "rotation") ch.path = ChannelPath::kRotation;
-    else if (gc.target_path == "scale") ch.path = ChannelPath::kScale;
-    else if (gc.target_path == "weights") ch.path = ChannelPath::kWeights;
+    if (gc.target_path == "translation")
+      ch.path = ChannelPath::kTranslation;
+    else if (gc.target_path == "rotation")
+      ch.path = ChannelPath::kRotation;
+    else if (gc.target_path == "scale")
+      ch.path = ChannelPath::kScale;
+    else if (gc.target_path == "weights")
+      ch.path = ChannelPath::kWeights;
     else {
       warnings.push_back(cw + ": path \"" + gc.target_path + "\" ignored");
       continue;
@@ -293,20 +312,27 @@ Animation convert_animation(const tinygltf::Model& gm, const AccessorReader& rea
       const tinygltf::AnimationSampler& gs = ga.samplers[static_cast<size_t>(gc.sampler)];
       const std::string sw = aw + " sampler " + std::to_string(gc.sampler);
       Sampler s;
-      if (gs.interpolation == "STEP") s.interpolation = Interpolation::kStep;
-      else if (gs.interpolation == "LINEAR" || gs.interpolation.empty()) s.interpolation = Interpolation::kLinear;
-      else if (gs.interpolation == "CUBICSPLINE") s.interpolation = Interpolation::kCubicSpline;
-      else fail(sw + ": interpolation \"" + gs.interpolation + "\" is not STEP, LINEAR or CUBICSPLINE", gc.sampler);
+      if (gs.interpolation == "STEP")
+        s.interpolation = Interpolation::kStep;
+      else if (gs.interpolation == "LINEAR" || gs.interpolation.empty())
+        s.interpolation = Interpolation::kLinear;
+      else if (gs.interpolation == "CUBICSPLINE")
+        s.interpolation = Interpolation::kCubicSpline;
+      else
+        fail(sw + ": interpolation \"" + gs.interpolation + "\" is not STEP, LINEAR or CUBICSPLINE",
+             gc.sampler);
       s.input = reader.read_floats(gs.input, TINYGLTF_TYPE_SCALAR, sw + " input");
-      const int type = ch.path == ChannelPath::kRotation ? TINYGLTF_TYPE_VEC4
+      const int type = ch.path == ChannelPath::kRotation  ? TINYGLTF_TYPE_VEC4
                        : ch.path == ChannelPath::kWeights ? TINYGLTF_TYPE_SCALAR
                                                           : TINYGLTF_TYPE_VEC3;
       s.output = reader.read_floats(gs.output, type, sw + " output");
-      const size_t per_key = (s.interpolation == Interpolation::kCubicSpline ? 3 : 1) * s.input.size();
+      const size_t per_key =
+          (s.interpolation == Interpolation::kCubicSpline ? 3 : 1) * s.input.size();
       if (type == TINYGLTF_TYPE_SCALAR) {
         if (s.output.size() % per_key != 0) {
           fail(sw + ": " + std::to_string(s.output.size()) + " weights do not divide into " +
-                   std::to_string(per_key) + " values", gc.sampler);
+                   std::to_string(per_key) + " values",
+               gc.sampler);
         }
         s.components = static_cast<uint32_t>(s.output.size() / per_key);
       } else {
@@ -324,14 +350,16 @@ Animation convert_animation(const tinygltf::Model& gm, const AccessorReader& rea
 std::vector<unsigned char> read_file(const std::string& path, uint64_t max_bytes) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    throw pathkd::Error(pathkd::ErrorCode::kIoError, "cannot read " + path + ": not a regular file");
+    throw pathkd::Error(pathkd::ErrorCode::kIoError,
+                        "cannot read " + path + ": not a regular file");
   }
   const uint64_t size = std::filesystem::file_size(path, ec);
-  if (ec) throw pathkd::Error(pathkd::ErrorCode::kIoError, "cannot read " + path + ": " + ec.message());
+  if (ec)
+    throw pathkd::Error(pathkd::ErrorCode::kIoError, "cannot read " + path + ": " + ec.message());
   if (size > max_bytes) {
-    throw pathkd::Error(pathkd::ErrorCode::kLimitExceeded,
-                        path + ": " + std::to_string(size) + " bytes exceed the limit of " +
-                            std::to_string(max_bytes));
+    throw pathkd::Error(pathkd::ErrorCode::kLimitExceeded, path + ": " + std::to_string(size) +
+                                                               " bytes exceed the limit of " +
+                                                               std::to_string(max_bytes));
   }
   std::vector<unsigned char> bytes(size);
   std::ifstream in(path, std::ios::binary);
@@ -368,8 +396,8 @@ Model load_unguarded(const std::string& path, const GltfLoadConfig& config) {
         note = std::string(" (the file uses ") + ext + ", which this loader does not support)";
       }
     }
-    fail(path + ": not a valid glTF 2.0 " + (binary ? "binary (.glb)" : "JSON (.gltf)") + " file: " +
-         trim(err.empty() ? warn : err) + note);
+    fail(path + ": not a valid glTF 2.0 " + (binary ? "binary (.glb)" : "JSON (.gltf)") +
+         " file: " + trim(err.empty() ? warn : err) + note);
   }
   for (const std::string& ext : gm.extensionsRequired) {
     if (!supported_extension(ext)) {
@@ -381,7 +409,8 @@ Model load_unguarded(const std::string& path, const GltfLoadConfig& config) {
     if (!warn.empty()) model.warnings.push_back(trim(warn));
     const AccessorReader reader(gm);
     for (size_t i = 0; i < gm.nodes.size(); ++i) model.nodes.push_back(convert_node(gm, i));
-    for (size_t i = 0; i < gm.meshes.size(); ++i) model.meshes.push_back(convert_mesh(gm, reader, i, model.warnings));
+    for (size_t i = 0; i < gm.meshes.size(); ++i)
+      model.meshes.push_back(convert_mesh(gm, reader, i, model.warnings));
     for (size_t i = 0; i < gm.skins.size(); ++i) model.skins.push_back(convert_skin(gm, reader, i));
     for (size_t i = 0; i < gm.animations.size(); ++i) {
       model.animations.push_back(convert_animation(gm, reader, i, model.warnings));
@@ -391,9 +420,11 @@ Model load_unguarded(const std::string& path, const GltfLoadConfig& config) {
       if (!gm.nodes.empty()) model.warnings.push_back("no scene: showing every root node");
       std::vector<bool> child(gm.nodes.size(), false);
       for (const auto& n : model.nodes) {
-        for (uint32_t c : n.children) if (c < child.size()) child[c] = true;
+        for (uint32_t c : n.children)
+          if (c < child.size()) child[c] = true;
       }
-      for (size_t i = 0; i < child.size(); ++i) if (!child[i]) model.roots.push_back(static_cast<uint32_t>(i));
+      for (size_t i = 0; i < child.size(); ++i)
+        if (!child[i]) model.roots.push_back(static_cast<uint32_t>(i));
     } else {
       const int scene = gm.defaultScene >= 0 ? gm.defaultScene : 0;
       if (static_cast<size_t>(scene) >= gm.scenes.size()) {

@@ -23,10 +23,14 @@ std::string node_name(const Model& m, size_t i) {
 
 const char* path_name(ChannelPath p) {
   switch (p) {
-    case ChannelPath::kTranslation: return "translation";
-    case ChannelPath::kRotation: return "rotation";
-    case ChannelPath::kScale: return "scale";
-    default: return "weights";
+    case ChannelPath::kTranslation:
+      return "translation";
+    case ChannelPath::kRotation:
+      return "rotation";
+    case ChannelPath::kScale:
+      return "scale";
+    default:
+      return "weights";
   }
 }
 
@@ -35,11 +39,13 @@ void check_hierarchy(Model& m) {
   for (auto& node : m.nodes) node.parent = -1;
   for (size_t i = 0; i < n; ++i) {
     for (uint32_t c : m.nodes[i].children) {
-      if (c >= n) fail(node_name(m, i) + " has child " + std::to_string(c) + ", which does not exist", i);
+      if (c >= n)
+        fail(node_name(m, i) + " has child " + std::to_string(c) + ", which does not exist", i);
       if (c == i) fail(node_name(m, i) + " is its own child", i);
       if (m.nodes[c].parent >= 0) {
         fail(node_name(m, c) + " has two parents (nodes " + std::to_string(m.nodes[c].parent) +
-                 " and " + std::to_string(i) + "): the hierarchy must be a forest", c);
+                 " and " + std::to_string(i) + "): the hierarchy must be a forest",
+             c);
       }
       m.nodes[c].parent = static_cast<int32_t>(i);
     }
@@ -76,31 +82,39 @@ void check_meshes(const Model& m) {
     const std::string what = "mesh " + std::to_string(i);
     if (mesh.positions.size() % 3 != 0) fail(what + ": positions are not xyz triples", i);
     const uint64_t v = mesh.vertex_count();
-    if (v > pathkd::kMaxVertices) fail(what + ": " + std::to_string(v) + " vertices exceed the limit", i);
+    if (v > pathkd::kMaxVertices)
+      fail(what + ": " + std::to_string(v) + " vertices exceed the limit", i);
     if (mesh.indices.size() % 3 != 0) fail(what + ": index count is not a multiple of 3", i);
     for (size_t k = 0; k < mesh.indices.size(); ++k) {
       if (mesh.indices[k] >= v) {
         fail(what + ": index " + std::to_string(k) + " = " + std::to_string(mesh.indices[k]) +
-                 " is out of range (" + std::to_string(v) + " vertices)", k);
+                 " is out of range (" + std::to_string(v) + " vertices)",
+             k);
       }
     }
     for (size_t t = 0; t < mesh.targets.size(); ++t) {
       if (mesh.targets[t].size() != mesh.positions.size()) {
         fail(what + ": morph target " + std::to_string(t) + " has " +
                  std::to_string(mesh.targets[t].size() / 3) + " displacements for " +
-                 std::to_string(v) + " vertices", t);
+                 std::to_string(v) + " vertices",
+             t);
       }
     }
     morph_floats += mesh.targets.size() * mesh.positions.size();
-    if (morph_floats > kMaxMorphFloats) fail(what + ": morph targets exceed the limit of " + std::to_string(kMaxMorphFloats) + " displacement values", i);
+    if (morph_floats > kMaxMorphFloats)
+      fail(what + ": morph targets exceed the limit of " + std::to_string(kMaxMorphFloats) +
+               " displacement values",
+           i);
     if (mesh.default_weights.size() != mesh.targets.size()) {
       fail(what + ": " + std::to_string(mesh.default_weights.size()) + " default weights for " +
-               std::to_string(mesh.targets.size()) + " morph targets", i);
+               std::to_string(mesh.targets.size()) + " morph targets",
+           i);
     }
     const uint64_t inf = uint64_t{mesh.influences} * v;
     if (mesh.joints.size() != inf || mesh.weights.size() != inf) {
       fail(what + ": skin influence arrays do not match " + std::to_string(mesh.influences) +
-               " influences per vertex", i);
+               " influences per vertex",
+           i);
     }
     for (float p : mesh.positions) {
       if (!std::isfinite(p)) fail(what + ": a position is not finite", i);
@@ -114,12 +128,14 @@ void check_skins(const Model& m) {
     if (skin.joints.empty()) fail("skin " + std::to_string(s) + " has no joints", s);
     if (skin.inverse_bind.size() != skin.joints.size()) {
       fail("skin " + std::to_string(s) + " has " + std::to_string(skin.inverse_bind.size()) +
-               " inverse bind matrices for " + std::to_string(skin.joints.size()) + " joints", s);
+               " inverse bind matrices for " + std::to_string(skin.joints.size()) + " joints",
+           s);
     }
     for (uint32_t j : skin.joints) {
       if (j >= m.nodes.size()) {
         fail("skin " + std::to_string(s) + " names joint node " + std::to_string(j) +
-                 ", which does not exist", s);
+                 ", which does not exist",
+             s);
       }
     }
   }
@@ -129,16 +145,19 @@ void check_nodes(const Model& m) {
   for (size_t i = 0; i < m.nodes.size(); ++i) {
     const Node& node = m.nodes[i];
     if (node.mesh >= static_cast<int32_t>(m.meshes.size())) {
-      fail(node_name(m, i) + " names mesh " + std::to_string(node.mesh) + ", which does not exist", i);
+      fail(node_name(m, i) + " names mesh " + std::to_string(node.mesh) + ", which does not exist",
+           i);
     }
     if (node.skin >= static_cast<int32_t>(m.skins.size())) {
-      fail(node_name(m, i) + " names skin " + std::to_string(node.skin) + ", which does not exist", i);
+      fail(node_name(m, i) + " names skin " + std::to_string(node.skin) + ", which does not exist",
+           i);
     }
     if (node.mesh >= 0 && !node.weights.empty() &&
         node.weights.size() != m.meshes[node.mesh].targets.size()) {
       fail(node_name(m, i) + " has " + std::to_string(node.weights.size()) +
                " morph weights but its mesh has " +
-               std::to_string(m.meshes[node.mesh].targets.size()) + " targets", i);
+               std::to_string(m.meshes[node.mesh].targets.size()) + " targets",
+           i);
     }
     if (node.mesh >= 0 && node.skin >= 0) {
       // Every influence that counts must name a joint of the skin.
@@ -149,7 +168,8 @@ void check_nodes(const Model& m) {
           fail(node_name(m, i) + ": mesh " + std::to_string(node.mesh) + " vertex " +
                    std::to_string(k / mesh.influences) + " names joint " +
                    std::to_string(mesh.joints[k]) + " but skin " + std::to_string(node.skin) +
-                   " has " + std::to_string(joints), k / mesh.influences);
+                   " has " + std::to_string(joints),
+               k / mesh.influences);
         }
       }
     }
@@ -166,15 +186,18 @@ void check_animations(Model& m) {
       const std::string sw = what + " sampler " + std::to_string(s);
       if (sm.input.empty()) fail(sw + " has no keyframes", s);
       for (size_t k = 0; k < sm.input.size(); ++k) {
-        if (!std::isfinite(sm.input[k])) fail(sw + ": keyframe time " + std::to_string(k) + " is not finite", k);
+        if (!std::isfinite(sm.input[k]))
+          fail(sw + ": keyframe time " + std::to_string(k) + " is not finite", k);
         if (k > 0 && sm.input[k] < sm.input[k - 1]) {
           fail(sw + ": keyframe times decrease at keyframe " + std::to_string(k), k);
         }
       }
-      const size_t per_key = (sm.interpolation == Interpolation::kCubicSpline ? 3 : 1) * size_t{sm.components};
+      const size_t per_key =
+          (sm.interpolation == Interpolation::kCubicSpline ? 3 : 1) * size_t{sm.components};
       if (sm.components == 0 || sm.output.size() != per_key * sm.input.size()) {
         fail(sw + ": " + std::to_string(sm.output.size()) + " output values do not fit " +
-                 std::to_string(sm.input.size()) + " keyframes", s);
+                 std::to_string(sm.input.size()) + " keyframes",
+             s);
       }
       anim.duration = std::max(anim.duration, double{sm.input.back()});
     }
@@ -182,28 +205,37 @@ void check_animations(Model& m) {
       const Channel& ch = anim.channels[c];
       const std::string cw = what + " channel " + std::to_string(c);
       if (ch.sampler >= anim.samplers.size()) fail(cw + " names a missing sampler", c);
-      if (ch.node >= m.nodes.size()) fail(cw + " targets node " + std::to_string(ch.node) + ", which does not exist", c);
+      if (ch.node >= m.nodes.size())
+        fail(cw + " targets node " + std::to_string(ch.node) + ", which does not exist", c);
       const Node& node = m.nodes[ch.node];
       if (node.matrix) {
         fail(cw + " animates " + node_name(m, ch.node) +
-                 ", which has a matrix (glTF allows only TRS on animated nodes)", c);
+                 ", which has a matrix (glTF allows only TRS on animated nodes)",
+             c);
       }
       const uint32_t comps = anim.samplers[ch.sampler].components;
       uint32_t expected = 0;
       switch (ch.path) {
         case ChannelPath::kTranslation:
-        case ChannelPath::kScale: expected = 3; break;
-        case ChannelPath::kRotation: expected = 4; break;
+        case ChannelPath::kScale:
+          expected = 3;
+          break;
+        case ChannelPath::kRotation:
+          expected = 4;
+          break;
         case ChannelPath::kWeights:
           if (node.mesh < 0 || m.meshes[node.mesh].targets.empty()) {
-            fail(cw + " animates weights of " + node_name(m, ch.node) + ", which has no morph targets", c);
+            fail(cw + " animates weights of " + node_name(m, ch.node) +
+                     ", which has no morph targets",
+                 c);
           }
           expected = static_cast<uint32_t>(m.meshes[node.mesh].targets.size());
           break;
       }
       if (comps != expected) {
         fail(cw + " (" + path_name(ch.path) + ") has " + std::to_string(comps) +
-                 " components per value, expected " + std::to_string(expected), c);
+                 " components per value, expected " + std::to_string(expected),
+             c);
       }
     }
   }
@@ -213,8 +245,10 @@ void collect_instances(Model& m) {
   m.instances.clear();
   std::vector<uint32_t> stack;
   for (auto it = m.roots.rbegin(); it != m.roots.rend(); ++it) {
-    if (*it >= m.nodes.size()) fail("the scene names node " + std::to_string(*it) + ", which does not exist", *it);
-    if (m.nodes[*it].parent >= 0) fail("the scene lists " + node_name(m, *it) + ", which is not a root node", *it);
+    if (*it >= m.nodes.size())
+      fail("the scene names node " + std::to_string(*it) + ", which does not exist", *it);
+    if (m.nodes[*it].parent >= 0)
+      fail("the scene lists " + node_name(m, *it) + ", which is not a root node", *it);
     stack.push_back(*it);
   }
   std::vector<bool> seen(m.nodes.size(), false);
@@ -233,8 +267,8 @@ void collect_instances(Model& m) {
     for (auto c = node.children.rbegin(); c != node.children.rend(); ++c) stack.push_back(*c);
   }
   if (vertices > kMaxSceneVertices) {
-    fail("the scene's mesh instances have " + std::to_string(vertices) + " vertices, over the limit of " +
-         std::to_string(kMaxSceneVertices));
+    fail("the scene's mesh instances have " + std::to_string(vertices) +
+         " vertices, over the limit of " + std::to_string(kMaxSceneVertices));
   }
   if (triangles > pathkd::kMaxTriangles) {
     fail("the scene has " + std::to_string(triangles) + " triangles, over the limit of " +

@@ -33,7 +33,9 @@ Mesh make_ribbon(const ProceduralConfig& c) {
       const double x = -kLength / 2 + kLength * ix / n;
       const double y = -kWidth / 2 + kWidth * iy / n;
       m.positions.insert(m.positions.end(), {float(x), float(y), 0.0f});
-      wave.insert(wave.end(), {0.0f, 0.0f, float(0.25 * std::sin(2 * kPi * x / 1.3) * std::cos(kPi * y / kWidth))});
+      wave.insert(
+          wave.end(),
+          {0.0f, 0.0f, float(0.25 * std::sin(2 * kPi * x / 1.3) * std::cos(kPi * y / kWidth))});
       // Linear blend between the two joints around x.
       const double f = std::clamp((x + kLength / 2) / spacing, 0.0, double(j - 1));
       const uint32_t j0 = std::min(static_cast<uint32_t>(f), j - 2);
@@ -131,7 +133,8 @@ Model make_procedural_model(const ProceduralConfig& c) {
   twist.components = 4;
   twist.interpolation = Interpolation::kLinear;
   twist.input = {0.0f, float(d / 4), float(d / 2), float(3 * d / 4), float(d)};
-  for (double deg : {0.0, c.twist_deg, 0.0, -c.twist_deg, 0.0}) push(twist.output, axis_angle({1, 0, 0}, deg));
+  for (double deg : {0.0, c.twist_deg, 0.0, -c.twist_deg, 0.0})
+    push(twist.output, axis_angle({1, 0, 0}, deg));
   anim.samplers.push_back(twist);
   for (uint32_t k = 1; k < j; ++k) anim.channels.push_back({0, 1 + k, ChannelPath::kRotation});
   // Wave weight: CUBICSPLINE with zero tangents at the ends, steep in the middle.

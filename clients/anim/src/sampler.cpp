@@ -68,7 +68,8 @@ void sample(const Sampler& s, ChannelPath path, double t, std::span<double> out)
       normalize_rotation(out);
       return;
     }
-    for (size_t i = 0; i < c; ++i) out[i] = s.output[a + i] + u * (s.output[b + i] - s.output[a + i]);
+    for (size_t i = 0; i < c; ++i)
+      out[i] = s.output[a + i] + u * (s.output[b + i] - s.output[a + i]);
     return;
   }
   // CUBICSPLINE: p(u) = (2u^3 - 3u^2 + 1) v_k + td (u^3 - 2u^2 + u) b_k

@@ -103,8 +103,7 @@ struct Connection::Impl {
     GatheredTrace t = encode_trace_gathered(next_id, scene, rays, mode, min_frame);
     uint8_t* base = t.buffer.data();
     const size_t tail = t.rays_offset + rays.size_bytes();
-    write_all({iovec{base, t.rays_offset},
-               iovec{const_cast<Ray*>(rays.data()), rays.size_bytes()},
+    write_all({iovec{base, t.rays_offset}, iovec{const_cast<Ray*>(rays.data()), rays.size_bytes()},
                iovec{base + tail, t.buffer.size() - tail}});
     ++outstanding;
     return next_id++;
@@ -138,8 +137,10 @@ struct Connection::Impl {
       }
       if (n == 0) throw ConnectionError("connection closed by the server");
       switch (decoder.commit(size_t(n))) {
-        case wire::FrameDecoder::Status::kNeedMore: break;
-        case wire::FrameDecoder::Status::kMessage: return decoder.take_message();
+        case wire::FrameDecoder::Status::kNeedMore:
+          break;
+        case wire::FrameDecoder::Status::kMessage:
+          return decoder.take_message();
         case wire::FrameDecoder::Status::kBadPrefix:
           throw ConnectionError("reply length prefix " + std::to_string(decoder.refused_length()) +
                                 " refused");
@@ -185,7 +186,8 @@ Connection Connection::connect(std::string_view endpoint, ConnectOptions options
     throw ConnectionError("endpoint '" + std::string(endpoint) + "' is not HOST:PORT");
   }
   std::string host(endpoint.substr(0, colon));
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   int port = 0;
   try {
     port = std::stoi(std::string(endpoint.substr(colon + 1)));

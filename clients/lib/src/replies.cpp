@@ -8,8 +8,7 @@ const char* error_code_name(uint32_t code) {
   return wire::EnumNameErrorCode(wire::ErrorCode(code));
 }
 
-ServerError::ServerError(uint32_t code, std::string message, uint64_t request_id,
-                         int64_t element)
+ServerError::ServerError(uint32_t code, std::string message, uint64_t request_id, int64_t element)
     : std::runtime_error(std::string(client::error_code_name(code)) + ": " + message),
       code_(code),
       server_message_(std::move(message)),
@@ -67,7 +66,9 @@ Reply decode_reply(wire::MessageBuffer message) {
           FrameBuilt{m->scene_id(), m->frame(), m->build_ms(), wire::read_tree_stats(m->stats())};
       break;
     }
-    case wire::Message::Hits: reply.body = Hits(std::move(message)); break;
+    case wire::Message::Hits:
+      reply.body = Hits(std::move(message));
+      break;
     case wire::Message::StatsReply: {
       const auto* m = envelope->message_as_StatsReply();
       StatsReply s;
@@ -93,8 +94,8 @@ Reply decode_reply(wire::MessageBuffer message) {
       break;
     case wire::Message::Error: {
       const auto* m = envelope->message_as_Error();
-      reply.body = ErrorReply{uint32_t(m->code()), m->message() ? m->message()->str() : "",
-                              m->element()};
+      reply.body =
+          ErrorReply{uint32_t(m->code()), m->message() ? m->message()->str() : "", m->element()};
       break;
     }
     default:

@@ -9,8 +9,8 @@ namespace pathkd::client {
 
 namespace {
 
-RequestBuffer finish(flatbuffers::FlatBufferBuilder& fbb, uint64_t request_id,
-                     wire::Message type, flatbuffers::Offset<void> message) {
+RequestBuffer finish(flatbuffers::FlatBufferBuilder& fbb, uint64_t request_id, wire::Message type,
+                     flatbuffers::Offset<void> message) {
   auto envelope = wire::CreateEnvelope(fbb, request_id, type, message);
   wire::FinishSizePrefixedEnvelopeBuffer(fbb, envelope);
   return fbb.Release();
@@ -66,9 +66,9 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
   for (const auto& t : update.transforms) {
     transforms.push_back(wire::CreateMeshTransform(fbb, t.mesh, floats(fbb, t.transform)));
   }
-  auto msg = wire::CreateUpdateFrame(
-      fbb, scene, frame, positions.empty() ? 0 : fbb.CreateVector(positions),
-      transforms.empty() ? 0 : fbb.CreateVector(transforms));
+  auto msg = wire::CreateUpdateFrame(fbb, scene, frame,
+                                     positions.empty() ? 0 : fbb.CreateVector(positions),
+                                     transforms.empty() ? 0 : fbb.CreateVector(transforms));
   return finish(fbb, request_id, wire::Message::UpdateFrame, msg.Union());
 }
 
@@ -83,9 +83,8 @@ RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const 
   return finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
 }
 
-GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene,
-                                    std::span<const Ray> rays, TraceMode mode,
-                                    uint64_t min_frame) {
+GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
+                                    TraceMode mode, uint64_t min_frame) {
   // Room for everything up front: the builder never reallocates, so the
   // reserved ray array stays where `out` says.
   flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 512, &wire::PoolAllocator::instance());

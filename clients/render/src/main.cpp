@@ -77,36 +77,50 @@ int main(int argc, char** argv) {
   std::vector<double> view = {0.4, 0.3, 1.0};
 
   CLI::App app{"pathkd-render: traces a camera view through pathkd-server and writes PNG images"};
-  app.add_option("file", file, "mesh file (OBJ, PLY, OFF, optionally .gz) or glTF 2.0 (.gltf, "
-                               ".glb); none: the procedural scene");
-  app.add_option("--out,-o", out, "PNG file; with --frames N, NAME_0000.png ...")->capture_default_str();
+  app.add_option("file", file,
+                 "mesh file (OBJ, PLY, OFF, optionally .gz) or glTF 2.0 (.gltf, "
+                 ".glb); none: the procedural scene");
+  app.add_option("--out,-o", out, "PNG file; with --frames N, NAME_0000.png ...")
+      ->capture_default_str();
   app.add_option("--server", server, "server HOST:PORT")->capture_default_str();
-  app.add_option("--spawn-server", spawn_server, "start this pathkd-server on a free loopback port for the run");
+  app.add_option("--spawn-server", spawn_server,
+                 "start this pathkd-server on a free loopback port for the run");
   app.add_option("--server-arg", server_args, "extra argument for the spawned server (repeatable)");
-  app.add_option("--width", width, "image width")->capture_default_str()->check(CLI::Range(1u, 8192u));
-  app.add_option("--height", height, "image height")->capture_default_str()->check(CLI::Range(1u, 8192u));
-  app.add_option("--shade", shade_name, "normal or depth")->capture_default_str()
+  app.add_option("--width", width, "image width")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 8192u));
+  app.add_option("--height", height, "image height")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 8192u));
+  app.add_option("--shade", shade_name, "normal or depth")
+      ->capture_default_str()
       ->check(CLI::IsMember({"normal", "depth"}));
   app.add_option("--time", time, "animation time in seconds (default: mid-clip)");
   app.add_option("--animation", animation, "clip name or index (default: the first)");
-  app.add_option("--frames", frames, "images: times spread over the clip, or an orbit of a static mesh")
-      ->capture_default_str()->check(CLI::Range(1u, 100000u));
-  app.add_option("--view", view, "direction from the scene's center to the camera")->expected(3)
+  app.add_option("--frames", frames,
+                 "images: times spread over the clip, or an orbit of a static mesh")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 100000u));
+  app.add_option("--view", view, "direction from the scene's center to the camera")
+      ->expected(3)
       ->capture_default_str();
-  app.add_option("--fov", fov, "vertical field of view, degrees")->capture_default_str()
+  app.add_option("--fov", fov, "vertical field of view, degrees")
+      ->capture_default_str()
       ->check(CLI::Range(1.0, 170.0));
   CLI11_PARSE(app, argc, argv);
   const pathkd::render::Shade shade =
       shade_name == "depth" ? pathkd::render::Shade::kDepth : pathkd::render::Shade::kNormal;
 
   try {
-    pathkd::anim::Model model = file.empty()  ? pathkd::anim::make_procedural_model()
+    pathkd::anim::Model model = file.empty()    ? pathkd::anim::make_procedural_model()
                                 : is_gltf(file) ? pathkd::anim::load_gltf(file)
                                                 : static_model(file);
     if (model.instances.empty()) throw std::runtime_error(file + " has no triangle meshes");
     std::optional<uint32_t> clip;
-    if (!animation.empty()) clip = pathkd::anim::find_animation(model, animation);
-    else if (!model.animations.empty()) clip = 0;
+    if (!animation.empty())
+      clip = pathkd::anim::find_animation(model, animation);
+    else if (!model.animations.empty())
+      clip = 0;
     pathkd::anim::Animator animator(model, clip);
     const double duration = animator.duration();
     const double t0 = time >= 0 ? time : duration / 2;
@@ -136,8 +150,10 @@ int main(int argc, char** argv) {
       } else if (animated) {
         pathkd::client::FrameUpdate update;
         for (size_t i = 0; i < animator.instance_count(); ++i) {
-          if (animator.rigid(i)) update.transforms.push_back({uint32_t(i), animator.transform(i)});
-          else update.positions.push_back({uint32_t(i), animator.positions(i)});
+          if (animator.rigid(i))
+            update.transforms.push_back({uint32_t(i), animator.transform(i)});
+          else
+            update.positions.push_back({uint32_t(i), animator.positions(i)});
         }
         conn.update_frame(scene, k, update);
       }
@@ -145,15 +161,17 @@ int main(int argc, char** argv) {
       const double a = animated ? 0.0 : 2 * std::numbers::pi * k / frames;
       const pathkd::anim::Vec3 dir{view[0] * std::cos(a) + view[2] * std::sin(a), view[1],
                                    -view[0] * std::sin(a) + view[2] * std::cos(a)};
-      const auto rays = pathkd::anim::primary_rays(pathkd::anim::frame_bounds(bounds, dir, fov), width, height);
-      const pathkd::client::Hits hits = conn.trace(scene, rays, pathkd::TraceMode::kClosest, animated ? k : 0);
+      const auto rays =
+          pathkd::anim::primary_rays(pathkd::anim::frame_bounds(bounds, dir, fov), width, height);
+      const pathkd::client::Hits hits =
+          conn.trace(scene, rays, pathkd::TraceMode::kClosest, animated ? k : 0);
       const auto rgb = pathkd::render::shade(shading_scene(animator), rays, hits.hits(), shade);
       const std::string path = frames > 1 ? pathkd::render::sequence_path(out, k) : out;
       pathkd::render::write_png(path, width, height, rgb);
       size_t hit = 0;
       for (const pathkd::Hit& h : hits.hits()) hit += h.prim != pathkd::kInvalidId;
-      std::cerr << "pathkd-render: " << path << " (t = " << t << " s, frame " << hits.frame() << ", "
-                << hit << " of " << rays.size() << " rays hit)\n";
+      std::cerr << "pathkd-render: " << path << " (t = " << t << " s, frame " << hits.frame()
+                << ", " << hit << " of " << rays.size() << " rays hit)\n";
     }
     conn.drop_scene(scene);
   } catch (const std::exception& e) {

@@ -14,8 +14,8 @@ void write_png(const std::string& path, uint32_t width, uint32_t height,
   if (rgb.size() != size_t{width} * height * 3) {
     throw Error(ErrorCode::kInvalidArgument, "write_png: pixel count does not match the size");
   }
-  if (!stbi_write_png(path.c_str(), static_cast<int>(width), static_cast<int>(height), 3, rgb.data(),
-                      static_cast<int>(width * 3))) {
+  if (!stbi_write_png(path.c_str(), static_cast<int>(width), static_cast<int>(height), 3,
+                      rgb.data(), static_cast<int>(width * 3))) {
     throw Error(ErrorCode::kIoError, "cannot write " + path);
   }
 }

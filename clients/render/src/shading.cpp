@@ -37,7 +37,8 @@ std::vector<uint8_t> shade(const ShadingScene& scene, std::span<const Ray> rays,
     const float* c = &p[3 * size_t{idx[3 * h.prim + 2]}];
     const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     const float e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                  e1[0] * e2[1] - e1[1] * e2[0]};
     const float len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     if (len == 0) continue;
     const float* d = rays[i].dir;

@@ -30,8 +30,9 @@ void on_signal(int) { g_stop.store(true); }
 void print_model(const pathkd::anim::Model& m, std::ostream& out) {
   out << m.triangle_count() << " triangles in " << m.instances.size() << " mesh instances\n";
   for (size_t i = 0; i < m.animations.size(); ++i) {
-    out << "  animation " << i << " \"" << m.animations[i].name << "\": "
-        << m.animations[i].channels.size() << " channels, " << m.animations[i].duration << " s\n";
+    out << "  animation " << i << " \"" << m.animations[i].name
+        << "\": " << m.animations[i].channels.size() << " channels, " << m.animations[i].duration
+        << " s\n";
   }
   for (const std::string& w : m.warnings) out << "  note: " << w << "\n";
 }
@@ -50,8 +51,9 @@ int main(int argc, char** argv) {
   uint32_t grid = 160;
   bool list = false;
 
-  CLI::App app{"pathkd-replay: replays a glTF 2.0 animation against pathkd-server (no file: an "
-               "embedded procedural animation) and reports fps and latencies"};
+  CLI::App app{
+      "pathkd-replay: replays a glTF 2.0 animation against pathkd-server (no file: an "
+      "embedded procedural animation) and reports fps and latencies"};
   app.add_option("file", file, "glTF 2.0 file (.gltf or .glb); none: the procedural scene");
   app.add_option("--server", server, "server HOST:PORT")->capture_default_str();
   app.add_option("--spawn-server", spawn_server,
@@ -60,23 +62,28 @@ int main(int argc, char** argv) {
   app.add_option("--server-arg", server_args, "extra argument for the spawned server (repeatable)")
       ->allow_extra_args(false);
   app.add_option("--width", config.width, "primary rays per frame: width")->capture_default_str();
-  app.add_option("--height", config.height, "primary rays per frame: height")->capture_default_str();
+  app.add_option("--height", config.height, "primary rays per frame: height")
+      ->capture_default_str();
   app.add_option("--rays", config.random_rays, "random rays per frame through the scene's bounds")
       ->capture_default_str();
   app.add_option("--fps", config.fps, "frames per second per client; 0: as fast as possible")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--clients", clients, "concurrent connections, each with its own scene")
-      ->capture_default_str()->check(CLI::Range(1u, 256u));
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 256u));
   app.add_option("--frames", config.frames, "frames per client (after the first)");
   app.add_option("--seconds", config.seconds, "run time in seconds (default 5 without --frames)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--animation", animation, "clip name or index (default: the first)");
   app.add_option("--pipeline", config.pipeline, "frames in flight when running as fast as possible")
-      ->capture_default_str()->check(CLI::Range(1u, 64u));
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 64u));
   app.add_flag("--any-hit", config.any_hit, "trace any-hit (occlusion) instead of closest hit");
   app.add_option("--json", json_path, "write the summary to this JSON file");
   app.add_option("--grid", grid, "procedural scene: quads per ribbon side (2 * grid^2 triangles)")
-      ->capture_default_str()->check(CLI::Range(1u, 2048u));
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 2048u));
   app.add_flag("--list", list, "print the scene's triangles and animations, then exit");
   CLI11_PARSE(app, argc, argv);
   if (config.frames == 0 && config.seconds == 0) config.seconds = 5;
@@ -141,15 +148,20 @@ int main(int argc, char** argv) {
   size_t done = 0;
   while (done < running.size()) {
     done = 0;
-    for (auto& f : running) done += f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+    for (auto& f : running)
+      done += f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
     if (done == running.size()) break;
     std::this_thread::sleep_for(std::chrono::seconds(1));
     std::lock_guard lock(progress.mutex);
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double t =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const double n = static_cast<double>(progress.frames);
-    std::fprintf(stderr, "[%6.1f s] %6.1f fps/client  build %6.2f ms  frame %7.2f ms  query %7.2f ms  frames %llu\n",
-                 t, n / clients, n ? progress.build_ms_sum / n : 0.0, n ? progress.frame_ms_sum / n : 0.0,
-                 n ? progress.query_ms_sum / n : 0.0, static_cast<unsigned long long>(progress.total_frames));
+    std::fprintf(
+        stderr,
+        "[%6.1f s] %6.1f fps/client  build %6.2f ms  frame %7.2f ms  query %7.2f ms  frames %llu\n",
+        t, n / clients, n ? progress.build_ms_sum / n : 0.0, n ? progress.frame_ms_sum / n : 0.0,
+        n ? progress.query_ms_sum / n : 0.0,
+        static_cast<unsigned long long>(progress.total_frames));
     progress.frames = 0;
     progress.build_ms_sum = progress.frame_ms_sum = progress.query_ms_sum = 0;
   }

@@ -30,9 +30,11 @@ struct InFlight {
 std::vector<Ray> make_rays(const anim::Animator& animator, const ReplayConfig& c, uint32_t client) {
   const anim::Bounds bounds = animator.bounds();
   std::vector<Ray> rays;
-  if (c.width > 0 && c.height > 0) rays = anim::primary_rays(anim::frame_bounds(bounds), c.width, c.height);
+  if (c.width > 0 && c.height > 0)
+    rays = anim::primary_rays(anim::frame_bounds(bounds), c.width, c.height);
   if (c.random_rays > 0) {
-    const std::vector<Ray> r = anim::random_rays(bounds, c.random_rays, 0x9e3779b97f4a7c15ull + client);
+    const std::vector<Ray> r =
+        anim::random_rays(bounds, c.random_rays, 0x9e3779b97f4a7c15ull + client);
     rays.insert(rays.end(), r.begin(), r.end());
   }
   return rays;
@@ -64,7 +66,9 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
     // in flight.
     const size_t depth = c.fps > 0 ? 1 : std::max<uint32_t>(c.pipeline, 1);
     const auto start = Clock::now();
-    const auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+    const auto elapsed_s = [&] {
+      return std::chrono::duration<double>(Clock::now() - start).count();
+    };
     auto more_frames = [&] {
       if (stop.load(std::memory_order_relaxed)) return false;
       if (c.frames > 0 && next_frame > c.frames) return false;
@@ -75,8 +79,9 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
     for (;;) {
       if (in_flight.size() < depth && more_frames()) {
         if (c.fps > 0) {
-          std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                                    std::chrono::duration<double>((next_frame - 1) / c.fps)));
+          std::this_thread::sleep_until(
+              start + std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>((next_frame - 1) / c.fps)));
         }
         // Animation time: the frame's slot when paced, the wall clock otherwise.
         double t = c.fps > 0 ? next_frame / c.fps : elapsed_s();

@@ -18,14 +18,14 @@ namespace pathkd::replay {
 struct ReplayConfig {
   std::string host = "127.0.0.1";
   uint16_t port = 7878;
-  uint32_t width = 256;        ///< primary rays per frame: width x height (0: none)
+  uint32_t width = 256;  ///< primary rays per frame: width x height (0: none)
   uint32_t height = 256;
-  uint32_t random_rays = 0;    ///< random rays per frame through the scene bounds
-  double fps = 0;              ///< frames per second per client; 0: as fast as possible
-  uint64_t frames = 0;         ///< frames per client after the first (0: no limit)
-  double seconds = 0;          ///< run time (0: no limit)
-  uint32_t pipeline = 2;       ///< frames in flight when running as fast as possible
-  bool any_hit = false;        ///< trace in any-hit mode instead of closest hit
+  uint32_t random_rays = 0;           ///< random rays per frame through the scene bounds
+  double fps = 0;                     ///< frames per second per client; 0: as fast as possible
+  uint64_t frames = 0;                ///< frames per client after the first (0: no limit)
+  double seconds = 0;                 ///< run time (0: no limit)
+  uint32_t pipeline = 2;              ///< frames in flight when running as fast as possible
+  bool any_hit = false;               ///< trace in any-hit mode instead of closest hit
   std::optional<uint32_t> animation;  ///< clip; nullopt: the rest pose
 };
 
@@ -41,18 +41,18 @@ struct Progress {
 
 /// What one client measured.
 struct ClientResult {
-  uint64_t frames = 0;              ///< frames built after the first
-  uint64_t rays = 0;                ///< rays traced
-  uint64_t hits = 0;                ///< rays that hit (closest) or were occluded (any)
-  uint64_t misordered = 0;          ///< replies out of order or for the wrong frame
-  uint64_t error_replies = 0;       ///< Error replies
-  double elapsed_s = 0;             ///< from the first UpdateFrame to the last reply
-  double create_ms = 0;             ///< CreateScene round trip (first build included)
-  TreeStats last_tree;              ///< the last FrameBuilt's tree figures
-  std::vector<double> build_ms;     ///< FrameBuilt.build_ms, server-observed
-  std::vector<double> frame_ms;     ///< UpdateFrame sent -> FrameBuilt received
-  std::vector<double> query_ms;     ///< TraceRays sent -> Hits received
-  std::string error;                ///< why the client stopped early, if it did
+  uint64_t frames = 0;           ///< frames built after the first
+  uint64_t rays = 0;             ///< rays traced
+  uint64_t hits = 0;             ///< rays that hit (closest) or were occluded (any)
+  uint64_t misordered = 0;       ///< replies out of order or for the wrong frame
+  uint64_t error_replies = 0;    ///< Error replies
+  double elapsed_s = 0;          ///< from the first UpdateFrame to the last reply
+  double create_ms = 0;          ///< CreateScene round trip (first build included)
+  TreeStats last_tree;           ///< the last FrameBuilt's tree figures
+  std::vector<double> build_ms;  ///< FrameBuilt.build_ms, server-observed
+  std::vector<double> frame_ms;  ///< UpdateFrame sent -> FrameBuilt received
+  std::vector<double> query_ms;  ///< TraceRays sent -> Hits received
+  std::string error;             ///< why the client stopped early, if it did
 };
 
 /// Runs one client to the end of the configured frames or seconds, or until

@@ -51,17 +51,20 @@ Summary summarize(const std::vector<ClientResult>& results) {
 void print_summary(const Summary& s, std::ostream& out) {
   char line[512];
   out << "pathkd-replay summary\n";
-  out << "  scene            " << s.scene << (s.animation.empty() ? "" : " / " + s.animation) << ", "
-      << s.triangles << " triangles (" << s.deformed_meshes << " deformed, " << s.rigid_meshes
-      << " rigid meshes)\n";
-  std::snprintf(line, sizeof line, "  clients          %u, %u rays per frame\n", s.clients, s.rays_per_frame);
+  out << "  scene            " << s.scene << (s.animation.empty() ? "" : " / " + s.animation)
+      << ", " << s.triangles << " triangles (" << s.deformed_meshes << " deformed, "
+      << s.rigid_meshes << " rigid meshes)\n";
+  std::snprintf(line, sizeof line, "  clients          %u, %u rays per frame\n", s.clients,
+                s.rays_per_frame);
   out << line;
   std::snprintf(line, sizeof line, "  frames           %llu in %.2f s\n",
                 static_cast<unsigned long long>(s.frames), s.elapsed_s);
   out << line;
-  std::snprintf(line, sizeof line, "  fps              %.1f per client (slowest %.1f)\n", s.fps, s.fps_min_client);
+  std::snprintf(line, sizeof line, "  fps              %.1f per client (slowest %.1f)\n", s.fps,
+                s.fps_min_client);
   out << line;
-  std::snprintf(line, sizeof line, "  build_ms         p50 %.2f  p99 %.2f\n", s.build_ms_p50, s.build_ms_p99);
+  std::snprintf(line, sizeof line, "  build_ms         p50 %.2f  p99 %.2f\n", s.build_ms_p50,
+                s.build_ms_p99);
   out << line;
   std::snprintf(line, sizeof line, "  frame_latency_ms p50 %.2f  p95 %.2f  p99 %.2f\n",
                 s.frame_latency_ms_p50, s.frame_latency_ms_p95, s.frame_latency_ms_p99);
@@ -69,13 +72,15 @@ void print_summary(const Summary& s, std::ostream& out) {
   std::snprintf(line, sizeof line, "  query_latency_ms p50 %.2f  p95 %.2f  p99 %.2f\n",
                 s.query_latency_ms_p50, s.query_latency_ms_p95, s.query_latency_ms_p99);
   out << line;
-  std::snprintf(line, sizeof line, "  rays_per_second  %.3g (hit fraction %.3f)\n", s.rays_per_second, s.hit_fraction);
+  std::snprintf(line, sizeof line, "  rays_per_second  %.3g (hit fraction %.3f)\n",
+                s.rays_per_second, s.hit_fraction);
   out << line;
   std::snprintf(line, sizeof line, "  tree             %.2f references per triangle, depth %u\n",
                 s.refs_per_triangle, s.tree_max_depth);
   out << line;
   std::snprintf(line, sizeof line, "  replies          %llu misordered, %llu errors\n",
-                static_cast<unsigned long long>(s.misordered), static_cast<unsigned long long>(s.error_replies));
+                static_cast<unsigned long long>(s.misordered),
+                static_cast<unsigned long long>(s.error_replies));
   out << line;
   for (const std::string& e : s.errors) out << "  stopped early    " << e << "\n";
 }

@@ -12,27 +12,27 @@ namespace pathkd::replay {
 
 /// Figures over all clients of a run.
 struct Summary {
-  std::string scene;               ///< file name or "procedural"
-  std::string animation;           ///< clip name ("" for the rest pose)
+  std::string scene;      ///< file name or "procedural"
+  std::string animation;  ///< clip name ("" for the rest pose)
   uint64_t triangles = 0;
-  uint32_t deformed_meshes = 0;    ///< meshes sent as positions each frame
-  uint32_t rigid_meshes = 0;       ///< meshes sent as transforms each frame
+  uint32_t deformed_meshes = 0;  ///< meshes sent as positions each frame
+  uint32_t rigid_meshes = 0;     ///< meshes sent as transforms each frame
   uint32_t clients = 0;
   uint32_t rays_per_frame = 0;
-  uint64_t frames = 0;             ///< frames built, all clients
-  double elapsed_s = 0;            ///< the longest client's run
-  double fps = 0;                  ///< frames per second per client (mean over clients)
-  double fps_min_client = 0;       ///< the slowest client's frames per second
+  uint64_t frames = 0;        ///< frames built, all clients
+  double elapsed_s = 0;       ///< the longest client's run
+  double fps = 0;             ///< frames per second per client (mean over clients)
+  double fps_min_client = 0;  ///< the slowest client's frames per second
   double build_ms_p50 = 0, build_ms_p99 = 0;
   double frame_latency_ms_p50 = 0, frame_latency_ms_p95 = 0, frame_latency_ms_p99 = 0;
   double query_latency_ms_p50 = 0, query_latency_ms_p95 = 0, query_latency_ms_p99 = 0;
-  double rays_per_second = 0;      ///< rays traced per second, all clients
-  double hit_fraction = 0;         ///< share of rays that hit
-  double refs_per_triangle = 0;    ///< leaf references per triangle, last frame of client 0
-  uint32_t tree_max_depth = 0;     ///< kd-tree depth, last frame of client 0
-  uint64_t misordered = 0;         ///< replies out of order or for the wrong frame
+  double rays_per_second = 0;    ///< rays traced per second, all clients
+  double hit_fraction = 0;       ///< share of rays that hit
+  double refs_per_triangle = 0;  ///< leaf references per triangle, last frame of client 0
+  uint32_t tree_max_depth = 0;   ///< kd-tree depth, last frame of client 0
+  uint64_t misordered = 0;       ///< replies out of order or for the wrong frame
   uint64_t error_replies = 0;
-  std::vector<std::string> errors; ///< clients that stopped early, and why
+  std::vector<std::string> errors;  ///< clients that stopped early, and why
 };
 
 Summary summarize(const std::vector<ClientResult>& results);

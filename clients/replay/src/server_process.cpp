@@ -30,7 +30,8 @@ std::pair<std::string, uint16_t> split_endpoint(const std::string& endpoint) {
     throw std::invalid_argument("bad port in '" + endpoint + "'");
   }
   std::string host = endpoint.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   return {host, static_cast<uint16_t>(port)};
 }
 
@@ -62,7 +63,8 @@ ServerProcess::ServerProcess(const std::string& executable, const std::vector<st
   const std::string marker = "listening on ";
   while (endpoint_.empty()) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now()).count();
+                          deadline - std::chrono::steady_clock::now())
+                          .count();
     if (left <= 0) {
       stop();
       throw std::runtime_error(executable + " printed no 'listening on' line within " +

@@ -2,8 +2,8 @@
 // main job and the end-to-end tests.
 #pragma once
 
-#include <string>
 #include <sys/types.h>
+#include <string>
 #include <thread>
 #include <vector>
 

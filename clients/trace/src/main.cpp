@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
-#include <system_error>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "pathkd/engine.hpp"
@@ -83,11 +83,10 @@ int run(const Options& options) {
   report.mesh_info = loaded.info;
   report.vertices = loaded.mesh.positions.size() / 3;
   const uint64_t triangles = loaded.mesh.indices.size() / 3;
-  progress.say("loaded %s: %llu triangles, %llu vertices (%s%s) in %.1f ms", options.mesh.c_str(),
-               static_cast<unsigned long long>(triangles),
-               static_cast<unsigned long long>(report.vertices),
-               mesh_format_name(loaded.info.format), loaded.info.gzipped ? ", gzip" : "",
-               report.load_ms);
+  progress.say(
+      "loaded %s: %llu triangles, %llu vertices (%s%s) in %.1f ms", options.mesh.c_str(),
+      static_cast<unsigned long long>(triangles), static_cast<unsigned long long>(report.vertices),
+      mesh_format_name(loaded.info.format), loaded.info.gzipped ? ", gzip" : "", report.load_ms);
   if (loaded.info.split_faces > 0) {
     progress.say("%llu polygons with more than 3 vertices split into fans",
                  static_cast<unsigned long long>(loaded.info.split_faces));
@@ -117,10 +116,11 @@ int run(const Options& options) {
     }
   }
   report.tree = frame->stats();
-  progress.say("tree: %u nodes, %u leaves, depth %u, %.2f references per triangle, "
-               "build median %.2f ms",
-               report.tree.nodes, report.tree.leaves, report.tree.max_depth,
-               report.tree.refs_per_triangle(), trace::median(report.build_ms));
+  progress.say(
+      "tree: %u nodes, %u leaves, depth %u, %.2f references per triangle, "
+      "build median %.2f ms",
+      report.tree.nodes, report.tree.leaves, report.tree.max_depth, report.tree.refs_per_triangle(),
+      trace::median(report.build_ms));
 
   std::vector<Ray> batch;
   std::vector<Hit> hits;
@@ -131,8 +131,8 @@ int run(const Options& options) {
     frame->trace(batch, report.mode, hits);
     report.trace_ms += ms_since(start);
     report.rays += batch.size();
-    report.hits += std::count_if(hits.begin(), hits.end(),
-                                 [](const Hit& h) { return h.prim != kInvalidId; });
+    report.hits +=
+        std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.prim != kInvalidId; });
     out.write(hits);
     if (ms_since(last_progress) >= kProgressIntervalMs) {
       last_progress = Clock::now();
@@ -161,8 +161,7 @@ int run(const Options& options) {
 int main(int argc, char** argv) {
   Options options;
   CLI::App app{pathkd::trace::kDescription, "pathkd-trace"};
-  app.add_option("MESH", options.mesh, "mesh file (.obj .ply .ply.gz .off .gltf .glb)")
-      ->required();
+  app.add_option("MESH", options.mesh, "mesh file (.obj .ply .ply.gz .off .gltf .glb)")->required();
   app.add_option("RAYS", options.rays, "rays: float32 ox oy oz tmin dx dy dz tmax per ray")
       ->required();
   app.add_option("OUT", options.out, "hits: float32 t, uint32 index, float32 u, v per ray")

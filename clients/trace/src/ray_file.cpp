@@ -50,9 +50,9 @@ bool RayReader::read(std::vector<Ray>& rays, size_t max_rays) {
   const size_t got = std::fread(rays.data(), 1, max_rays * sizeof(Ray), file_);
   if (std::ferror(file_)) io_error(path_, std::string("read failed: ") + std::strerror(errno));
   if (got % sizeof(Ray) != 0) {
-    throw Error(ErrorCode::kParseError,
-                path_ + ": ends inside ray record " + std::to_string(rays_read_ + got / sizeof(Ray)) +
-                    " (size not a multiple of 32 bytes)");
+    throw Error(ErrorCode::kParseError, path_ + ": ends inside ray record " +
+                                            std::to_string(rays_read_ + got / sizeof(Ray)) +
+                                            " (size not a multiple of 32 bytes)");
   }
   rays.resize(got / sizeof(Ray));
   rays_read_ += rays.size();

@@ -33,8 +33,10 @@ nlohmann::ordered_json stats_json(const TraceRun& run) {
   j["mode"] = run.mode == TraceMode::kClosest ? "closest" : "any";
   j["rebuilds"] = run.build_ms.size();
   j["build_ms_median"] = median(run.build_ms);
-  j["build_ms_min"] = run.build_ms.empty() ? 0.0 : *std::min_element(run.build_ms.begin(), run.build_ms.end());
-  j["build_ms_max"] = run.build_ms.empty() ? 0.0 : *std::max_element(run.build_ms.begin(), run.build_ms.end());
+  j["build_ms_min"] =
+      run.build_ms.empty() ? 0.0 : *std::min_element(run.build_ms.begin(), run.build_ms.end());
+  j["build_ms_max"] =
+      run.build_ms.empty() ? 0.0 : *std::max_element(run.build_ms.begin(), run.build_ms.end());
   j["build_ms"] = run.build_ms;
   j["build_call_ms_median"] = median(run.build_call_ms);
   j["rays"] = run.rays;

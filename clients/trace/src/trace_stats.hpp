@@ -20,12 +20,13 @@ struct TraceRun {
   double load_ms = 0;
   DeviceInfo device;
   TraceMode mode = TraceMode::kClosest;
-  std::vector<double> build_ms;       ///< TreeStats::build_ms of each rebuild
-  std::vector<double> build_call_ms;  ///< wall time of each Scene::build() call, as a caller sees it
-  TreeStats tree;                     ///< stats of the frame that was traced
+  std::vector<double> build_ms;  ///< TreeStats::build_ms of each rebuild
+  std::vector<double>
+      build_call_ms;  ///< wall time of each Scene::build() call, as a caller sees it
+  TreeStats tree;     ///< stats of the frame that was traced
   uint64_t rays = 0;
   uint64_t hits = 0;
-  double trace_ms = 0;                ///< Frame::trace calls only, file I/O excluded
+  double trace_ms = 0;  ///< Frame::trace calls only, file I/O excluded
 };
 
 /// Median of a non-empty list (the mean of the middle two for an even count).

@@ -114,16 +114,16 @@ struct BuildConfig {
 /// Figures of one built frame.
 struct TreeStats {
   uint32_t triangles = 0;
-  uint32_t nodes = 0;            ///< internal (split) nodes in the tree
-  uint32_t leaves = 0;           ///< leaves in the tree
-  uint32_t max_depth = 0;        ///< internal nodes on the longest root-to-leaf path
-  uint64_t references = 0;       ///< leaf references, all leaves together
-  uint32_t oversized = 0;        ///< triangles on the always-tested list
+  uint32_t nodes = 0;                 ///< internal (split) nodes in the tree
+  uint32_t leaves = 0;                ///< leaves in the tree
+  uint32_t max_depth = 0;             ///< internal nodes on the longest root-to-leaf path
+  uint64_t references = 0;            ///< leaf references, all leaves together
+  uint32_t oversized = 0;             ///< triangles on the always-tested list
   uint32_t code_bits[3] = {0, 0, 0};  ///< Morton bits given to x, y, z
-  uint64_t tree_bytes = 0;       ///< nodes + leaf table + references
-  uint64_t triangle_bytes = 0;   ///< the Morton-ordered triangle copy traced against
-  uint64_t peak_build_bytes = 0; ///< device memory held at the peak of a build
-  double build_ms = 0;           ///< wall time of the build, host-observed
+  uint64_t tree_bytes = 0;            ///< nodes + leaf table + references
+  uint64_t triangle_bytes = 0;        ///< the Morton-ordered triangle copy traced against
+  uint64_t peak_build_bytes = 0;      ///< device memory held at the peak of a build
+  double build_ms = 0;                ///< wall time of the build, host-observed
   double refs_per_triangle() const {
     return triangles ? double(references + oversized) / triangles : 0.0;
   }

@@ -72,8 +72,9 @@ std::vector<std::byte> gunzip(std::span<const std::byte> bytes, const std::strin
     }
     if (out_pos == out.size()) {
       if (out.size() >= kMaxInflatedBytes) {
-        throw_parse_error(name, "gzip", "inflates to more than " +
-                                            std::to_string(kMaxInflatedBytes >> 30) + " GiB");
+        throw_parse_error(
+            name, "gzip",
+            "inflates to more than " + std::to_string(kMaxInflatedBytes >> 30) + " GiB");
       }
       out.resize(std::min<uint64_t>(out.size() * 2, kMaxInflatedBytes));
     }

@@ -198,13 +198,17 @@ class GltfReader {
   static size_t component_size(int type) {
     switch (type) {
       case TINYGLTF_COMPONENT_TYPE_BYTE:
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+        return 1;
       case TINYGLTF_COMPONENT_TYPE_SHORT:
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+        return 2;
       case TINYGLTF_COMPONENT_TYPE_INT:
       case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-      case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-      default: return 0;
+      case TINYGLTF_COMPONENT_TYPE_FLOAT:
+        return 4;
+      default:
+        return 0;
     }
   }
 
@@ -283,7 +287,8 @@ class GltfReader {
 
   static double load_component(const unsigned char* p, int type) {
     switch (type) {
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return *p;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+        return *p;
       case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
         uint16_t v;
         std::memcpy(&v, p, 2);
@@ -299,7 +304,8 @@ class GltfReader {
         std::memcpy(&v, p, 4);
         return v;
       }
-      default: return 0;  // accessor_view admits no other type
+      default:
+        return 0;  // accessor_view admits no other type
     }
   }
 
@@ -323,8 +329,8 @@ class GltfReader {
       const std::string here = where + ", accessor " + std::to_string(index) + " sparse";
       const auto& sparse = accessor.sparse;
       if (sparse.count < 1 || static_cast<size_t>(sparse.count) > v.count) {
-        fail(here, "count " + std::to_string(sparse.count) + " is not in 1.." +
-                       std::to_string(v.count));
+        fail(here,
+             "count " + std::to_string(sparse.count) + " is not in 1.." + std::to_string(v.count));
       }
       const int index_type = sparse.indices.componentType;
       if (index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
@@ -339,13 +345,13 @@ class GltfReader {
       // Sparse indices and values are tightly packed (glTF 2.0, section "Sparse Accessors").
       uint64_t index_stride = index_size;
       const unsigned char* indices =
-          view_bytes(sparse.indices.bufferView, sparse.indices.byteOffset, sparse.count,
-                     index_size, &index_stride, here + " indices");
+          view_bytes(sparse.indices.bufferView, sparse.indices.byteOffset, sparse.count, index_size,
+                     &index_stride, here + " indices");
       const uint64_t element_size = components * v.component_size;
       uint64_t value_stride = element_size;
-      const unsigned char* values = view_bytes(sparse.values.bufferView, sparse.values.byteOffset,
-                                               sparse.count, element_size, &value_stride,
-                                               here + " values");
+      const unsigned char* values =
+          view_bytes(sparse.values.bufferView, sparse.values.byteOffset, sparse.count, element_size,
+                     &value_stride, here + " values");
       for (int k = 0; k < sparse.count; ++k) {
         const double target = load_component(indices + k * index_size, index_type);
         if (target >= static_cast<double>(v.count)) {
@@ -389,8 +395,9 @@ class GltfReader {
       }
       const auto position = primitive.attributes.find("POSITION");
       if (position == primitive.attributes.end()) fail(where, "has no POSITION attribute");
-      const std::vector<double> local = read_accessor(
-          position->second, TINYGLTF_TYPE_VEC3, {TINYGLTF_COMPONENT_TYPE_FLOAT}, where + " POSITION");
+      const std::vector<double> local =
+          read_accessor(position->second, TINYGLTF_TYPE_VEC3, {TINYGLTF_COMPONENT_TYPE_FLOAT},
+                        where + " POSITION");
       const uint64_t vertex_count = local.size() / 3;
       const uint64_t base = builder_.vertex_count();
       if (vertex_count > kMaxIndexableVertices - base) {
@@ -435,7 +442,8 @@ class GltfReader {
           builder_.add_triangle(b + order[k], b + order[k + 1], b + order[k + 2]);
         }
       } else {
-        if (n < 3) fail(where, "a strip or fan needs at least 3 vertices, has " + std::to_string(n));
+        if (n < 3)
+          fail(where, "a strip or fan needs at least 3 vertices, has " + std::to_string(n));
         for (size_t k = 0; k + 2 < n; ++k) {
           if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
             // Same winding as the specification's (v(k+1), v(k+2), v0), with v0 first

@@ -34,11 +34,16 @@ std::string directory_of(const std::string& path) {
 
 const char* mesh_format_name(MeshFormat format) {
   switch (format) {
-    case MeshFormat::kObj: return "obj";
-    case MeshFormat::kPly: return "ply";
-    case MeshFormat::kOff: return "off";
-    case MeshFormat::kGltf: return "gltf";
-    case MeshFormat::kGlb: return "glb";
+    case MeshFormat::kObj:
+      return "obj";
+    case MeshFormat::kPly:
+      return "ply";
+    case MeshFormat::kOff:
+      return "off";
+    case MeshFormat::kGltf:
+      return "gltf";
+    case MeshFormat::kGlb:
+      return "glb";
   }
   return "unknown";
 }
@@ -67,11 +72,21 @@ LoadedMesh parse_mesh(std::span<const std::byte> bytes, MeshFormat format, const
   const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   LoadedMesh loaded;
   switch (format) {
-    case MeshFormat::kObj: loaded = io::read_obj(text, name); break;
-    case MeshFormat::kPly: loaded = io::read_ply(bytes, name); break;
-    case MeshFormat::kOff: loaded = io::read_off(text, name); break;
-    case MeshFormat::kGltf: loaded = io::read_gltf(bytes, false, name, base_dir); break;
-    case MeshFormat::kGlb: loaded = io::read_gltf(bytes, true, name, base_dir); break;
+    case MeshFormat::kObj:
+      loaded = io::read_obj(text, name);
+      break;
+    case MeshFormat::kPly:
+      loaded = io::read_ply(bytes, name);
+      break;
+    case MeshFormat::kOff:
+      loaded = io::read_off(text, name);
+      break;
+    case MeshFormat::kGltf:
+      loaded = io::read_gltf(bytes, false, name, base_dir);
+      break;
+    case MeshFormat::kGlb:
+      loaded = io::read_gltf(bytes, true, name, base_dir);
+      break;
   }
   loaded.info.gzipped = gzipped;
   return loaded;

@@ -17,11 +17,11 @@ namespace pathkd::io {
 namespace {
 
 constexpr std::array<std::string_view, 36> kIgnoredStatements = {
-    "vt",     "vn",       "vp",       "l",     "p",        "g",        "o",     "s",
-    "mg",     "usemtl",   "mtllib",   "cstype", "deg",     "bmat",     "step",  "curv",
-    "curv2",  "surf",     "parm",     "trim",  "hole",     "scrv",     "sp",    "end",
-    "con",    "bevel",    "c_interp", "d_interp", "lod",   "maplib",   "usemap", "shadow_obj",
-    "trace_obj", "ctech", "stech",    "call"};
+    "vt",        "vn",     "vp",       "l",        "p",    "g",      "o",      "s",
+    "mg",        "usemtl", "mtllib",   "cstype",   "deg",  "bmat",   "step",   "curv",
+    "curv2",     "surf",   "parm",     "trim",     "hole", "scrv",   "sp",     "end",
+    "con",       "bevel",  "c_interp", "d_interp", "lod",  "maplib", "usemap", "shadow_obj",
+    "trace_obj", "ctech",  "stech",    "call"};
 
 bool is_ignored_statement(std::string_view keyword) {
   for (std::string_view k : kIgnoredStatements) {
@@ -120,8 +120,7 @@ LoadedMesh read_obj(std::string_view text, const std::string& name) {
       }
       builder.add_polygon(polygon);
     } else if (!is_ignored_statement(keyword)) {
-      throw_parse_error(name, line_where(line_number),
-                        "unknown statement " + quote_token(keyword));
+      throw_parse_error(name, line_where(line_number), "unknown statement " + quote_token(keyword));
     }
   }
   return builder.finish();

@@ -49,7 +49,8 @@ LoadedMesh read_off(std::string_view text, const std::string& name) {
   MeshBuilder builder(name, MeshFormat::kOff);
   LineReader lines(text);
   std::string_view line;
-  if (!next_content_line(lines, line)) throw_parse_error(name, "line 1", "empty file, no 'OFF' line");
+  if (!next_content_line(lines, line))
+    throw_parse_error(name, "line 1", "empty file, no 'OFF' line");
   Tokens header(line);
   std::string_view keyword;
   header.next(keyword);
@@ -113,20 +114,22 @@ LoadedMesh read_off(std::string_view text, const std::string& name) {
     tokens.next(token);
     const std::optional<int64_t> n = parse_int(token);
     if (!n || *n < 3) {
-      throw_parse_error(name, where, "face " + std::to_string(f) + " has vertex count " +
-                                         quote_token(token) + ", needs at least 3");
+      throw_parse_error(name, where,
+                        "face " + std::to_string(f) + " has vertex count " + quote_token(token) +
+                            ", needs at least 3");
     }
     polygon.clear();
     for (int64_t k = 0; k < *n; ++k) {
       if (!tokens.next(token)) {
-        throw_parse_error(name, where, "face " + std::to_string(f) + " lists fewer than " +
-                                           std::to_string(*n) + " indices");
+        throw_parse_error(
+            name, where,
+            "face " + std::to_string(f) + " lists fewer than " + std::to_string(*n) + " indices");
       }
       const std::optional<int64_t> index = parse_int(token);
       if (!index || *index < 0 || static_cast<uint64_t>(*index) >= vertex_count) {
-        throw_parse_error(name, where, "face " + std::to_string(f) + ": vertex index " +
-                                           quote_token(token) + " out of range (" +
-                                           std::to_string(vertex_count) + " vertices)");
+        throw_parse_error(name, where,
+                          "face " + std::to_string(f) + ": vertex index " + quote_token(token) +
+                              " out of range (" + std::to_string(vertex_count) + " vertices)");
       }
       polygon.push_back(static_cast<uint32_t>(*index));
     }

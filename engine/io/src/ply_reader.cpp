@@ -36,13 +36,17 @@ std::optional<PlyType> type_from_name(std::string_view name) {
 size_t size_of(PlyType type) {
   switch (type) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -130,8 +134,9 @@ PlyHeader parse_header(std::string_view text, const std::string& name) {
         const auto count_type = type_from_name(count_token);
         const auto item_type = type_from_name(item_token);
         if (!count_type || !is_integer(*count_type)) {
-          throw_parse_error(name, where, "list count type " + quote_token(count_token) +
-                                             " is not an integer type");
+          throw_parse_error(
+              name, where,
+              "list count type " + quote_token(count_token) + " is not an integer type");
         }
         if (!item_type) throw_parse_error(name, where, "unknown type " + quote_token(item_token));
         property.is_list = true;
@@ -202,18 +207,26 @@ class AsciiSource {
   static int64_t integer_of(std::string_view token, PlyType type) {
     const std::optional<int64_t> value = parse_int(token);
     if (!value) throw Bad{"bad integer " + quote_token(token)};
-    if (!fits(*value, type)) throw Bad{"integer " + quote_token(token) + " out of its type's range"};
+    if (!fits(*value, type))
+      throw Bad{"integer " + quote_token(token) + " out of its type's range"};
     return *value;
   }
   static bool fits(int64_t v, PlyType type) {
     switch (type) {
-      case PlyType::kInt8: return v >= -128 && v <= 127;
-      case PlyType::kUint8: return v >= 0 && v <= 255;
-      case PlyType::kInt16: return v >= -32768 && v <= 32767;
-      case PlyType::kUint16: return v >= 0 && v <= 65535;
-      case PlyType::kInt32: return v >= INT32_MIN && v <= INT32_MAX;
-      case PlyType::kUint32: return v >= 0 && v <= int64_t{UINT32_MAX};
-      default: return true;
+      case PlyType::kInt8:
+        return v >= -128 && v <= 127;
+      case PlyType::kUint8:
+        return v >= 0 && v <= 255;
+      case PlyType::kInt16:
+        return v >= -32768 && v <= 32767;
+      case PlyType::kUint16:
+        return v >= 0 && v <= 65535;
+      case PlyType::kInt32:
+        return v >= INT32_MIN && v <= INT32_MAX;
+      case PlyType::kUint32:
+        return v >= 0 && v <= int64_t{UINT32_MAX};
+      default:
+        return true;
     }
   }
 
@@ -227,24 +240,36 @@ class BinarySource {
   using Bad = AsciiSource::Bad;
 
   BinarySource(std::span<const std::byte> body, size_t body_offset, bool big_endian)
-      : body_(body), body_offset_(body_offset), swap_(big_endian != (std::endian::native == std::endian::big)) {}
+      : body_(body),
+        body_offset_(body_offset),
+        swap_(big_endian != (std::endian::native == std::endian::big)) {}
 
   double read_real(PlyType type) {
     switch (type) {
-      case PlyType::kFloat32: return load<float>();
-      case PlyType::kFloat64: return load<double>();
-      default: return static_cast<double>(read_integer(type));
+      case PlyType::kFloat32:
+        return load<float>();
+      case PlyType::kFloat64:
+        return load<double>();
+      default:
+        return static_cast<double>(read_integer(type));
     }
   }
   int64_t read_integer(PlyType type) {
     switch (type) {
-      case PlyType::kInt8: return load<int8_t>();
-      case PlyType::kUint8: return load<uint8_t>();
-      case PlyType::kInt16: return load<int16_t>();
-      case PlyType::kUint16: return load<uint16_t>();
-      case PlyType::kInt32: return load<int32_t>();
-      case PlyType::kUint32: return load<uint32_t>();
-      default: throw Bad{"an integer was expected"};
+      case PlyType::kInt8:
+        return load<int8_t>();
+      case PlyType::kUint8:
+        return load<uint8_t>();
+      case PlyType::kInt16:
+        return load<int16_t>();
+      case PlyType::kUint16:
+        return load<uint16_t>();
+      case PlyType::kInt32:
+        return load<int32_t>();
+      case PlyType::kUint32:
+        return load<uint32_t>();
+      default:
+        throw Bad{"an integer was expected"};
     }
   }
   void skip(PlyType type) { skip_items(type, 1); }
@@ -304,8 +329,9 @@ PlyLayout find_layout(const PlyHeader& header, const std::string& name) {
         for (int axis = 0; axis < 3; ++axis) {
           if (property.name == kAxisNames[axis] && layout.xyz[axis] < 0) {
             if (property.is_list) {
-              throw_parse_error(name, "header", "vertex property '" + property.name +
-                                                    "' is a list, expected a number");
+              throw_parse_error(
+                  name, "header",
+                  "vertex property '" + property.name + "' is a list, expected a number");
             }
             layout.xyz[axis] = static_cast<int>(p);
           }
@@ -313,8 +339,9 @@ PlyLayout find_layout(const PlyHeader& header, const std::string& name) {
       }
       for (int axis = 0; axis < 3; ++axis) {
         if (layout.xyz[axis] < 0) {
-          throw_parse_error(name, "header",
-                            "vertex element has no property '" + std::string(kAxisNames[axis]) + "'");
+          throw_parse_error(
+              name, "header",
+              "vertex element has no property '" + std::string(kAxisNames[axis]) + "'");
         }
       }
       if (element.count > kMaxIndexableVertices) {
@@ -326,8 +353,8 @@ PlyLayout find_layout(const PlyHeader& header, const std::string& name) {
         const PlyProperty& property = element.properties[p];
         if (property.name == "vertex_indices" || property.name == "vertex_index") {
           if (!property.is_list || !is_integer(property.type)) {
-            throw_parse_error(name, "header", "face property '" + property.name +
-                                                  "' must be a list of integers");
+            throw_parse_error(name, "header",
+                              "face property '" + property.name + "' must be a list of integers");
           }
           layout.face_list = static_cast<int>(p);
           break;
@@ -364,9 +391,10 @@ void read_body(Source& source, const PlyHeader& header, const PlyLayout& layout,
           bytes += size_of(p.type);
         }
         if (fixed && bytes > 0 && element.count > source.remaining() / bytes) {
-          throw typename Source::Bad{"truncated: " + std::to_string(element.count) + " elements of " +
-                                     std::to_string(bytes) + " bytes do not fit in the " +
-                                     std::to_string(source.remaining()) + " bytes left"};
+          throw
+              typename Source::Bad{"truncated: " + std::to_string(element.count) + " elements of " +
+                                   std::to_string(bytes) + " bytes do not fit in the " +
+                                   std::to_string(source.remaining()) + " bytes left"};
         }
       }
       for (; i < element.count; ++i) {

@@ -33,12 +33,12 @@ MeshFormat mesh_format_from_path(const std::string& path);
 /// What a file held besides its triangles, so that tools can report it.
 struct MeshFileInfo {
   MeshFormat format = MeshFormat::kObj;
-  bool gzipped = false;        ///< the bytes were gzip-compressed
-  uint64_t file_bytes = 0;     ///< bytes read from disk (compressed size if gzipped)
-  uint64_t faces = 0;          ///< polygons (OBJ, PLY, OFF) or triangle primitives (glTF)
-  uint64_t split_faces = 0;    ///< polygons with more than 3 vertices, split into fans
+  bool gzipped = false;             ///< the bytes were gzip-compressed
+  uint64_t file_bytes = 0;          ///< bytes read from disk (compressed size if gzipped)
+  uint64_t faces = 0;               ///< polygons (OBJ, PLY, OFF) or triangle primitives (glTF)
+  uint64_t split_faces = 0;         ///< polygons with more than 3 vertices, split into fans
   uint64_t skipped_primitives = 0;  ///< glTF primitives of point or line modes (no triangles)
-  uint64_t mesh_instances = 0; ///< glTF: node -> mesh references walked in the scene
+  uint64_t mesh_instances = 0;      ///< glTF: node -> mesh references walked in the scene
 };
 
 /// A loaded mesh and what the file said about it.
@@ -59,7 +59,7 @@ LoadedMesh load_mesh_with_info(const std::string& path);
 /// Parses a mesh held in memory. `name` is used in error messages; `base_dir`
 /// is where a .gltf looks for external buffers (empty: the working directory).
 /// The bytes may be gzip-compressed.
-LoadedMesh parse_mesh(std::span<const std::byte> bytes, MeshFormat format,
-                      const std::string& name, const std::string& base_dir = "");
+LoadedMesh parse_mesh(std::span<const std::byte> bytes, MeshFormat format, const std::string& name,
+                      const std::string& base_dir = "");
 
 }  // namespace pathkd

@@ -36,8 +36,8 @@ class BufferPool {
 
  private:
   std::mutex mutex_;
-  std::multimap<size_t, uint8_t*> idle_;          // capacity -> buffer
-  std::unordered_map<uint8_t*, size_t> in_use_;   // pooled buffers lent out
+  std::multimap<size_t, uint8_t*> idle_;         // capacity -> buffer
+  std::unordered_map<uint8_t*, size_t> in_use_;  // pooled buffers lent out
   size_t idle_bytes_ = 0;
 };
 

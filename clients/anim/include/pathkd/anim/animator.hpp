@@ -59,7 +59,7 @@ class Animator {
   struct InstanceState {
     uint32_t node = 0;
     uint32_t mesh = 0;
-    int32_t skin = -1;      ///< -1: not skinned
+    int32_t skin = -1;  ///< -1: not skinned
     bool rigid = true;
     bool weights_animated = false;
     std::vector<double> weights;

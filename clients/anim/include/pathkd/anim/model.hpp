@@ -95,9 +95,9 @@ struct Model {
   std::vector<Mesh> meshes;
   std::vector<Skin> skins;
   std::vector<Animation> animations;
-  std::vector<uint32_t> roots;       ///< root nodes of the displayed scene
-  std::vector<Instance> instances;   ///< mesh nodes reachable from roots, depth first
-  std::vector<std::string> warnings; ///< what was skipped while loading (points, lines...)
+  std::vector<uint32_t> roots;        ///< root nodes of the displayed scene
+  std::vector<Instance> instances;    ///< mesh nodes reachable from roots, depth first
+  std::vector<std::string> warnings;  ///< what was skipped while loading (points, lines...)
   uint64_t triangle_count() const;
 };
 

@@ -55,10 +55,8 @@ struct GatheredTrace {
   RequestBuffer buffer;
   size_t rays_offset = 0;
 };
-GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene,
-                                    std::span<const Ray> rays,
-                                    TraceMode mode = TraceMode::kClosest,
-                                    uint64_t min_frame = 0);
+GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
+                                    TraceMode mode = TraceMode::kClosest, uint64_t min_frame = 0);
 /// Stats.
 RequestBuffer encode_stats(uint64_t request_id);
 /// DropScene.
