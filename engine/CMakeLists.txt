@@ -1,7 +1,13 @@
-# The engine: host C++ over OpenCL. Its public headers (include/pathkd) name no
-# OpenCL, Asio or FlatBuffers type.
+#The value types(rays, hits, meshes, build knobs, stats, errors) : header only,
+#for every library that passes them around without running the engine.
+add_library(pathkd_types INTERFACE)
+target_include_directories(pathkd_types INTERFACE
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/types/include>")
+target_compile_features(pathkd_types INTERFACE cxx_std_20)
+
+#The engine : host C++ over OpenCL.Its public headers(include / pathkd) name no
+#OpenCL, Asio or FlatBuffers type.
 add_library(pathkd_engine
-  src/error.cpp
   src/validate.cpp
   src/cl_device.cpp
   src/cl_programs.cpp
@@ -13,11 +19,14 @@ add_library(pathkd_engine
 target_include_directories(pathkd_engine PUBLIC include PRIVATE src)
 target_compile_definitions(pathkd_engine PRIVATE
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
-target_link_libraries(pathkd_engine PRIVATE OpenCL::OpenCL pathkd_kernels Threads::Threads)
+target_link_libraries(pathkd_engine PUBLIC pathkd_types
+                      PRIVATE OpenCL::OpenCL pathkd_kernels Threads::Threads)
 target_compile_options(pathkd_engine PRIVATE -Wall -Wextra)
 
-# Mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData. Kept apart from the
-# engine so that the engine knows no file format.
+add_subdirectory(inspect)  # download_tree, for the tests
+
+#Mesh files(OBJ, PLY, OFF, glTF bind pose)->MeshData.Kept apart from the
+#engine so that the engine knows no file format.
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt")
   add_subdirectory(io)
 endif()

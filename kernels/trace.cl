@@ -133,15 +133,17 @@ inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_cou
   return (uint2)(lo, id - mesh_tri_first[lo]);
 }
 
-// rays: 8 floats each (org, tmin, dir, tmax). hits: 5 words each (t, prim,
-// u, v, mesh). any_hit != 0 stops at the first hit found.
+// rays: 8 floats each (org, tmin, dir, tmax). any_hit != 0 stops at the first
+// hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
+// one byte per ray (1 hit, 0 miss).
 __kernel void trace_rays(__global const float* rays, uint ray_count, __global const KdNode* nodes,
                          __global const uint* leaf_first, __global const float* leaf_lo,
                          __global const float* leaf_hi, __global const uint* refs,
                          __global const float* tris, __global const uint* sorted_ids,
                          __global const uint* oversized, uint oversized_count, uint root,
                          __global const Grid* grid, __global const uint* mesh_tri_first,
-                         uint mesh_count, uint tri_count, uint any_hit, __global uint* hits) {
+                         uint mesh_count, uint tri_count, uint any_hit, uint bytes,
+                         __global uint* out_words) {
   uint ray = get_global_id(0);
   if (ray >= ray_count) return;
   float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
@@ -263,7 +265,11 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
     }
   }
 
-  __global uint* out = hits + 5 * ray;
+  if (bytes) {
+    ((__global uchar*)out_words)[ray] = best == kNoChild ? 0 : 1;
+    return;
+  }
+  __global uint* out = out_words + 5 * ray;
   if (best == kNoChild) {
     out[0] = as_uint(INFINITY);
     out[1] = kNoChild;

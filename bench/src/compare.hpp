@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "oracle.hpp"
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::bench {
 

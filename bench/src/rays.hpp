@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "mesh.hpp"
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::bench {
 

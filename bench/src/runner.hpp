@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::bench {
 

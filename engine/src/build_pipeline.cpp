@@ -75,7 +75,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
       stats.build_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
               .count();
-      return std::make_shared<const Frame>(std::move(frame));
+      return std::shared_ptr<const Frame>(new Frame(std::move(frame)));
     }
     const uint32_t id_bits = std::max(1u, ceil_log2(n));
     const uint32_t code_budget = std::min(config.max_code_bits, 64u - id_bits);
@@ -134,7 +134,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     set_args(k.gather_triangles, sorted, n, id_bits, world_pos, tri_vertices, frame->sorted_tris,
              frame->sorted_ids);
     enqueue(queue, k.gather_triangles, n);
-    if (config.keep_keys) {
+    if (keep_keys) {
       frame->sorted_keys = frame_buffer(size_t(n) * 8);
       queue.enqueueCopyBuffer(sorted, frame->sorted_keys, 0, 0, size_t(n) * 8);
     }
@@ -215,7 +215,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
   }
   stats.build_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  return std::make_shared<const Frame>(std::move(frame));
+  return std::shared_ptr<const Frame>(new Frame(std::move(frame)));
 }
 
 }  // namespace pathkd

@@ -11,6 +11,7 @@ Engine::Impl::Impl(const EngineOptions& options) {
     context = cl::Context(device);
     trace_queue = cl::CommandQueue(context, device);
     programs = std::make_unique<detail::ProgramCache>(context, device);
+    trace_buffers = std::make_unique<detail::TraceBufferPool>(context);
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "opening device " + info.name);
   }

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "cl_include.hpp"
@@ -11,6 +12,34 @@
 #include "pathkd/engine.hpp"
 
 namespace pathkd {
+
+namespace detail {
+
+/// Ray and result buffers for one trace call. Buffers are reused across calls
+/// (and frames): allocating a million-ray pair costs more than tracing a
+/// small batch.
+struct TraceBuffers {
+  cl::Buffer rays;
+  cl::Buffer results;
+  size_t ray_capacity = 0;
+};
+
+/// A free list of TraceBuffers, safe for concurrent traces.
+class TraceBufferPool {
+ public:
+  explicit TraceBufferPool(cl::Context context) : context_(std::move(context)) {}
+  /// Buffers for at least `rays` rays (32 bytes each in, 20 out).
+  TraceBuffers acquire(size_t rays);
+  /// Returns buffers for reuse; keeps a few, the largest.
+  void release(TraceBuffers buffers);
+
+ private:
+  cl::Context context_;
+  std::mutex mutex_;
+  std::vector<TraceBuffers> free_;
+};
+
+}  // namespace detail
 
 struct Engine::Impl {
   cl::Context context;
@@ -21,6 +50,7 @@ struct Engine::Impl {
   cl::CommandQueue trace_queue;
   std::unique_ptr<detail::ProgramCache> programs;
   cl::Program trace_program;
+  std::unique_ptr<detail::TraceBufferPool> trace_buffers;
 
   explicit Impl(const EngineOptions& options);
 };

@@ -37,10 +37,14 @@ cl::Buffer Scene::Impl::buffer(size_t bytes, uint64_t* counter) {
   return cl::Buffer(engine.context, CL_MEM_READ_WRITE, bytes);
 }
 
-Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildConfig& cfg)
+Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const BuildConfig& cfg)
     : engine(eng), config(cfg) {
   check_config(config);
   // Validate everything before touching the device.
+  if (meshes.size() > 65536) {
+    throw Error(ErrorCode::kLimitExceeded,
+                "scene: " + std::to_string(meshes.size()) + " meshes exceed the limit of 65536");
+  }
   uint64_t tris = 0, verts = 0;
   for (uint32_t m = 0; m < meshes.size(); ++m) {
     validate_mesh(meshes[m], m);
@@ -53,46 +57,50 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
                   m);
     }
   }
-  if (meshes.size() > 65536) {
-    throw Error(ErrorCode::kLimitExceeded,
-                "scene: " + std::to_string(meshes.size()) + " meshes exceed the limit of 65536");
-  }
   if (verts > 0xFFFFFFF0ull) {
     throw Error(ErrorCode::kLimitExceeded, "scene: too many vertices in total");
   }
   mesh_count = uint32_t(meshes.size());
   tri_count = uint32_t(tris);
   vertex_count = uint32_t(verts);
-
-  std::vector<float> positions;
-  std::vector<uint32_t> indices;
-  positions.reserve(size_t(verts) * 3);
-  indices.reserve(size_t(tris) * 3);
   mesh_vertex_first.push_back(0);
   mesh_tri_first.push_back(0);
-  for (const MeshData& mesh : meshes) {
-    const uint32_t base = uint32_t(positions.size() / 3);
-    positions.insert(positions.end(), mesh.positions.begin(), mesh.positions.end());
-    for (uint32_t i : mesh.indices) indices.push_back(base + i);  // global vertex ids
+  for (const MeshView& mesh : meshes) {
     transforms.insert(transforms.end(), mesh.transform.begin(), mesh.transform.end());
-    mesh_vertex_first.push_back(uint32_t(positions.size() / 3));
-    mesh_tri_first.push_back(uint32_t(indices.size() / 3));
+    mesh_vertex_first.push_back(mesh_vertex_first.back() + uint32_t(mesh.positions.size() / 3));
+    mesh_tri_first.push_back(mesh_tri_first.back() + uint32_t(mesh.indices.size() / 3));
   }
-  meshes.clear();
 
   try {
     queue = cl::CommandQueue(engine.context, engine.device);
     const uint32_t n = tri_count;
-    local_pos = buffer(positions.size() * 4, &persistent_bytes);
-    world_pos = buffer(positions.size() * 4, &persistent_bytes);
-    tri_vertices = buffer(indices.size() * 4, &persistent_bytes);
+    local_pos = buffer(size_t(vertex_count) * 12, &persistent_bytes);
+    world_pos = buffer(size_t(vertex_count) * 12, &persistent_bytes);
+    tri_vertices = buffer(size_t(tri_count) * 12, &persistent_bytes);
     transform_buffer = buffer(transforms.size() * 4, &persistent_bytes);
     mesh_vertex_first_buffer = buffer(mesh_vertex_first.size() * 4, &persistent_bytes);
     mesh_tri_first_buffer = buffer(mesh_tri_first.size() * 4, &persistent_bytes);
-    if (!positions.empty())
-      queue.enqueueWriteBuffer(local_pos, CL_TRUE, 0, positions.size() * 4, positions.data());
-    if (!indices.empty())
-      queue.enqueueWriteBuffer(tri_vertices, CL_TRUE, 0, indices.size() * 4, indices.data());
+    // One copy from the caller's memory into the device's: each mesh's
+    // positions as they are, its indices offset to global vertex ids.
+    if (vertex_count > 0) {
+      auto* out = static_cast<float*>(queue.enqueueMapBuffer(
+          local_pos, CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0, size_t(vertex_count) * 12));
+      for (uint32_t m = 0; m < mesh_count; ++m) {
+        std::copy(meshes[m].positions.begin(), meshes[m].positions.end(),
+                  out + size_t(mesh_vertex_first[m]) * 3);
+      }
+      queue.enqueueUnmapMemObject(local_pos, out);
+    }
+    if (tri_count > 0) {
+      auto* out = static_cast<uint32_t*>(queue.enqueueMapBuffer(
+          tri_vertices, CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0, size_t(tri_count) * 12));
+      for (uint32_t m = 0; m < mesh_count; ++m) {
+        const uint32_t base = mesh_vertex_first[m];
+        uint32_t* dst = out + size_t(mesh_tri_first[m]) * 3;
+        for (uint32_t i : meshes[m].indices) *dst++ = base + i;  // global vertex ids
+      }
+      queue.enqueueUnmapMemObject(tri_vertices, out);
+    }
     queue.enqueueWriteBuffer(mesh_vertex_first_buffer, CL_TRUE, 0, mesh_vertex_first.size() * 4,
                              mesh_vertex_first.data());
     queue.enqueueWriteBuffer(mesh_tri_first_buffer, CL_TRUE, 0, mesh_tri_first.size() * 4,
@@ -150,8 +158,17 @@ Scene::Impl::Impl(Engine::Impl& eng, std::vector<MeshData> meshes, const BuildCo
   }
 }
 
-Scene::Scene(Engine& engine, std::vector<MeshData> meshes, const BuildConfig& config)
-    : impl_(std::make_unique<Impl>(engine.impl(), std::move(meshes), config)) {}
+Scene::Scene(Engine& engine, std::span<const MeshView> meshes, const BuildConfig& config)
+    : impl_(std::make_unique<Impl>(*engine.impl_, meshes, config)) {}
+
+namespace {
+std::vector<MeshView> views_of(const std::vector<MeshData>& meshes) {
+  return std::vector<MeshView>(meshes.begin(), meshes.end());
+}
+}  // namespace
+
+Scene::Scene(Engine& engine, const std::vector<MeshData>& meshes, const BuildConfig& config)
+    : Scene(engine, views_of(meshes), config) {}
 Scene::~Scene() = default;
 
 uint32_t Scene::mesh_count() const { return impl_->mesh_count; }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "engine_impl.hpp"
@@ -37,7 +38,10 @@ struct Scene::Impl {
         gather_triangles, count_references, write_references;
   } k;
 
-  Impl(Engine::Impl& engine, std::vector<MeshData> meshes, const BuildConfig& config);
+  /// Keep the sorted Morton keys in each Frame (engine/inspect, for tests).
+  bool keep_keys = false;
+
+  Impl(Engine::Impl& engine, std::span<const MeshView> meshes, const BuildConfig& config);
   /// The build pipeline (build_pipeline.cpp).
   std::shared_ptr<const Frame> build();
 

@@ -52,7 +52,7 @@ void validate_transform(const Transform& transform, uint32_t mesh_index) {
   }
 }
 
-void validate_mesh(const MeshData& mesh, uint32_t mesh_index) {
+void validate_mesh(const MeshView& mesh, uint32_t mesh_index) {
   validate_positions(mesh.positions, mesh_index);
   validate_transform(mesh.transform, mesh_index);
   if (mesh.indices.size() % 3 != 0) {

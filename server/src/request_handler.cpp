@@ -368,10 +368,9 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
       hits = fbb.reserve_structs<wire::Hit>(rays.size(), &out);
       frame->trace(rays, mode, std::span<Hit>(reinterpret_cast<Hit*>(out), rays.size()));
     } else {
-      const std::vector<Hit> result = frame->trace(rays, mode);
       uint8_t* out = nullptr;
       occluded = fbb.CreateUninitializedVector<uint8_t>(rays.size(), &out);
-      for (size_t i = 0; i < result.size(); ++i) out[i] = result[i].prim != kInvalidId;
+      frame->occluded(rays, std::span<uint8_t>(out, rays.size()));
     }
     context_.stats.rays_traced(rays.size(), ms_since(t0));
     auto msg = wire::CreateHits(fbb, scene, frame_number, m.mode(), hits, occluded);

@@ -73,9 +73,8 @@ class TreeSelfTest : public ::testing::Test {
   void SetUp() override {
     scene_ = random_soup(3, 1500);
     BuildConfig cfg;
-    cfg.keep_keys = true;
     built_ = build(scene_, cfg);
-    tree_ = built_.frame->download();
+    tree_ = download_tree(*built_.frame);
     options_.config = cfg;
     os_ = make_oracle_scene(scene_.meshes);
     ASSERT_TRUE(check_tree(tree_, built_.frame->stats(), os_, options_).ok());

@@ -14,7 +14,7 @@ namespace {
 /// Rays of every kind plus rays starting on (and parallel to) the frame's split planes.
 std::vector<Ray> all_rays(uint64_t seed, size_t per_kind, const TestScene& s, const Frame& frame) {
   std::vector<Ray> rays = mixed_rays(seed, per_kind, s);
-  const HostTree tree = frame.download();
+  const HostTree tree = download_tree(frame);
   std::vector<std::pair<uint32_t, float>> planes = tree_planes(tree);
   for (uint32_t a = 0; a < 3; ++a) {  // the root's faces too
     planes.emplace_back(a, tree.bounds_lo[a]);
@@ -183,13 +183,13 @@ TEST(Hits, TrianglesOnSplitPlanes) {
   // planes, run parallel to them, and lie in them.
   TestScene s = box_grid(8);
   Built first = build(s);
-  const HostTree tree = first.frame->download();
+  const HostTree tree = download_tree(*first.frame);
   std::vector<std::pair<uint32_t, float>> planes = tree_planes(tree);
   if (planes.size() > 24) planes.resize(24);  // the top of the tree: the widest planes
   Box box = scene_bounds(s);
   add_plane_quads(s, planes, box);
   SCOPED_TRACE(s.name);
-  Built b = build(s, {.keep_keys = true});
+  Built b = build(s, {});
   const OracleScene os = make_oracle_scene(s.meshes);
   TreeCheckOptions o;
   o.config = b.config;

@@ -32,7 +32,6 @@ void check_mesh(const TestScene& s, uint32_t expected_triangles, size_t rays_per
                 bool exhaustive) {
   ASSERT_EQ(s.triangles(), expected_triangles) << s.name;
   BuildConfig cfg;
-  cfg.keep_keys = true;
   Built b = build(s, cfg);
   const OracleScene os = make_oracle_scene(s.meshes);
   TreeCheckOptions o;

@@ -78,8 +78,9 @@ TEST(SceneApi, Counts) {
 TEST(SceneApi, RebuildDeterminism) {
   const TestScene s = random_soup(77, 20000, {1.0f, 0.001f, 0.05f});
   BuildConfig cfg;
-  cfg.keep_keys = true;
   Scene a(engine(), s.meshes, cfg), b(engine(), s.meshes, cfg);
+  keep_sorted_keys(a, true);
+  keep_sorted_keys(b, true);
   auto f1 = a.build(), f2 = a.build(), f3 = b.build();
   const std::vector<Ray> rays = mixed_rays(77, 500, s);
   for (TraceMode mode : {TraceMode::kClosest, TraceMode::kAny}) {
@@ -92,7 +93,7 @@ TEST(SceneApi, RebuildDeterminism) {
   }
   // The trees are the same: same keys, and the same nodes and leaf references in the order a
   // walk from the root meets them (unused slots inside collapsed subtrees may hold anything).
-  const HostTree t1 = f1->download(), t2 = f2->download();
+  const HostTree t1 = download_tree(*f1), t2 = download_tree(*f2);
   EXPECT_TRUE(t1.sorted_keys == t2.sorted_keys);
   std::string d1 = canonical_tree(t1), d2 = canonical_tree(t2);
   EXPECT_TRUE(d1 == d2) << "two builds give different trees";
@@ -111,7 +112,6 @@ TEST(SceneApi, MultipleMeshesWithTransforms) {
   m[3].transform = rotation_z(0.6, 2.0, {0.5, 1.0, -0.5});
   const TestScene s{"four meshes with transforms", m};
   BuildConfig cfg;
-  cfg.keep_keys = true;
   Built b = build(s, cfg);
   const OracleScene os = make_oracle_scene(s.meshes);
   TreeCheckOptions o;
@@ -163,6 +163,7 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
   // Each frame must build, and trace what it holds.
   std::vector<MeshData> m = {random_soup(51, 1500).meshes[0]};
   Scene scene(engine(), m);
+  keep_sorted_keys(scene, true);
   const std::vector<Ray> rays = mixed_rays(52, 200, {"soup", m});
   std::vector<MeshData> cur = m;
   for (int frame = 0; frame < 4; ++frame) {
@@ -180,7 +181,7 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
     const Oracle oracle(make_oracle_scene(cur));
     expect_hits_match_both(*f, oracle, rays, "frame " + std::to_string(frame), 1.0);
     TreeCheckOptions o;
-    const TreeReport r = check_tree(f->download(), f->stats(), make_oracle_scene(cur), o);
+    const TreeReport r = check_tree(download_tree(*f), f->stats(), make_oracle_scene(cur), o);
     EXPECT_TRUE(r.ok()) << r.text();
   }
 }
@@ -256,6 +257,26 @@ TEST(SceneApi, TraceWhileRebuilding) {
   builder.join();
   std::string first;
   EXPECT_TRUE(same_hits(before, during, &first)) << first;
+}
+
+TEST(SceneApi, OccludedBytesAgreeWithAnyHit) {
+  // Frame::occluded writes one byte per ray; it must say "hit" exactly where any-hit finds a
+  // triangle, and the oracle decides those (expect_hits_match_both covers any-hit itself).
+  const TestScene s = random_soup(31, 3000);
+  Built b = build(s);
+  const std::vector<Ray> rays = mixed_rays(32, 800, s);
+  const std::vector<Hit> any = b.frame->trace(rays, TraceMode::kAny);
+  std::vector<uint8_t> occluded(rays.size(), 7);
+  b.frame->occluded(rays, occluded);
+  size_t hits = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    ASSERT_EQ(occluded[i], any[i].prim != kInvalidId ? 1 : 0) << "ray " << i;
+    hits += occluded[i];
+  }
+  EXPECT_GT(hits, rays.size() / 10) << "too few hits for the test to mean much";
+  EXPECT_LT(hits, rays.size()) << "every ray hit: the test cannot see a miss";
+  std::vector<uint8_t> wrong_size(rays.size() - 1);
+  EXPECT_THROW(b.frame->occluded(rays, wrong_size), Error);
 }
 
 }  // namespace

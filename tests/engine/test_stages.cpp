@@ -11,12 +11,6 @@
 namespace pathkd::test {
 namespace {
 
-BuildConfig keys_config() {
-  BuildConfig c;
-  c.keep_keys = true;
-  return c;
-}
-
 TreeCheckOptions options_for(const BuildConfig& config, uint32_t triangles) {
   TreeCheckOptions o;
   o.config = config;
@@ -32,7 +26,7 @@ TEST_P(SoupStages, KeysSortTreeAndReferences) {
   sc.shared_vertices = seed % 2 == 0;
   const TestScene s = random_soup(seed, n, sc);
   SCOPED_TRACE(s.name);
-  const BuildConfig cfg = keys_config();
+  const BuildConfig cfg;
   Built b = build(s, cfg);
   EXPECT_EQ(b.frame->stats().triangles, n);
   HostTree tree =
@@ -51,7 +45,7 @@ INSTANTIATE_TEST_SUITE_P(Seeds, SoupStages,
 TEST(Stages, LargeSoupKeysAndTree) {
   const TestScene s = random_soup(101, 100000, {1.0f, 0.0005f, 0.02f});
   SCOPED_TRACE(s.name);
-  const BuildConfig cfg = keys_config();
+  const BuildConfig cfg;
   Built b = build(s, cfg);
   TreeCheckOptions o = options_for(cfg, s.triangles());
   expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), o, s.name);
@@ -62,7 +56,7 @@ class AdversarialStages : public ::testing::TestWithParam<NamedScene> {};
 TEST_P(AdversarialStages, KeysSortTreeAndReferences) {
   const TestScene s = GetParam().make();
   SCOPED_TRACE(s.name);
-  const BuildConfig cfg = keys_config();
+  const BuildConfig cfg;
   Built b = build(s, cfg);
   EXPECT_EQ(b.frame->stats().triangles, s.triangles());
   expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, s.triangles()), s.name);
@@ -76,8 +70,8 @@ TEST(Stages, FlatAxisGetsNoCodeBits) {
   // cannot use z bits.
   TestScene s = random_soup(5, 500);
   for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 3.0f;
-  Built b = build(s, keys_config());
-  const HostTree tree = b.frame->download();
+  Built b = build(s, BuildConfig{});
+  const HostTree tree = download_tree(*b.frame);
   EXPECT_EQ(tree.grid.bits[2], 0u)
       << "bits x/y/z " << tree.grid.bits[0] << "/" << tree.grid.bits[1] << "/" << tree.grid.bits[2];
   EXPECT_GT(tree.grid.bits[0] + tree.grid.bits[1], 0u);
@@ -88,11 +82,11 @@ TEST(Stages, LongThinSceneGivesMoreBitsToTheLongAxis) {
   SoupConfig sc;
   TestScene s = random_soup(6, 2000, sc);
   for (size_t i = 0; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] *= 1000.0f;
-  Built b = build(s, keys_config());
-  const HostTree tree = b.frame->download();
+  Built b = build(s, BuildConfig{});
+  const HostTree tree = download_tree(*b.frame);
   EXPECT_GT(tree.grid.bits[0], tree.grid.bits[1]);
   EXPECT_GT(tree.grid.bits[0], tree.grid.bits[2]);
-  TreeCheckOptions o = options_for(keys_config(), 2000);
+  TreeCheckOptions o = options_for(BuildConfig{}, 2000);
   const TreeReport r = check_tree(tree, b.frame->stats(), make_oracle_scene(s.meshes), o);
   EXPECT_TRUE(r.ok()) << r.text();
 }
@@ -100,7 +94,7 @@ TEST(Stages, LongThinSceneGivesMoreBitsToTheLongAxis) {
 TEST(Stages, FewCodeBitsForceEqualCodes) {
   // 9 code bits: 512 cells for 2000 triangles, so many triangles share codes.
   const TestScene s = random_soup(7, 2000);
-  BuildConfig cfg = keys_config();
+  BuildConfig cfg;
   cfg.max_code_bits = 9;
   Built b = build(s, cfg);
   const HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes),
@@ -115,7 +109,7 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
 TEST(Stages, ReferenceBoundIsHonoured) {
   // With at most 1 leaf per triangle, every straddling triangle goes to the oversized list.
   const TestScene s = random_soup(8, 1500, {1.0f, 0.01f, 0.3f});
-  BuildConfig cfg = keys_config();
+  BuildConfig cfg;
   cfg.max_leaves_per_triangle = 1;
   Built b = build(s, cfg);
   expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500),
@@ -138,11 +132,11 @@ TEST_P(ConfigVariants, TreeAndHitsStayCorrect) {
   // the tree passes every check and the hits match the oracle.
   const TestScene s = random_soup(12, 1500, {1.0f, 0.005f, 0.2f});
   BuildConfig cfg = GetParam().config;
-  cfg.keep_keys = true;
   SCOPED_TRACE(std::string(GetParam().name) + " on " + s.name);
   std::unique_ptr<Scene> scene;
   try {
     scene = std::make_unique<Scene>(engine(), s.meshes, cfg);
+    keep_sorted_keys(*scene, true);
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
     std::printf("[ info ] %s refused: %s\n", GetParam().name, e.what());
@@ -180,11 +174,11 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Stages, SortIndependentOfRadixDigitWidth) {
   const TestScene s = random_soup(9, 5000);
-  BuildConfig c8 = keys_config(), c11 = keys_config();
+  BuildConfig c8, c11;
   c8.radix_bits = 8;
   c11.radix_bits = 11;
   Built b8 = build(s, c8), b11 = build(s, c11);
-  const HostTree t8 = b8.frame->download(), t11 = b11.frame->download();
+  const HostTree t8 = download_tree(*b8.frame), t11 = download_tree(*b11.frame);
   ASSERT_EQ(t8.sorted_keys.size(), 5000u);
   EXPECT_TRUE(t8.sorted_keys == t11.sorted_keys) << "radix_bits 8 and 11 sort differently";
   EXPECT_TRUE(std::is_sorted(t11.sorted_keys.begin(), t11.sorted_keys.end()));
@@ -192,9 +186,9 @@ TEST(Stages, SortIndependentOfRadixDigitWidth) {
 
 TEST(Stages, StatsAreConsistent) {
   const TestScene s = random_soup(10, 3000);
-  Built b = build(s, keys_config());
+  Built b = build(s, BuildConfig{});
   const TreeStats& st = b.frame->stats();
-  const HostTree tree = b.frame->download();
+  const HostTree tree = download_tree(*b.frame);
   EXPECT_EQ(st.triangles, 3000u);
   uint32_t nodes = 0, leaves = 0;
   count_reachable(tree, &nodes, &leaves);

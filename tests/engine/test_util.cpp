@@ -26,6 +26,7 @@ Built build(const TestScene& scene, const BuildConfig& config) {
   Built b;
   b.config = config;
   b.scene = std::make_unique<Scene>(engine(), scene.meshes, config);
+  keep_sorted_keys(*b.scene, true);  // for check_tree's key and radix-tree checks
   b.frame = b.scene->build();
   return b;
 }
@@ -52,7 +53,7 @@ void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<
 
 HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene,
                         const TreeCheckOptions& options, const std::string& what) {
-  HostTree tree = frame.download();
+  HostTree tree = download_tree(frame);
   const TreeReport r = check_tree(tree, frame.stats(), scene, options);
   EXPECT_TRUE(r.ok()) << what << ": " << r.text();
   return tree;

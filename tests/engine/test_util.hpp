@@ -13,7 +13,7 @@
 
 #include "oracle.hpp"
 #include "pathkd/engine.hpp"
-#include "pathkd/tree_view.hpp"
+#include "pathkd/inspect/tree_view.hpp"
 #include "scenes.hpp"
 #include "tree_check.hpp"
 

@@ -211,7 +211,7 @@ TEST(Watertight, ClosedBoxOnGridPlanes) {
   // Bounds [0, 4]^3 with n = 16: every face and lattice line lies on a power-of-two grid plane.
   BoxCtx ctx{{0, 0, 0}, {4, 4, 4}, 16};
   const TestScene s = closed_box(ctx.n, ctx.lo, ctx.hi);
-  Built b = build(s, {.keep_keys = true});
+  Built b = build(s, {});
   const OracleScene os = make_oracle_scene(s.meshes);
   const Oracle oracle(os);
   TreeCheckOptions o;

@@ -268,7 +268,7 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
         report.error("axis " + std::to_string(a) + " has the wrong bit count");
     }
   }
-  if (!options.config.keep_keys) return;
+  if (!options.keys_kept) return;
   const std::vector<uint64_t>& keys = tree.sorted_keys;
   if (keys.size() != n) {
     report.error("sorted_keys holds " + std::to_string(keys.size()) + " keys, expected " +
@@ -708,7 +708,7 @@ TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const Oracle
   check_triangles(tree, scene, report);
   check_grid_and_keys(tree, stats, options, report);
   check_structure(tree, stats, options, report);
-  if (options.config.keep_keys) check_radix_tree(tree, stats, options, report);
+  if (options.keys_kept) check_radix_tree(tree, stats, options, report);
   check_centroid_leaves(tree, report);
   if (options.exhaustive_refs) check_references(tree, options, report);
   return report;

@@ -10,7 +10,7 @@
 
 #include "oracle.hpp"
 #include "pathkd/engine.hpp"
-#include "pathkd/tree_view.hpp"
+#include "pathkd/inspect/tree_view.hpp"
 
 namespace pathkd::test {
 
@@ -23,6 +23,8 @@ struct TreeCheckOptions {
   double shrink_rel = 1e-9;
   /// The build's BuildConfig (bounds on code bits and on references per triangle).
   BuildConfig config;
+  /// The scene kept its sorted keys (keep_sorted_keys): check them, and the radix tree.
+  bool keys_kept = true;
   /// Errors kept verbatim; the rest are only counted.
   size_t max_reports = 12;
 };
@@ -42,7 +44,7 @@ struct TreeReport {
 
 /// World-space triangles of the download against the oracle's (transforms applied in double).
 void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport& report);
-/// GridView fields, and (with keep_keys) the sorted keys: strictly sorted, ids a permutation,
+/// GridView fields, and (with keys_kept) the sorted keys: strictly sorted, ids a permutation,
 /// each code equal to the host's quantization of the triangle's centroid.
 void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
                          const TreeCheckOptions& options, TreeReport& report);
@@ -51,7 +53,7 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
 /// planes inside their node's closed region, counts, reference bounds.
 void check_structure(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
                      TreeReport& report);
-/// With keep_keys: the tree is the binary radix tree over the distinct sorted codes with some
+/// With keys_kept: the tree is the binary radix tree over the distinct sorted codes with some
 /// subtrees collapsed into leaves: in-order, each leaf covers a run of distinct codes (a run of
 /// several holds at most max_leaf_size triangles) and references all their triangles, and the
 /// node between two leaves splits the adjacent codes at their highest differing bit, at that

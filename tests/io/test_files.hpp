@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::test {
 

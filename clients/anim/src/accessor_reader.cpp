@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::anim {
 namespace {

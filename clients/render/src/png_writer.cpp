@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::render {
 

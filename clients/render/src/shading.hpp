@@ -5,7 +5,7 @@
 #include <span>
 #include <vector>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::render {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::trace {
 

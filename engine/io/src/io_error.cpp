@@ -1,6 +1,6 @@
 #include "io_error.hpp"
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::io {
 

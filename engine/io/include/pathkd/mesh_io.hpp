@@ -16,7 +16,7 @@
 #include <span>
 #include <string>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd {
 

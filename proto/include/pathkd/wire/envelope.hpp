@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
 #include "pathkd/wire/pathkd_generated.h"
 

@@ -4,7 +4,7 @@
 
 #include <array>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::anim {
 

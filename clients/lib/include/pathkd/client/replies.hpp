@@ -8,7 +8,7 @@
 #include <string>
 #include <variant>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
 #include "pathkd/wire/pathkd_generated.h"  // wire::ErrorCode, to compare ServerError::code()
 

@@ -9,7 +9,7 @@
 
 #include <flatbuffers/flatbuffers.h>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
 
 namespace pathkd::client {

@@ -1,4 +1,5 @@
-// Host-side copy of a built kd-tree, for tests, tools and the serial reference.
+// Reading a built frame back to the host: the tree as plain arrays, for the
+// tests' structural checks. Not part of the engine's API (pathkd_engine_inspect).
 #pragma once
 
 #include <cstdint>
@@ -46,10 +47,17 @@ struct HostTree {
   float bounds_hi[3] = {0, 0, 0};
   GridView grid;
   /// Sorted 64-bit keys (code << id_bits | global id); empty unless
-  /// BuildConfig::keep_keys was set.
+  /// keep_sorted_keys was set on the scene before the build.
   std::vector<uint64_t> sorted_keys;
   /// World-space positions of every triangle, by global id (9 floats each).
   std::vector<float> triangles;
 };
+
+/// Copies frame's tree, grid and triangles back to the host.
+HostTree download_tree(const Frame& frame);
+
+/// Makes later builds of `scene` keep their sorted Morton keys, so that
+/// download_tree returns them.
+void keep_sorted_keys(Scene& scene, bool keep);
 
 }  // namespace pathkd

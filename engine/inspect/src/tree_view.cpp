@@ -1,0 +1,82 @@
+// download_tree and keep_sorted_keys: read access to a frame's device buffers.
+#include "pathkd/inspect/tree_view.hpp"
+
+#include <cstring>
+
+#include "engine_impl.hpp"
+#include "scene_impl.hpp"
+
+namespace pathkd {
+
+namespace detail {
+
+struct Inspect {
+  static const Frame::Impl& frame(const Frame& f) { return *f.impl_; }
+  static Scene::Impl& scene(Scene& s) { return *s.impl_; }
+};
+
+}  // namespace detail
+
+void keep_sorted_keys(Scene& scene, bool keep) { detail::Inspect::scene(scene).keep_keys = keep; }
+
+HostTree download_tree(const Frame& frame) {
+  const Frame::Impl& f = detail::Inspect::frame(frame);
+  cl::CommandQueue& queue = f.engine->trace_queue;
+  HostTree tree;
+  const uint32_t n = f.stats.triangles;
+  try {
+    const detail::DeviceGrid& g = f.grid;
+    for (int a = 0; a < 3; ++a) {
+      tree.bounds_lo[a] = g.bounds_lo[a];
+      tree.bounds_hi[a] = g.bounds_hi[a];
+      tree.grid.origin[a] = g.origin[a];
+      tree.grid.cell[a] = g.cell[a];
+      tree.grid.bits[a] = g.bits[a];
+    }
+    tree.grid.code_bits = g.code_bits;
+    tree.grid.id_bits = g.id_bits;
+    std::memcpy(tree.grid.axis_of_bit, g.axis_of_bit, 64);
+    std::memcpy(tree.grid.level_of_bit, g.level_of_bit, 64);
+    tree.root = f.root;
+    if (n == 0) return tree;
+
+    std::vector<detail::DeviceNode> nodes(f.node_slots);
+    if (!nodes.empty())
+      queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
+    tree.nodes.reserve(nodes.size());
+    for (const auto& d : nodes) {
+      tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
+    }
+    tree.leaf_first.resize(size_t(f.stats.leaves) + 1);
+    queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4,
+                            tree.leaf_first.data());
+    std::vector<uint32_t> ids(n);
+    queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, ids.data());
+    // References hold Morton-order positions; callers see global ids.
+    tree.refs.resize(f.stats.references);
+    if (!tree.refs.empty())
+      queue.enqueueReadBuffer(f.refs, CL_TRUE, 0, tree.refs.size() * 4, tree.refs.data());
+    for (uint32_t& r : tree.refs) r = ids[r];
+    tree.oversized.resize(f.stats.oversized);
+    if (!tree.oversized.empty()) {
+      queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4,
+                              tree.oversized.data());
+    }
+    for (uint32_t& r : tree.oversized) r = ids[r];
+    std::vector<float> sorted(size_t(n) * 9);
+    queue.enqueueReadBuffer(f.sorted_tris, CL_TRUE, 0, sorted.size() * 4, sorted.data());
+    tree.triangles.resize(sorted.size());
+    for (uint32_t r = 0; r < n; ++r) {
+      std::memcpy(&tree.triangles[size_t(ids[r]) * 9], &sorted[size_t(r) * 9], 36);
+    }
+    if (f.sorted_keys()) {
+      tree.sorted_keys.resize(n);
+      queue.enqueueReadBuffer(f.sorted_keys, CL_TRUE, 0, size_t(n) * 8, tree.sorted_keys.data());
+    }
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "downloading a frame");
+  }
+  return tree;
+}
+
+}  // namespace pathkd
