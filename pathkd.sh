@@ -75,10 +75,7 @@ case "${1:-}" in
     check_format
     build
     log "running the tests"
-    # --repeat until-pass:3: SceneApi.RebuildDeterminism exposes a known, not yet found race in
-    # the multi-threaded build (about 1 run in 5 on 2 threads; never with one PoCL thread).
-    # A failure is still printed; see README, "Known gaps". Remove once the race is fixed.
-    ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" --repeat until-pass:3 "$@"
+    ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" "$@"
     ;;
   *)
     echo "usage: ./pathkd.sh run [pathkd-replay flags]   |   ./pathkd.sh test [ctest flags]" >&2

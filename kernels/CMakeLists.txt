@@ -6,6 +6,7 @@ set(PATHKD_KERNEL_FILES
   radix_sort.cl      # LSD radix sort of 64-bit keys
   scan.cl            # exclusive prefix sums
   tree.cl            # split planes and parent links by path compression
+  regions.cl         # node and leaf regions, home leaves
   references.cl      # leaf references for straddling triangles
   trace.cl           # closest-hit and any-hit traversal
 )

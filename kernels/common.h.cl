@@ -48,6 +48,13 @@ inline uint node_left(KdNode n) { return n.axis_left & 0x3FFFFFFFu; }
 inline bool ref_is_leaf(uint ref) { return (ref & 1u) != 0; }
 inline uint ref_index(uint ref) { return ref >> 1; }
 
+// An axis-aligned box. As a node's or leaf's region (regions.cl), a side that
+// no plane bounds is an infinity.
+typedef struct {
+  float lo[3];
+  float hi[3];
+} Box;
+
 inline float3 load_vertex(__global const float* v, uint i) { return vload3(i, v); }
 
 // Sorted triangle r's vertices: 9 floats at tris[9 r].
@@ -55,6 +62,48 @@ inline void load_triangle(__global const float* tris, uint r, float3* a, float3*
   *a = vload3(3 * r + 0, tris);
   *b = vload3(3 * r + 1, tris);
   *c = vload3(3 * r + 2, tris);
+}
+
+// Maps a global triangle id to (mesh, triangle within the mesh).
+inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_count, uint id) {
+  uint lo = 0, hi = mesh_count;
+  while (hi - lo > 1) {
+    uint mid = (lo + hi) / 2;
+    if (mesh_tri_first[mid] <= id)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return (uint2)(lo, id - mesh_tri_first[lo]);
+}
+
+// The scene's triangles as the build reads them: local positions, global
+// vertex ids (3 per triangle), each mesh's row-major 3x4 transform and its
+// first triangle. World positions are not stored: every kernel that needs
+// them applies the transform with the same explicit fused operations, so
+// bounds, keys and the sorted copy agree to the bit.
+typedef struct {
+  __global const float* local_pos;
+  __global const uint* tri_vertices;
+  __global const float* transforms;
+  __global const uint* mesh_tri_first;
+  uint mesh_count;
+} SceneInput;
+
+inline float3 transform_point(__global const float* m, float3 p) {
+  return (float3)(fma(m[0], p.x, fma(m[1], p.y, fma(m[2], p.z, m[3]))),
+                  fma(m[4], p.x, fma(m[5], p.y, fma(m[6], p.z, m[7]))),
+                  fma(m[8], p.x, fma(m[9], p.y, fma(m[10], p.z, m[11]))));
+}
+
+// World-space vertices of global triangle t.
+inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
+  __global const float* m =
+      in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x;
+  uint3 idx = vload3(t, in.tri_vertices);
+  *a = transform_point(m, vload3(idx.x, in.local_pos));
+  *b = transform_point(m, vload3(idx.y, in.local_pos));
+  *c = transform_point(m, vload3(idx.z, in.local_pos));
 }
 
 inline float get_axis(float3 v, uint a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }

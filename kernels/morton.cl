@@ -122,14 +122,15 @@ inline ulong deposit_axis(__global const ulong* deposit, uint a, uint q) {
 }
 
 // Key of every triangle: its bounding-box centre's code, with its id below.
-__kernel void morton_keys(__global const float* world, __global const uint* tri_vertices,
-                          uint tri_count, __global const Grid* grid, __global const ulong* deposit,
-                          __global ulong* keys) {
+__kernel void morton_keys(__global const float* local_pos, __global const uint* tri_vertices,
+                          __global const float* transforms, __global const uint* mesh_tri_first,
+                          uint mesh_count, uint tri_count, __global const Grid* grid,
+                          __global const ulong* deposit, __global ulong* keys) {
+  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
   uint t = get_global_id(0);
   if (t >= tri_count) return;
-  uint3 idx = vload3(t, tri_vertices);
-  float3 a = load_vertex(world, idx.x), b = load_vertex(world, idx.y),
-         c = load_vertex(world, idx.z);
+  float3 a, b, c;
+  load_world_triangle(in, t, &a, &b, &c);
   float3 centre = 0.5f * (fmin(fmin(a, b), c) + fmax(fmax(a, b), c));
   uint qx = quantize(centre.x, grid->origin[0], grid->inv_cell[0], grid->bits[0]);
   uint qy = quantize(centre.y, grid->origin[1], grid->inv_cell[1], grid->bits[1]);

@@ -1,21 +1,29 @@
-// Stage 5: leaf references. The paper attaches each primitive to the leaf of
-// its own code, which is only right for a BVH: a kd-tree leaf's region is the
-// box cut out by the planes on its path, and a triangle must be referenced by
-// every leaf whose closed region its surface touches, or rays miss it. Each
-// triangle descends the finished tree once to count its leaves and once to
-// write them, following its bounding box; at each leaf an exact triangle/box
-// test (separating axes, Akenine-Moller 2001) drops the leaves its box
-// reaches but its surface does not, so a long diagonal triangle is not
-// copied into every leaf of its box.
+// Stage 7: leaf references. The paper attaches each primitive to the leaf of
+// its own code (its "trunk"), which is only right for a BVH: a kd-tree leaf's
+// region is the box cut out by the planes on its path, and a triangle must be
+// referenced by every leaf whose closed region its surface touches, or rays
+// miss it.
 //
-// A triangle touching more than max_leaves leaves is kept on a separate list
-// that every ray tests, which bounds the references by max_leaves per
-// triangle whatever the scene (a huge triangle across a stadium).
+// Home references are implicit: leaf k's own runs of codes are the sorted
+// triangles leaf_home[k] .. leaf_home[k + 1], traced straight from the sorted
+// array. Only a triangle whose bounding box is not strictly inside its home
+// leaf's region (regions.cl) can touch another leaf. It climbs from its home
+// leaf to the lowest ancestor whose region holds its box, and descends from
+// there following the box; at each leaf an exact triangle/box test
+// (separating axes, Akenine-Moller 2001) drops the leaves the box reaches but
+// the surface does not. Every leaf it touches besides its home gets a foreign
+// reference.
+//
+// A triangle touching more than max_leaves leaves goes on a separate list
+// that every ray tests, which bounds the references by max_leaves per triangle
+// whatever the scene (a huge triangle across a stadium).
+//
+// The reference order is a function of the input alone: foreign references
+// are placed with atomic counters, then each leaf's are sorted by triangle
+// position (sort_leaf_references), and the always-tested list is placed by a
+// scan, so two builds of one scene give the same bytes.
 
-typedef struct {
-  float lo[3];
-  float hi[3];
-} Box;
+#define kNoParent 0xFFFFFFFFu
 
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
@@ -54,65 +62,85 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, Box box) {
   return true;
 }
 
+// A region with its infinite (root) sides replaced by the root bounds.
+inline Box clamp_to_root(Box region, __global const Grid* grid) {
+  for (uint a = 0; a < 3; ++a) {
+    region.lo[a] = fmax(region.lo[a], grid->bounds_lo[a]);
+    region.hi[a] = fmin(region.hi[a], grid->bounds_hi[a]);
+  }
+  return region;
+}
+
+// Is the box [lo, hi] strictly inside the region? A box touching a plane
+// touches the leaf on its other side too; infinite sides never fail.
+inline bool strictly_inside(float3 lo, float3 hi, Box region) {
+  return lo.x > region.lo[0] && lo.y > region.lo[1] && lo.z > region.lo[2] && hi.x < region.hi[0] &&
+         hi.y < region.hi[1] && hi.z < region.hi[2];
+}
+
 typedef struct {
   uint ref;
-  uint depth;
   Box box;
 } DescentEntry;
-
-// Floats as uints that order the same way, for atomic_min/atomic_max.
-inline uint float_order_key(float f) {
-  uint u = as_uint(f);
-  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
-}
-inline float float_from_order_key(uint k) {
-  return as_float((k & 0x80000000u) ? (k & 0x7FFFFFFFu) : ~k);
-}
-
-// Turns the leaf content boxes from order keys into floats, in place.
-__kernel void finish_leaf_boxes(__global uint* leaf_lo, __global uint* leaf_hi, uint leaf_count) {
-  uint i = get_global_id(0);
-  if (i >= 3 * leaf_count) return;
-  leaf_lo[i] = as_uint(float_from_order_key(leaf_lo[i]));
-  leaf_hi[i] = as_uint(float_from_order_key(leaf_hi[i]));
-}
 
 #define kPruneAfter 4u
 // Nodes one triangle's descent may visit before it is declared oversized:
 // bounds the build's work for any scene, not only its references.
 #define kNodeBudget 512u
 #define kAborted 0xFFFFFFFFu
-// Leaves remembered per triangle by the count pass, so that the write pass
-// descends again only for triangles touching more.
+// Foreign leaves remembered per triangle by the count pass, so that the write
+// pass descends again only for triangles touching more.
 #define kInlineLeaves 4u
 
-inline Box root_box(__global const Grid* grid) {
+// Leaf `leaf`'s region: its parent's, cut by the parent's plane on the
+// leaf's side (tree_regions stores node regions only).
+inline Box leaf_region_of(uint leaf, __global const uint* leaf_parent,
+                          __global const Box* node_region, __global const KdNode* nodes) {
+  uint p = leaf_parent[leaf];
   Box b;
   for (uint a = 0; a < 3; ++a) {
-    b.lo[a] = grid->bounds_lo[a];
-    b.hi[a] = grid->bounds_hi[a];
+    b.lo[a] = -INFINITY;
+    b.hi[a] = INFINITY;
+  }
+  if (p == kNoParent) return b;  // a tree of one leaf
+  b = node_region[p >> 1];
+  KdNode node = nodes[p >> 1];
+  if (p & 1u) {
+    b.lo[node_axis(node)] = node.plane;
+  } else {
+    b.hi[node_axis(node)] = node.plane;
   }
   return b;
 }
 
-// Visits the leaves that triangle r touches, in a fixed order. Mode 0 counts
-// (incrementing leaf_count, stopping at the limit-th leaf) and remembers the
-// first kInlineLeaves leaves in `first_leaves`; mode 1 undoes the first
-// `limit` increments of mode 0; mode 2 writes references. Returns the number
-// of leaves visited, or kAborted when the limit or the node budget is hit;
-// *done is then the number of leaves already counted.
-inline uint descend(__global const float* tris, uint r, __global const KdNode* nodes, uint root,
-                    __global const Grid* grid, uint mode, uint limit, __global uint* leaf_count,
-                    __global const uint* leaf_first, __global uint* refs, uint* max_depth,
-                    uint* done, uint* first_leaves, __global uint* leaf_lo,
-                    __global uint* leaf_hi) {
-  float3 a, b, c;
-  load_triangle(tris, r, &a, &b, &c);
+// Where triangle r's descent starts: the lowest ancestor of its home leaf
+// whose region strictly holds its box (the root holds every box).
+inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* leaf_parent,
+                         __global const uint* node_parent, __global const Box* node_region) {
+  uint p = leaf_parent[home];
+  uint node = p == kNoParent ? kNoParent : p >> 1;
+  while (node != kNoParent && !strictly_inside(lo, hi, node_region[node])) {
+    node = node_parent[node];
+  }
+  return node;
+}
+
+#define kModeCount 0u      // count, remember the first kInlineLeaves, stop past the limit
+#define kModeWrite 1u      // write references into slots taken from leaf_count
+#define kModeIncrement 2u  // add one to leaf_count of each leaf
+
+// Visits the leaves other than `home` that triangle r touches, below the
+// start node, in a fixed order, doing what `mode` says at each. Returns the
+// number of leaves visited, or kAborted past the limit or the node budget.
+inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_ref, Box start_box,
+                    __global const KdNode* nodes, uint mode, uint limit, uint* first_leaves,
+                    __global uint* leaf_count, __global const uint* leaf_first,
+                    __global uint* refs) {
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
   DescentEntry stack[kStackSize];
   uint top = 0;
-  uint ref = root, depth = 0;
-  Box box = root_box(grid);
+  uint ref = start_ref;
+  Box box = start_box;
   uint visited = 0, straddles = 0, nodes_visited = 0;
   for (;;) {
     bool reached = true;
@@ -123,7 +151,6 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
       bool go_left = get_axis(tlo, axis) <= p;
       bool go_right = get_axis(thi, axis) >= p;
       if (++nodes_visited > kNodeBudget) return kAborted;
-      depth += 1;
       if (go_left && go_right) {
         // A large triangle's box can reach far more leaves than its surface:
         // after a few straddles, prune the sides by the exact test too.
@@ -137,7 +164,6 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
       }
       if (go_left && go_right) {
         stack[top].ref = node.right;
-        stack[top].depth = depth;
         stack[top].box = box;
         stack[top].box.lo[axis] = p;
         ++top;
@@ -154,100 +180,206 @@ inline uint descend(__global const float* tris, uint r, __global const KdNode* n
         break;
       }
     }
+    uint leaf = ref_index(ref);
     // The exact test at every leaf: inner nodes are pruned by the box, which
     // is cheaper and gives the same references.
-    if (reached && triangle_touches_box(a, b, c, box)) {
-      uint leaf = ref_index(ref);
-      *max_depth = max(*max_depth, depth);
-      *done = visited;
-      if (mode == 0) {
+    if (reached && leaf != home && triangle_touches_box(a, b, c, box)) {
+      if (mode == kModeCount) {
         if (visited == limit) return kAborted;  // over the cap: stop counting
-        atomic_inc(&leaf_count[leaf]);
         if (visited < kInlineLeaves) first_leaves[visited] = leaf;
-        // Grow the leaf's content box by the triangle's box clipped to the
-        // leaf's region (an undone count leaves it larger: still correct).
-        // A plain read first: most triangles do not grow the box, and an
-        // atomic costs far more than a load.
-        for (uint axis = 0; axis < 3; ++axis) {
-          uint lo_key = float_order_key(fmax(get_axis(tlo, axis), box.lo[axis]));
-          uint hi_key = float_order_key(fmin(get_axis(thi, axis), box.hi[axis]));
-          if (lo_key < leaf_lo[3 * leaf + axis]) atomic_min(&leaf_lo[3 * leaf + axis], lo_key);
-          if (hi_key > leaf_hi[3 * leaf + axis]) atomic_max(&leaf_hi[3 * leaf + axis], hi_key);
-        }
-      } else if (mode == 1) {
-        if (visited == limit) return visited;
-        atomic_dec(&leaf_count[leaf]);
-      } else {
+      } else if (mode == kModeWrite) {
         // leaf_count counts down from the leaf's total: a free slot each time.
         uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
         refs[leaf_first[leaf] + slot] = r;
+      } else {
+        atomic_inc(&leaf_count[leaf]);
       }
       visited += 1;
-      *done = visited;
     }
     if (top == 0) return visited;
     --top;
     ref = stack[top].ref;
-    depth = stack[top].depth;
     box = stack[top].box;
   }
 }
 
-// Counts each triangle's leaves into leaf_count; tri_leaves[r] = the count, or
-// kOversized when the triangle goes on the always-tested list. The first
-// kInlineLeaves leaves go to inline_leaves[kInlineLeaves r ...].
-__kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
-                               __global const Grid* grid, uint max_leaves,
-                               __global uint* leaf_count, __global uint* tri_leaves,
-                               __global uint* inline_leaves, __global uint* leaf_lo,
-                               __global uint* leaf_hi, __global uint* header) {
-  uint r = get_global_id(0);
-  if (r >= n) return;
-  uint root = header[kHeaderRoot];
-  uint max_depth = 0, counted = 0;
-  uint first[kInlineLeaves];
-  // Arguments a mode does not use still get valid buffers: no null pointers
-  // reach the device compiler.
-  uint count = descend(tris, r, nodes, root, grid, 0, max_leaves, leaf_count, leaf_count,
-                       leaf_count, &max_depth, &counted, first, leaf_lo, leaf_hi);
-  if (count == kAborted) {
-    uint ignored = 0, undone = 0;
-    if (counted > 0) {
-      descend(tris, r, nodes, root, grid, 1, counted, leaf_count, leaf_count, leaf_count, &ignored,
-              &undone, first, leaf_lo, leaf_hi);
-    }
-    tri_leaves[r] = kOversized;
-    atomic_inc(&header[kHeaderOversized]);
-  } else {
-    tri_leaves[r] = count;
-    for (uint i = 0; i < min(count, kInlineLeaves); ++i)
-      inline_leaves[kInlineLeaves * r + i] = first[i];
+// The start of triangle r's descent: node reference and clamped region.
+inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* leaf_parent,
+                          __global const uint* node_parent, __global const Box* node_region,
+                          __global const Grid* grid, __global const uint* header, Box* box) {
+  uint start = descent_root(home, lo, hi, leaf_parent, node_parent, node_region);
+  Box b;
+  for (uint i = 0; i < 3; ++i) {
+    b.lo[i] = -INFINITY;
+    b.hi[i] = INFINITY;
   }
-  atomic_max(&header[kHeaderMaxDepth], max_depth);
+  if (start != kNoParent) b = node_region[start];
+  *box = clamp_to_root(b, grid);
+  return start == kNoParent ? header[kHeaderRoot] : (start << 1);
 }
 
-// Writes references (sorted triangle positions) into each leaf's range, and
-// the oversized triangles into their list.
-__kernel void write_references(__global const float* tris, uint n, __global const KdNode* nodes,
-                               __global const Grid* grid, __global const uint* tri_leaves,
-                               __global const uint* inline_leaves, __global uint* leaf_count,
-                               __global const uint* leaf_first, __global uint* refs,
-                               __global uint* oversized, __global uint* oversized_cursor,
+// Counts each triangle's foreign leaves: tri_foreign[r] = their number, or
+// kOversized when the triangle goes on the always-tested list (then
+// oversized_flag[r] = 1). The first kInlineLeaves go to
+// inline_leaves[kInlineLeaves r ...]; leaf_count[leaf] counts them per leaf.
+__kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
+                               __global const Grid* grid, __global const uint* tri_leaf,
+                               __global const uint* leaf_parent, __global const Box* node_region,
+                               __global const uint* node_parent, uint max_leaves,
+                               __global uint* leaf_count, __global uint* tri_foreign,
+                               __global uint* inline_leaves, __global uint* oversized_flag,
                                __global const uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
-  uint count = tri_leaves[r];
+  float3 a, b, c;
+  load_triangle(tris, r, &a, &b, &c);
+  float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+  uint home = tri_leaf[r];
+  oversized_flag[r] = 0u;
+  if (strictly_inside(lo, hi, leaf_region_of(home, leaf_parent, node_region, nodes))) {
+    tri_foreign[r] = 0u;  // most triangles: the home reference only
+    return;
+  }
+  Box start_box;
+  uint start_ref =
+      descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &start_box);
+  uint first[kInlineLeaves];
+  // The home leaf counts against the cap too.
+  uint count = descend(a, b, c, r, home, start_ref, start_box, nodes, kModeCount, max_leaves - 1u,
+                       first, leaf_count, leaf_count, leaf_count);
+  if (count == kAborted) {
+    tri_foreign[r] = kOversized;
+    oversized_flag[r] = 1u;
+    return;
+  }
+  tri_foreign[r] = count;
+  if (count <= kInlineLeaves) {
+    for (uint i = 0; i < count; ++i) {
+      inline_leaves[kInlineLeaves * r + i] = first[i];
+      atomic_inc(&leaf_count[first[i]]);
+    }
+  } else {
+    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeIncrement, 0, first, leaf_count,
+            leaf_count, leaf_count);
+  }
+}
+
+// Writes each triangle's foreign references into the leaves' ranges
+// (leaf_first, from a scan of leaf_count, which this pass counts back down to
+// zero) and the always-tested triangles into their list at the positions a
+// scan of oversized_flag gave them (oversized_pos).
+__kernel void write_references(__global const float* tris, uint n, __global const KdNode* nodes,
+                               __global const Grid* grid, __global const uint* tri_leaf,
+                               __global const uint* leaf_parent, __global const Box* node_region,
+                               __global const uint* node_parent, __global const uint* tri_foreign,
+                               __global const uint* inline_leaves, __global uint* leaf_count,
+                               __global const uint* leaf_first, __global uint* refs,
+                               __global const uint* oversized_pos, __global uint* oversized,
+                               __global const uint* header) {
+  uint r = get_global_id(0);
+  if (r >= n) return;
+  uint count = tri_foreign[r];
+  if (count == 0u) return;
   if (count == kOversized) {
-    oversized[atomic_inc(oversized_cursor)] = r;
+    oversized[oversized_pos[r]] = r;
   } else if (count <= kInlineLeaves) {
     for (uint i = 0; i < count; ++i) {
       uint leaf = inline_leaves[kInlineLeaves * r + i];
       refs[leaf_first[leaf] + atomic_dec(&leaf_count[leaf]) - 1u] = r;
     }
   } else {
-    uint ignored = 0, written = 0;
+    float3 a, b, c;
+    load_triangle(tris, r, &a, &b, &c);
+    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+    uint home = tri_leaf[r];
+    Box box;
+    uint start_ref =
+        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
     uint first[kInlineLeaves];
-    descend(tris, r, nodes, header[kHeaderRoot], grid, 2, 0, leaf_count, leaf_first, refs, &ignored,
-            &written, first, leaf_count, leaf_count);
+    descend(a, b, c, r, home, start_ref, box, nodes, kModeWrite, 0, first, leaf_count, leaf_first,
+            refs);
   }
+}
+
+// Sorts each leaf's foreign references by triangle position: the atomic
+// slots above are handed out in whatever order the work-groups ran.
+// Insertion sort for the usual handful, heapsort (no worst case) beyond.
+__kernel void sort_leaf_references(__global const uint* leaf_first, uint leaf_count,
+                                   __global uint* refs) {
+  uint leaf = get_global_id(0);
+  if (leaf >= leaf_count) return;
+  uint begin = leaf_first[leaf], end = leaf_first[leaf + 1];
+  uint size = end - begin;
+  __global uint* v = refs + begin;
+  if (size <= 32u) {
+    for (uint i = 1; i < size; ++i) {
+      uint x = v[i];
+      uint j = i;
+      while (j > 0 && v[j - 1] > x) {
+        v[j] = v[j - 1];
+        --j;
+      }
+      v[j] = x;
+    }
+    return;
+  }
+  // Heapsort: build a max-heap, then move the maximum to the end.
+  for (uint start = size / 2; start-- > 0;) {
+    uint root = start;
+    for (;;) {
+      uint child = 2 * root + 1;
+      if (child >= size) break;
+      if (child + 1 < size && v[child] < v[child + 1]) ++child;
+      if (v[root] >= v[child]) break;
+      uint t = v[root];
+      v[root] = v[child];
+      v[child] = t;
+      root = child;
+    }
+  }
+  for (uint last = size - 1; last > 0; --last) {
+    uint t = v[0];
+    v[0] = v[last];
+    v[last] = t;
+    uint root = 0;
+    for (;;) {
+      uint child = 2 * root + 1;
+      if (child >= last) break;
+      if (child + 1 < last && v[child] < v[child + 1]) ++child;
+      if (v[root] >= v[child]) break;
+      uint t2 = v[root];
+      v[root] = v[child];
+      v[child] = t2;
+      root = child;
+    }
+  }
+}
+
+// The box of each leaf's contents: its home and foreign triangles' boxes
+// clipped to its region. Path compression leaves much empty space in a
+// leaf's region; traversal skips a leaf whose content box the ray misses.
+__kernel void leaf_content_boxes(__global const float* tris, __global const Grid* grid,
+                                 __global const uint* leaf_home, __global const uint* leaf_first,
+                                 __global const uint* refs, __global const KdNode* nodes,
+                                 __global const uint* leaf_parent, __global const Box* node_region,
+                                 uint leaf_count, __global float* leaf_lo,
+                                 __global float* leaf_hi) {
+  uint leaf = get_global_id(0);
+  if (leaf >= leaf_count) return;
+  Box region = clamp_to_root(leaf_region_of(leaf, leaf_parent, node_region, nodes), grid);
+  float3 rlo = (float3)(region.lo[0], region.lo[1], region.lo[2]);
+  float3 rhi = (float3)(region.hi[0], region.hi[1], region.hi[2]);
+  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+  uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
+  uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+  for (uint i = 0; i < total; ++i) {
+    uint home_i = leaf_home[leaf] + i;
+    uint t = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
+    float3 a, b, c;
+    load_triangle(tris, t, &a, &b, &c);
+    lo = fmin(lo, fmax(fmin(fmin(a, b), c), rlo));
+    hi = fmax(hi, fmin(fmax(fmax(a, b), c), rhi));
+  }
+  vstore3(lo, leaf, leaf_lo);
+  vstore3(hi, leaf, leaf_hi);
 }

@@ -120,30 +120,17 @@ typedef struct {
   float t1;
 } TraceEntry;
 
-// Maps a global triangle id to (mesh, triangle within the mesh).
-inline uint2 mesh_of_triangle(__global const uint* mesh_tri_first, uint mesh_count, uint id) {
-  uint lo = 0, hi = mesh_count;
-  while (hi - lo > 1) {
-    uint mid = (lo + hi) / 2;
-    if (mesh_tri_first[mid] <= id)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  return (uint2)(lo, id - mesh_tri_first[lo]);
-}
-
 // rays: 8 floats each (org, tmin, dir, tmax). any_hit != 0 stops at the first
 // hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
 // one byte per ray (1 hit, 0 miss).
 __kernel void trace_rays(__global const float* rays, uint ray_count, __global const KdNode* nodes,
-                         __global const uint* leaf_first, __global const float* leaf_lo,
-                         __global const float* leaf_hi, __global const uint* refs,
-                         __global const float* tris, __global const uint* sorted_ids,
-                         __global const uint* oversized, uint oversized_count, uint root,
-                         __global const Grid* grid, __global const uint* mesh_tri_first,
-                         uint mesh_count, uint tri_count, uint any_hit, uint bytes,
-                         __global uint* out_words) {
+                         __global const uint* leaf_home, __global const uint* leaf_first,
+                         __global const float* leaf_lo, __global const float* leaf_hi,
+                         __global const uint* refs, __global const float* tris,
+                         __global const uint* sorted_ids, __global const uint* oversized,
+                         uint oversized_count, uint root, __global const Grid* grid,
+                         __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
+                         uint any_hit, uint bytes, __global uint* out_words) {
   uint ray = get_global_id(0);
   if (ray >= ray_count) return;
   float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
@@ -254,9 +241,14 @@ __kernel void trace_rays(__global const float* rays, uint ray_count, __global co
     }
     misses_box |= b0 > b1;
     if (misses_box) continue;
-    uint end = leaf_first[leaf + 1];
-    for (uint k = leaf_first[leaf]; k < end; ++k) {
-      if (consider_triangle(&frame, tris, sorted_ids, refs[k], &t_best, &best_t, &best_u, &best_v,
+    // The leaf's own triangles (contiguous in Morton order), then the
+    // foreign ones that straddle into it.
+    uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
+    uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+    for (uint i = 0; i < total; ++i) {
+      uint home_i = leaf_home[leaf] + i;
+      uint r = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
+      if (consider_triangle(&frame, tris, sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
                             &best) &&
           any_hit) {
         done = true;

@@ -8,14 +8,13 @@
 // essential nodes of the conceptual complete tree over the grid: the levels
 // where all codes of a subtree agree are compressed away.
 //
-// Path compression, all nodes at once: a node's essential parent is its
-// nearest essential ancestor in the conceptual tree. For split node i (bit
-// h_i) covering leaves [l, r] (the maximal run sharing the code bits above
-// h_i), the candidates are the split nodes just outside the run, l - 1 and r;
-// both split on higher bits, and the parent is the lower of the two, since
-// the higher one is also an ancestor of the lower. A leaf is the run [k, k].
-// Each node writes its own link into its parent, so no serial walk and no
-// synchronisation is needed (compare Karras 2012 and Apetrei 2014).
+// Path compression: a node's essential parent is its nearest essential
+// ancestor in the conceptual tree. For split node i (bit h_i) covering runs
+// [l, r] (the maximal run sharing the code bits above h_i), the candidates are
+// the split nodes just outside the run, l - 1 and r; both split on higher
+// bits, and the parent is the lower of the two, since the higher one is also
+// an ancestor of the lower. A leaf is the run [k, k]. link_bottom_up climbs
+// from every leaf at once (compare Karras 2012 and Apetrei 2014).
 
 inline ulong key_code(ulong key, uint id_bits) { return key >> id_bits; }
 
@@ -59,35 +58,6 @@ inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, u
   return (r + 1 < count ? trunk_start[r + 1] : n) - trunk_start[l];
 }
 
-// The run of codes around [lo, hi] that agree with codes[lo] above bit `bit`:
-// grows left from lo and right from hi with galloping then binary search.
-inline uint run_begin(__global const ulong* codes, uint lo, uint bit) {
-  ulong prefix = codes[lo] >> bit;
-  uint step = 1, l = lo;
-  while (step <= l && (codes[l - step] >> bit) == prefix) {
-    l -= step;
-    step <<= 1;
-  }
-  // codes[l] matches; codes[l - step] (if it exists) does not.
-  for (step >>= 1; step > 0; step >>= 1) {
-    if (step <= l && (codes[l - step] >> bit) == prefix) l -= step;
-  }
-  return l;
-}
-
-inline uint run_end(__global const ulong* codes, uint hi, uint count, uint bit) {
-  ulong prefix = codes[hi] >> bit;
-  uint step = 1, r = hi;
-  while (r + step < count && (codes[r + step] >> bit) == prefix) {
-    r += step;
-    step <<= 1;
-  }
-  for (step >>= 1; step > 0; step >>= 1) {
-    if (r + step < count && (codes[r + step] >> bit) == prefix) r += step;
-  }
-  return r;
-}
-
 // The plane position of a split on bit `bit` whose right side starts with
 // code `right`: the right code's cell index on that axis, cut to the levels
 // at and above the bit, mapped back to space. Clamped into the root region so
@@ -103,108 +73,145 @@ inline float split_plane(__global const Grid* grid, __global const uint* extract
   return clamp(p, grid->bounds_lo[a], grid->bounds_hi[a]);
 }
 
-// One work-item per split node k: its plane and the run of leaves [l, r] it
-// covers, stored for link_nodes.
-__kernel void node_ranges(__global const ulong* codes, __global const uint* header,
-                          __global const Grid* grid, __global const uint* extract,
-                          __global KdNode* nodes, __global uint2* ranges) {
-  uint k = get_global_id(0);
-  uint count = header[kHeaderLeaves];
-  if (k + 1 >= count) return;
-  uint bit = highest_differing_bit(codes[k], codes[k + 1]);
-  nodes[k].plane = split_plane(grid, extract, codes[k + 1], bit);
-  ranges[k] = (uint2)(run_begin(codes, k, bit), run_end(codes, k + 1, count, bit));
-}
+#define kNoBound 0xFFFFFFFFu
 
-// One work-item per leaf k; item k also handles split node k (k < count - 1).
-// A split node whose runs hold at most max_leaf_size triangles is collapsed
-// into one leaf, numbered by its first run: smaller trees, and far fewer
-// references, since a leaf per triangle makes nearly every triangle straddle.
-// Leaf slots that end up in the tree are flagged in leaf_used; their compact
-// numbers come from a scan (relabel_leaves).
-__kernel void link_nodes(__global const ulong* codes, __global const uint2* ranges,
-                         __global const uint* trunk_start, uint n, uint max_leaf_size,
-                         __global const Grid* grid, __global KdNode* nodes,
-                         __global uint* leaf_used, __global uint* header) {
-  uint k = get_global_id(0);
-  uint count = header[kHeaderLeaves];
-  if (k >= count) return;
-  if (count == 1) {
-    header[kHeaderRoot] = 1u;  // leaf 0
-    leaf_used[0] = 1u;
-    return;
-  }
-  for (uint pass = 0; pass < 2; ++pass) {
-    uint l, r, ref;
-    if (pass == 0) {
-      l = r = k;
-      ref = (k << 1) | 1u;  // the leaf of run k
-    } else {
-      if (k + 1 >= count) break;
-      uint2 range = ranges[k];
-      l = range.x;
-      r = range.y;
-      bool collapsed = triangles_in(trunk_start, count, n, l, r) <= max_leaf_size;
-      ref = collapsed ? ((l << 1) | 1u) : (k << 1);
-    }
-    bool has_left = l > 0, has_right = r + 1 < count;
-    uint parent = 0;
-    bool as_left = false;
-    if (has_left || has_right) {
-      uint bit_left = has_left ? highest_differing_bit(codes[l - 1], codes[l]) : 64u;
-      uint bit_right = has_right ? highest_differing_bit(codes[r], codes[r + 1]) : 64u;
-      // The lower candidate (smaller bit) is the nearest essential ancestor.
-      as_left = bit_right < bit_left;
-      parent = as_left ? r : l - 1;
-      uint2 pr = ranges[parent];
-      if (triangles_in(trunk_start, count, n, pr.x, pr.y) <= max_leaf_size)
-        continue;  // inside a leaf
-      if (as_left) {
-        nodes[parent].axis_left = ((uint)grid->axis_of_bit[bit_right] << 30) | ref;
-      } else {
-        nodes[parent].right = ref;
-      }
-    } else {
-      header[kHeaderRoot] = ref;
-    }
-    if (ref_is_leaf(ref)) {
-      leaf_used[ref_index(ref)] = 1u;
-    } else {
-      atomic_inc(&header[kHeaderNodes]);
-    }
-  }
-}
-
-inline uint relabel(uint ref, __global const uint* leaf_ids) {
-  return ref_is_leaf(ref) ? ((leaf_ids[ref_index(ref)] << 1) | 1u) : ref;
-}
-
-// Renumbers leaf references from slots (one per distinct code) to compact
-// leaf numbers, the exclusive scan of leaf_used. Node slots that are not in
-// the tree still hold the fill pattern (right == kNoChild) and are skipped.
-__kernel void relabel_leaves(__global KdNode* nodes, __global const uint* leaf_ids,
+// Path compression, bottom up (the paper's "upward tracing every path
+// starting from leaf nodes"; the hand-off between the two children of a node
+// follows Apetrei 2014). One work-item per run k starts at the leaf [k, k] and
+// climbs: the parent of the node covering runs [l, r] is split node r when
+// bit(r) < bit(l - 1) (it is then the left child), else split node l - 1 (the
+// right child), where bit(j) is the highest differing bit of codes j and
+// j + 1: the nearer essential ancestor is the one on the lower bit. Each child
+// writes its reference into its side of the parent, then swaps its outer
+// bound into the parent's bound word: the first to arrive stops, the second
+// learns the parent's whole range and climbs on. Every split node is reached
+// exactly twice, so the work is linear and no search is needed.
+//
+// A node whose runs hold at most max_leaf_size triangles is collapsed: it is
+// written into its parent as the leaf of its first run. in_tree[k] says
+// whether split node k is a node of the final tree, leaf_used[k] whether run
+// k starts one of its leaves. Which work-item climbs on is decided by timing,
+// but every value written is a function of the codes alone, so the result is
+// the same on every run.
+__kernel void link_bottom_up(__global const ulong* codes, __global const uint* trunk_start, uint n,
+                             uint max_leaf_size, __global uint* children, __global uint* bounds,
+                             __global uint* in_tree, __global uint* leaf_used,
                              __global uint* header) {
   uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
-  if (k == 0) header[kHeaderRoot] = relabel(header[kHeaderRoot], leaf_ids);
+  if (k >= count) return;
+  uint l = k, r = k;
+  uint ref = (k << 1) | 1u;
+  for (;;) {
+    bool is_leaf = l == r || triangles_in(trunk_start, count, n, l, r) <= max_leaf_size;
+    uint my_ref = is_leaf ? ((l << 1) | 1u) : ref;
+    if (l == 0 && r + 1 == count) {
+      header[kHeaderRoot] = my_ref;
+      if (is_leaf) leaf_used[0] = 1u;
+      return;
+    }
+    bool as_left;  // this node is the left child of split node r
+    if (l == 0) {
+      as_left = true;
+    } else if (r + 1 == count) {
+      as_left = false;
+    } else {
+      as_left = highest_differing_bit(codes[r], codes[r + 1]) <
+                highest_differing_bit(codes[l - 1], codes[l]);
+    }
+    uint parent = as_left ? r : l - 1;
+    // Two plain words, not the halves of a uint2: a vector component store
+    // may be compiled as a read-modify-write of the whole vector, which
+    // would race with the sibling's store.
+    children[2 * parent + (as_left ? 0u : 1u)] = my_ref;
+    uint other = atomic_xchg(&bounds[parent], as_left ? l : r);
+    if (other == kNoBound) return;  // the sibling climbs on
+    if (as_left) {
+      r = other;
+    } else {
+      l = other;
+    }
+    // The second arrival knows the parent's runs [l, r], hence whether it is
+    // a node of the final tree and which of its children are leaves (a leaf
+    // child is named by its first run: l on the left, parent + 1 on the right).
+    bool kept = triangles_in(trunk_start, count, n, l, r) > max_leaf_size;
+    in_tree[parent] = kept ? 1u : 0u;
+    if (kept) {
+      if (l == parent || triangles_in(trunk_start, count, n, l, parent) <= max_leaf_size)
+        leaf_used[l] = 1u;
+      if (parent + 1 == r || triangles_in(trunk_start, count, n, parent + 1, r) <= max_leaf_size)
+        leaf_used[parent + 1] = 1u;
+    }
+    ref = parent << 1;
+  }
+}
+
+inline uint compact_ref(uint ref, __global const uint* node_ids, __global const uint* leaf_ids) {
+  return ref_is_leaf(ref) ? ((leaf_ids[ref_index(ref)] << 1) | 1u)
+                          : (node_ids[ref_index(ref)] << 1);
+}
+
+// Whether element k of a flag array is set, read back from its exclusive scan
+// `ids` (done in place) and the scan's total.
+inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total) {
+  return (k + 1 < size ? ids[k + 1] : total) != ids[k];
+}
+
+// The final tree, compacted: node_ids and leaf_ids are the exclusive scans of
+// link_bottom_up's in_tree and leaf_used, so nodes and leaves keep their
+// in-order (Morton) order without gaps. One work-item per run k writes the
+// first triangle of leaf k's runs (leaf_home) when run k starts a leaf, and
+// split node k when it is in the tree: its plane from the highest differing
+// bit of codes k and k + 1 (the paper's Observation 1), its children's
+// compact references and its split leaf.
+__kernel void compact_tree(__global const ulong* codes, __global const uint* trunk_start, uint n,
+                           __global const Grid* grid, __global const uint* extract,
+                           __global const uint* children, __global const uint* node_ids,
+                           __global const uint* leaf_ids, __global KdNode* nodes,
+                           __global uint* leaf_home, __global uint* split_leaf,
+                           __global uint* header) {
+  uint k = get_global_id(0);
+  uint count = header[kHeaderLeaves];
+  if (k >= count) return;
+  uint leaf_total = header[kHeaderLeafCount];
+  if (flag_of_scan(leaf_ids, k, count, leaf_total)) leaf_home[leaf_ids[k]] = trunk_start[k];
+  if (k == 0) leaf_home[leaf_total] = n;
   if (k + 1 >= count) return;
-  KdNode node = nodes[k];
-  if (node.right == kNoChild) return;
-  nodes[k].axis_left = (node.axis_left & 0xC0000000u) | relabel(node_left(node), leaf_ids);
-  nodes[k].right = relabel(node.right, leaf_ids);
+  if (!flag_of_scan(node_ids, k, count - 1, header[kHeaderNodes])) return;
+  uint bit = highest_differing_bit(codes[k], codes[k + 1]);
+  uint2 c = (uint2)(children[2 * k], children[2 * k + 1]);
+  KdNode node;
+  node.plane = split_plane(grid, extract, codes[k + 1], bit);
+  node.axis_left = ((uint)grid->axis_of_bit[bit] << 30) | compact_ref(c.x, node_ids, leaf_ids);
+  node.right = compact_ref(c.y, node_ids, leaf_ids);
+  nodes[node_ids[k]] = node;
+  // The right subtree's leftmost leaf starts at run k + 1: the left subtree
+  // holds the leaves numbered below it (tree_regions).
+  split_leaf[node_ids[k]] = leaf_ids[k + 1];
+}
+
+// The root's compact reference (one work-item, after compact_tree has read
+// the old one).
+__kernel void compact_root(__global const uint* node_ids, __global const uint* leaf_ids,
+                           __global uint* header) {
+  header[kHeaderRoot] = compact_ref(header[kHeaderRoot], node_ids, leaf_ids);
 }
 
 // The triangles in Morton order, each as 9 floats, with their global ids:
 // traversal then reads leaf triangles from nearby memory.
 __kernel void gather_triangles(__global const ulong* keys, uint n, uint id_bits,
-                               __global const float* world, __global const uint* tri_vertices,
+                               __global const float* local_pos, __global const uint* tri_vertices,
+                               __global const float* transforms,
+                               __global const uint* mesh_tri_first, uint mesh_count,
                                __global float* sorted_tris, __global uint* sorted_ids) {
+  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
   uint r = get_global_id(0);
   if (r >= n) return;
   uint id = (uint)(keys[r] & ((((ulong)1) << id_bits) - 1));
-  uint3 idx = vload3(id, tri_vertices);
-  vstore3(load_vertex(world, idx.x), 3 * r + 0, sorted_tris);
-  vstore3(load_vertex(world, idx.y), 3 * r + 1, sorted_tris);
-  vstore3(load_vertex(world, idx.z), 3 * r + 2, sorted_tris);
+  float3 a, b, c;
+  load_world_triangle(in, id, &a, &b, &c);
+  vstore3(a, 3 * r + 0, sorted_tris);
+  vstore3(b, 3 * r + 1, sorted_tris);
+  vstore3(c, 3 * r + 2, sorted_tris);
   sorted_ids[r] = id;
 }

@@ -1,4 +1,4 @@
-// The per-frame build, from scratch: world positions, bounds and grid, Morton
+// The per-frame build, from scratch: bounds and grid, Morton
 // keys, radix sort, leaves and split nodes with parent links (path
 // compression), leaf references. The host only sizes buffers and enqueues
 // kernels; it reads back two small headers (leaf count, reference count) to
@@ -69,7 +69,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
       // An empty scene is valid: every ray misses. Buffers exist so that
       // tracing needs no special case on the host.
       frame->nodes = frame_buffer(4);
-      frame->leaf_first = frame_buffer(8);
+      frame->leaf_first = frame->leaf_home = frame_buffer(8);
       frame->leaf_lo = frame->leaf_hi = frame_buffer(12);
       frame->refs = frame->oversized = frame->sorted_tris = frame->sorted_ids = frame_buffer(4);
       stats.build_ms =
@@ -87,10 +87,8 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
                                transforms.data());
       transforms_dirty = false;
     }
-    set_args(k.transform_vertices, local_pos, world_pos, transform_buffer, mesh_vertex_first_buffer,
-             mesh_count, vertex_count);
-    enqueue(queue, k.transform_vertices, vertex_count);
-    set_args(k.triangle_bounds_partial, world_pos, tri_vertices, n, chunk, partials);
+    set_args(k.triangle_bounds_partial, local_pos, tri_vertices, transform_buffer,
+             mesh_tri_first_buffer, mesh_count, n, chunk, partials);
     enqueue(queue, k.triangle_bounds_partial, blocks, 1);
 
     stage("bounds");
@@ -99,7 +97,8 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     enqueue(queue, k.grid_setup, 1, 1);
     set_args(k.morton_tables, frame->grid_buffer, deposit, extract);
     enqueue(queue, k.morton_tables, 3 * 8 * 256);
-    set_args(k.morton_keys, world_pos, tri_vertices, n, frame->grid_buffer, deposit, keys_a);
+    set_args(k.morton_keys, local_pos, tri_vertices, transform_buffer, mesh_tri_first_buffer,
+             mesh_count, n, frame->grid_buffer, deposit, keys_a);
     enqueue(queue, k.morton_keys, n);
 
     stage("morton");
@@ -131,8 +130,8 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     enqueue(queue, k.unique_compact, blocks, 1);
     frame->sorted_tris = frame_buffer(size_t(n) * 36);
     frame->sorted_ids = frame_buffer(size_t(n) * 4);
-    set_args(k.gather_triangles, sorted, n, id_bits, world_pos, tri_vertices, frame->sorted_tris,
-             frame->sorted_ids);
+    set_args(k.gather_triangles, sorted, n, id_bits, local_pos, tri_vertices, transform_buffer,
+             mesh_tri_first_buffer, mesh_count, frame->sorted_tris, frame->sorted_ids);
     enqueue(queue, k.gather_triangles, n);
     if (keep_keys) {
       frame->sorted_keys = frame_buffer(size_t(n) * 8);
@@ -143,71 +142,96 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
     const uint32_t leaves = head[detail::kHeaderLeaves];
 
     stage("unique");
-    // 5. Split nodes and parent links, every node at once, then compact
-    // leaf numbers. Node slots start as all-ones: slots left out of the
-    // tree (inside collapsed subtrees) keep the pattern.
-    frame->nodes = frame_buffer(size_t(leaves - 1) * sizeof(detail::DeviceNode));
-    const uint32_t all_ones = 0xFFFFFFFFu;
-    if (leaves > 1)
-      queue.enqueueFillBuffer(frame->nodes, all_ones, 0,
-                              size_t(leaves - 1) * sizeof(detail::DeviceNode));
-    cl::Buffer& ranges = sorted;  // the sorted keys are dead after the gather
-    set_args(k.node_ranges, codes, header, frame->grid_buffer, extract, frame->nodes, ranges);
-    enqueue(queue, k.node_ranges, leaves);
-    cl::Buffer& leaf_ids = leaf_count;  // free until the reference count
-    queue.enqueueFillBuffer(leaf_ids, zero, 0, size_t(leaves) * 4);
-    set_args(k.link_nodes, codes, ranges, trunk_start, n, config.max_leaf_size, frame->grid_buffer,
-             frame->nodes, leaf_ids, header);
-    enqueue(queue, k.link_nodes, leaves);
-    exclusive_scan(leaf_ids, leaf_ids, leaves, header, detail::kHeaderLeafCount);
-    set_args(k.relabel_leaves, frame->nodes, leaf_ids, header);
-    enqueue(queue, k.relabel_leaves, leaves);
+    // 5. Split nodes and parent links by path compression, bottom up, then the
+    // final tree compacted: nodes and leaves numbered in order by scans.
+    cl::Buffer& children = sorted;    // the sorted keys are dead after the gather
+    cl::Buffer& bounds = leaf_count;  // free until the reference count
+    const uint32_t no_bound = 0xFFFFFFFFu;
+    if (leaves > 1) queue.enqueueFillBuffer(bounds, no_bound, 0, size_t(leaves - 1) * 4);
+    queue.enqueueFillBuffer(leaf_used, zero, 0, size_t(leaves) * 4);
+    set_args(k.link_bottom_up, codes, trunk_start, n, config.max_leaf_size, children, bounds,
+             in_tree, leaf_used, header);
+    enqueue(queue, k.link_bottom_up, leaves);
+    if (leaves > 1) exclusive_scan(in_tree, in_tree, leaves - 1, header, detail::kHeaderNodes);
+    exclusive_scan(leaf_used, leaf_used, leaves, header, detail::kHeaderLeafCount);
     queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
+    const uint32_t node_total = head[detail::kHeaderNodes];
     const uint32_t leaf_total = head[detail::kHeaderLeafCount];
+    frame->nodes = frame_buffer(size_t(node_total) * sizeof(detail::DeviceNode));
+    frame->leaf_home = frame_buffer((size_t(leaf_total) + 1) * 4);
+    // The scans ran in place: compact_tree reads each flag back as the
+    // difference of consecutive ids.
+    set_args(k.compact_tree, codes, trunk_start, n, frame->grid_buffer, extract, children, in_tree,
+             leaf_used, frame->nodes, frame->leaf_home, bounds, header);
+    enqueue(queue, k.compact_tree, leaves);
+    set_args(k.compact_root, in_tree, leaf_used, header);
+    enqueue(queue, k.compact_root, 1, 1);
+    queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
     stage("links");
 
-    // 6. References: count, scan, write; and each leaf's content box.
-    frame->leaf_lo = frame_buffer(size_t(leaf_total) * 12);
-    frame->leaf_hi = frame_buffer(size_t(leaf_total) * 12);
-    queue.enqueueFillBuffer(frame->leaf_lo, all_ones, 0, size_t(leaf_total) * 12);
-    queue.enqueueFillBuffer(frame->leaf_hi, zero, 0, size_t(leaf_total) * 12);
-    queue.enqueueFillBuffer(leaf_count, zero, 0, size_t(leaf_total) * 4);
+    // 6. Regions of every node and leaf, top down; each triangle's home leaf.
+    const uint32_t region_items = (leaf_total + detail::kRegionBlock - 1) / detail::kRegionBlock;
+    cl::Buffer& split_leaf = bounds;   // written by compact_tree, read here
+    cl::Buffer& tri_leaf = leaf_used;  // the leaf ids are dead after compact_tree
+    cl::Buffer node_region = frame_buffer(size_t(node_total) * 24);
+    cl::Buffer node_parent = frame_buffer(size_t(node_total) * 4);
+    cl::Buffer leaf_parent = frame_buffer(size_t(leaf_total) * 4);
+    set_args(k.tree_regions, frame->nodes, split_leaf, frame->leaf_home, header, node_region,
+             node_parent, leaf_parent, tri_leaf);
+    enqueue(queue, k.tree_regions, region_items);
+    stage("regions");
+
+    // 7. Foreign references: count, scan, write, sort per leaf; the
+    // always-tested list by a scan; each leaf's content box.
     cl::Buffer& inline_leaves = key_storage;  // 4 uints per triangle; keys and codes are dead now
-    set_args(k.count_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer,
-             config.max_leaves_per_triangle, leaf_count, tri_leaves, inline_leaves, frame->leaf_lo,
-             frame->leaf_hi, header);
+    cl::Buffer& tri_foreign = trunk_start;    // dead after compact_tree
+    cl::Buffer& oversized_flag = in_tree;     // the node ids are dead after compact_tree
+    queue.enqueueFillBuffer(leaf_count, zero, 0, size_t(leaf_total) * 4);
+    set_args(k.count_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer, tri_leaf,
+             leaf_parent, node_region, node_parent, config.max_leaves_per_triangle, leaf_count,
+             tri_foreign, inline_leaves, oversized_flag, header);
     enqueue(queue, k.count_references, n);
-    set_args(k.finish_leaf_boxes, frame->leaf_lo, frame->leaf_hi, leaf_total);
-    enqueue(queue, k.finish_leaf_boxes, size_t(leaf_total) * 3);
     frame->leaf_first = frame_buffer((size_t(leaf_total) + 1) * 4);
     exclusive_scan(leaf_count, frame->leaf_first, leaf_total, frame->leaf_first, leaf_total);
-    uint32_t total_refs = 0;
-    queue.enqueueReadBuffer(frame->leaf_first, CL_FALSE, size_t(leaf_total) * 4, 4, &total_refs);
+    exclusive_scan(oversized_flag, oversized_flag, n, header, detail::kHeaderOversized);
+    uint32_t foreign_refs = 0;
+    queue.enqueueReadBuffer(frame->leaf_first, CL_FALSE, size_t(leaf_total) * 4, 4, &foreign_refs);
     queue.enqueueReadBuffer(header, CL_TRUE, 0, sizeof(head), head);
     const uint32_t oversized = head[detail::kHeaderOversized];
     stage("count refs");
-    frame->refs = frame_buffer(size_t(total_refs) * 4);
+    frame->refs = frame_buffer(size_t(foreign_refs) * 4);
     frame->oversized = frame_buffer(size_t(oversized) * 4);
-    queue.enqueueFillBuffer(cursor, zero, 0, 4);
-    set_args(k.write_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer,
-             tri_leaves, inline_leaves, leaf_count, frame->leaf_first, frame->refs,
-             frame->oversized, cursor, header);
+    set_args(k.write_references, frame->sorted_tris, n, frame->nodes, frame->grid_buffer, tri_leaf,
+             leaf_parent, node_region, node_parent, tri_foreign, inline_leaves, leaf_count,
+             frame->leaf_first, frame->refs, oversized_flag, frame->oversized, header);
     enqueue(queue, k.write_references, n);
+    set_args(k.sort_leaf_references, frame->leaf_first, leaf_total, frame->refs);
+    enqueue(queue, k.sort_leaf_references, leaf_total);
+    frame->leaf_lo = frame_buffer(size_t(leaf_total) * 12);
+    frame->leaf_hi = frame_buffer(size_t(leaf_total) * 12);
+    set_args(k.leaf_content_boxes, frame->sorted_tris, frame->grid_buffer, frame->leaf_home,
+             frame->leaf_first, frame->refs, frame->nodes, leaf_parent, node_region, leaf_total,
+             frame->leaf_lo, frame->leaf_hi);
+    enqueue(queue, k.leaf_content_boxes, leaf_total);
+    queue.enqueueReadBuffer(header, CL_FALSE, 0, sizeof(head), head);
     queue.enqueueReadBuffer(frame->grid_buffer, CL_TRUE, 0, sizeof(detail::DeviceGrid),
                             &frame->grid);
+    const uint64_t total_refs = uint64_t(n) + foreign_refs;  // home references are implicit
 
     stage("write refs");
     frame->root = head[detail::kHeaderRoot];
     stats.nodes = head[detail::kHeaderNodes];
     stats.leaves = head[detail::kHeaderLeafCount];
-    frame->node_slots = leaves - 1;
+    frame->node_slots = node_total;
     stats.max_depth = head[detail::kHeaderMaxDepth];
     stats.references = total_refs;
     stats.oversized = oversized;
     for (int a = 0; a < 3; ++a) stats.code_bits[a] = frame->grid.bits[a];
-    stats.tree_bytes = uint64_t(leaves - 1) * sizeof(detail::DeviceNode) +
-                       (uint64_t(leaf_total) + 1) * 4 + uint64_t(leaf_total) * 24 +
-                       uint64_t(total_refs) * 4 + uint64_t(oversized) * 4;
+    // Nodes, the two leaf tables, content boxes, foreign references and the
+    // always-tested list.
+    stats.tree_bytes = uint64_t(node_total) * sizeof(detail::DeviceNode) +
+                       (uint64_t(leaf_total) + 1) * 8 + uint64_t(leaf_total) * 24 +
+                       uint64_t(foreign_refs) * 4 + uint64_t(oversized) * 4;
     stats.triangle_bytes = uint64_t(n) * 40;
     stats.peak_build_bytes = persistent_bytes + frame_bytes;
   } catch (const cl::Error& e) {

@@ -29,6 +29,9 @@ struct DeviceNode {
 };
 static_assert(sizeof(DeviceNode) == 12);
 
+// Leaves per work-item of tree_regions (kernels/regions.cl).
+inline constexpr uint32_t kRegionBlock = 32;
+
 // Header words (kernels/common.h.cl).
 enum HeaderWord : uint32_t {
   kHeaderLeaves = 0,

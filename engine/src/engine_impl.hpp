@@ -62,11 +62,12 @@ struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
   uint32_t root = 0;
-  uint32_t node_slots = 0;  // split node entries (some unused: collapsed into leaves)
+  uint32_t node_slots = 0;  // nodes in the tree
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
-  cl::Buffer nodes;           // DeviceNode[leaves - 1]
+  cl::Buffer nodes;           // DeviceNode[nodes], in order
+  cl::Buffer leaf_home;       // uint[leaves + 1], first sorted triangle of each leaf's runs
   cl::Buffer leaf_first;      // uint[leaves + 1]
   cl::Buffer leaf_lo;         // float[3 * leaves], box of each leaf's contents
   cl::Buffer leaf_hi;         // float[3 * leaves]
@@ -75,7 +76,7 @@ struct Frame::Impl {
   cl::Buffer sorted_tris;     // float[9 * triangles], Morton order
   cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
   cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]
-  cl::Buffer sorted_keys;     // ulong[triangles], only with BuildConfig::keep_keys
+  cl::Buffer sorted_keys;     // ulong[triangles], only with keep_sorted_keys (engine/inspect)
 };
 
 namespace detail {

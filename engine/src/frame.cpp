@@ -68,9 +68,9 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     cl::CommandQueue& queue = engine.trace_queue;
     queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
-    detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_first, f.leaf_lo, f.leaf_hi,
-                     f.refs, f.sorted_tris, f.sorted_ids, f.oversized, f.stats.oversized, f.root,
-                     f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
+    detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
+                     f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.oversized, f.stats.oversized,
+                     f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
                      bytes ? 1u : 0u, buffers.results);
     detail::enqueue(queue, kernel, count);
     queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, out_bytes, out);

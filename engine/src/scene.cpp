@@ -75,10 +75,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     queue = cl::CommandQueue(engine.context, engine.device);
     const uint32_t n = tri_count;
     local_pos = buffer(size_t(vertex_count) * 12, &persistent_bytes);
-    world_pos = buffer(size_t(vertex_count) * 12, &persistent_bytes);
     tri_vertices = buffer(size_t(tri_count) * 12, &persistent_bytes);
     transform_buffer = buffer(transforms.size() * 4, &persistent_bytes);
-    mesh_vertex_first_buffer = buffer(mesh_vertex_first.size() * 4, &persistent_bytes);
     mesh_tri_first_buffer = buffer(mesh_tri_first.size() * 4, &persistent_bytes);
     // One copy from the caller's memory into the device's: each mesh's
     // positions as they are, its indices offset to global vertex ids.
@@ -101,8 +99,6 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
       }
       queue.enqueueUnmapMemObject(tri_vertices, out);
     }
-    queue.enqueueWriteBuffer(mesh_vertex_first_buffer, CL_TRUE, 0, mesh_vertex_first.size() * 4,
-                             mesh_vertex_first.data());
     queue.enqueueWriteBuffer(mesh_tri_first_buffer, CL_TRUE, 0, mesh_tri_first.size() * 4,
                              mesh_tri_first.data());
 
@@ -126,15 +122,15 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     header = buffer(detail::kHeaderWords * 4, &persistent_bytes);
     leaf_count = buffer(size_t(n) * 4, &persistent_bytes);
     tri_leaves = buffer(size_t(n) * 4, &persistent_bytes);
-    cursor = buffer(4, &persistent_bytes);
+    in_tree = buffer(size_t(n) * 4, &persistent_bytes);
+    leaf_used = buffer(size_t(n) * 4, &persistent_bytes);
 
     detail::ProgramCache& programs = *engine.programs;
     cl::Program bounds = programs.get("bounds.cl"), morton = programs.get("morton.cl"),
                 scan = programs.get("scan.cl"), tree = programs.get("tree.cl"),
-                refs = programs.get("references.cl"),
+                refs = programs.get("references.cl"), regions = programs.get("regions.cl"),
                 sort = programs.get("radix_sort.cl",
                                     "-DRADIX_BITS=" + std::to_string(config.radix_bits));
-    k.transform_vertices = cl::Kernel(bounds, "transform_vertices");
     k.triangle_bounds_partial = cl::Kernel(bounds, "triangle_bounds_partial");
     k.grid_setup = cl::Kernel(morton, "grid_setup");
     k.morton_tables = cl::Kernel(morton, "morton_tables");
@@ -146,10 +142,12 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.block_scan = cl::Kernel(scan, "block_scan");
     k.unique_count = cl::Kernel(tree, "unique_count");
     k.unique_compact = cl::Kernel(tree, "unique_compact");
-    k.node_ranges = cl::Kernel(tree, "node_ranges");
-    k.link_nodes = cl::Kernel(tree, "link_nodes");
-    k.relabel_leaves = cl::Kernel(tree, "relabel_leaves");
-    k.finish_leaf_boxes = cl::Kernel(refs, "finish_leaf_boxes");
+    k.link_bottom_up = cl::Kernel(tree, "link_bottom_up");
+    k.compact_tree = cl::Kernel(tree, "compact_tree");
+    k.compact_root = cl::Kernel(tree, "compact_root");
+    k.tree_regions = cl::Kernel(regions, "tree_regions");
+    k.sort_leaf_references = cl::Kernel(refs, "sort_leaf_references");
+    k.leaf_content_boxes = cl::Kernel(refs, "leaf_content_boxes");
     k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");
     k.write_references = cl::Kernel(refs, "write_references");

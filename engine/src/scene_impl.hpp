@@ -24,18 +24,17 @@ struct Scene::Impl {
   bool transforms_dirty = true;
 
   // Scene data on the device.
-  cl::Buffer local_pos, world_pos, tri_vertices, transform_buffer, mesh_vertex_first_buffer,
-      mesh_tri_first_buffer;
+  cl::Buffer local_pos, tri_vertices, transform_buffer, mesh_tri_first_buffer;
   // Scratch, reused by every build.
   cl::Buffer partials, key_storage, keys_a, keys_b, histogram, block_sums, deposit, extract, header,
-      leaf_count, tri_leaves, cursor;
+      leaf_count, tri_leaves, in_tree, leaf_used;
   uint64_t persistent_bytes = 0;  // everything above
 
   struct Kernels {
-    cl::Kernel transform_vertices, triangle_bounds_partial, grid_setup, morton_tables, morton_keys,
-        radix_histogram, radix_scatter, block_sums, scan_block_sums, block_scan, unique_count,
-        unique_compact, node_ranges, link_nodes, relabel_leaves, finish_leaf_boxes,
-        gather_triangles, count_references, write_references;
+    cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,
+        radix_scatter, block_sums, scan_block_sums, block_scan, unique_count, unique_compact,
+        link_bottom_up, compact_tree, compact_root, tree_regions, sort_leaf_references,
+        leaf_content_boxes, gather_triangles, count_references, write_references;
   } k;
 
   /// Keep the sorted Morton keys in each Frame (engine/inspect, for tests).

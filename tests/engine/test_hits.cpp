@@ -198,7 +198,11 @@ TEST(Hits, TrianglesOnSplitPlanes) {
   std::vector<Ray> rays = rays_on_planes(77, 1500, planes, box);
   std::vector<Ray> more = all_rays(78, 200, s, *b.frame);
   rays.insert(rays.end(), more.begin(), more.end());
-  expect_hits_match_both(*b.frame, oracle, rays, s.name, 0.4);
+  // Half of the plane rays lie in their plane, and the box grid has faces in those planes: such
+  // coplanar pairs are ambiguous by construction, so about half the rays may be excused. (Until
+  // tree_planes read real planes in breadth-first order, unused node slots gave NaN planes whose
+  // rays missed everything, and a lower cap held.)
+  expect_hits_match_both(*b.frame, oracle, rays, s.name, 0.6);
 }
 
 TEST(Hits, RaysStartingOnTriangles) {

@@ -100,6 +100,60 @@ TEST(SceneApi, RebuildDeterminism) {
   EXPECT_EQ(f1->stats().references, f2->stats().references);
 }
 
+/// Every array of a downloaded tree, as bytes, so that two builds compare exactly.
+std::string tree_bytes(const HostTree& t) {
+  std::string out;
+  auto add = [&out](const auto& v) {
+    const uint64_t size = v.size();
+    out.append(reinterpret_cast<const char*>(&size), sizeof size);
+    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+  };
+  add(t.nodes);
+  add(t.leaf_first);
+  add(t.refs);
+  add(t.oversized);
+  add(t.sorted_keys);
+  add(t.triangles);
+  add(t.leaf_boxes);
+  out.append(reinterpret_cast<const char*>(&t.root), sizeof t.root);
+  return out;
+}
+
+TEST(SceneApi, FiftyRebuildsAreByteIdentical) {
+  // A build is a pure function of its input: on the default PoCL device (one thread per core,
+  // work-groups in a different order every run) fifty builds of one scene give the same nodes,
+  // leaf tables, references in the same order, always-tested list and leaf boxes, and the same
+  // hits in both modes. The scene has straddling triangles (foreign references), big ones (the
+  // always-tested list) and flat extents (equal codes on one axis).
+  TestScene s = random_soup(77, 20000, {1.0f, 0.001f, 0.05f});
+  const TestScene big = random_soup(78, 40, {1.0f, 1.0f, 1.0f});
+  MeshData& m = s.meshes[0];
+  const uint32_t base = uint32_t(m.positions.size() / 3);
+  m.positions.insert(m.positions.end(), big.meshes[0].positions.begin(),
+                     big.meshes[0].positions.end());
+  for (uint32_t i : big.meshes[0].indices) m.indices.push_back(base + i);
+  BuildConfig cfg;
+  cfg.max_leaves_per_triangle = 6;  // so that the big triangles overflow onto the list
+  Scene scene(engine(), s.meshes, cfg);
+  keep_sorted_keys(scene, true);
+  const std::vector<Ray> rays = mixed_rays(79, 400, s);
+  std::shared_ptr<const Frame> first = scene.build();
+  ASSERT_GT(first->stats().oversized, 0u) << "the scene should exercise the always-tested list";
+  ASSERT_GT(first->stats().references, first->stats().triangles) << "and foreign references";
+  const std::string bytes = tree_bytes(download_tree(*first));
+  const std::vector<Hit> closest = first->trace(rays, TraceMode::kClosest);
+  const std::vector<Hit> any = first->trace(rays, TraceMode::kAny);
+  for (int build = 1; build < 50; ++build) {
+    std::shared_ptr<const Frame> f = scene.build();
+    ASSERT_TRUE(tree_bytes(download_tree(*f)) == bytes) << "build " << build << " differs";
+    std::string where;
+    ASSERT_TRUE(same_hits(closest, f->trace(rays, TraceMode::kClosest), &where))
+        << "build " << build << ", closest hit: " << where;
+    ASSERT_TRUE(same_hits(any, f->trace(rays, TraceMode::kAny), &where))
+        << "build " << build << ", any hit: " << where;
+  }
+}
+
 TEST(SceneApi, MultipleMeshesWithTransforms) {
   // Four meshes: identity, translated, rotated + scaled, and an empty one in between; the
   // oracle applies the transforms in double and maps global ids back to (mesh, prim).

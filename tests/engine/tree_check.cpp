@@ -465,9 +465,10 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     if (is_oversized[id]++) report.error("oversized id " + std::to_string(id) + " listed twice");
   }
   for (uint32_t t = 0; t < n; ++t) {
-    if (is_oversized[t] && per_tri[t] > 0) {
-      report.error("oversized triangle " + std::to_string(t) + " is also referenced by " +
-                   std::to_string(per_tri[t]) + " leaves");
+    // An oversized triangle stays in its home leaf (the leaf of its own code), and only there.
+    if (is_oversized[t] && per_tri[t] != 1) {
+      report.error("oversized triangle " + std::to_string(t) + " is referenced by " +
+                   std::to_string(per_tri[t]) + " leaves, not by its home leaf alone");
     }
     if (!is_oversized[t] && per_tri[t] == 0) {
       report.error("triangle " + std::to_string(t) + " is referenced by no leaf and not oversized");
@@ -715,8 +716,20 @@ TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const Oracle
 }
 
 std::vector<std::pair<uint32_t, float>> tree_planes(const HostTree& tree) {
+  // Breadth first from the root, so that the first planes are the widest.
   std::vector<std::pair<uint32_t, float>> planes;
-  for (const HostTree::Node& n : tree.nodes) planes.emplace_back(n.axis, n.plane);
+  std::vector<uint32_t> level{tree.root}, next;
+  while (!level.empty()) {
+    next.clear();
+    for (uint32_t ref : level) {
+      if (child_is_leaf(ref) || child_index(ref) >= tree.nodes.size()) continue;
+      const HostTree::Node& n = tree.nodes[child_index(ref)];
+      planes.emplace_back(n.axis, n.plane);
+      next.push_back(n.left);
+      next.push_back(n.right);
+    }
+    level.swap(next);
+  }
   return planes;
 }
 

@@ -47,16 +47,32 @@ HostTree download_tree(const Frame& frame) {
     for (const auto& d : nodes) {
       tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
     }
-    tree.leaf_first.resize(size_t(f.stats.leaves) + 1);
-    queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, tree.leaf_first.size() * 4,
-                            tree.leaf_first.data());
+    // A leaf's references: its home triangles (a range of the sorted ones),
+    // then its foreign ones; callers see global ids.
+    const size_t leaves = f.stats.leaves;
+    std::vector<uint32_t> home(leaves + 1), first(leaves + 1);
+    queue.enqueueReadBuffer(f.leaf_home, CL_TRUE, 0, home.size() * 4, home.data());
+    queue.enqueueReadBuffer(f.leaf_first, CL_TRUE, 0, first.size() * 4, first.data());
     std::vector<uint32_t> ids(n);
     queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, ids.data());
-    // References hold Morton-order positions; callers see global ids.
-    tree.refs.resize(f.stats.references);
-    if (!tree.refs.empty())
-      queue.enqueueReadBuffer(f.refs, CL_TRUE, 0, tree.refs.size() * 4, tree.refs.data());
-    for (uint32_t& r : tree.refs) r = ids[r];
+    std::vector<uint32_t> foreign(first.back());
+    if (!foreign.empty())
+      queue.enqueueReadBuffer(f.refs, CL_TRUE, 0, foreign.size() * 4, foreign.data());
+    tree.leaf_first.assign(1, 0);
+    tree.refs.reserve(n + foreign.size());
+    for (size_t k = 0; k < leaves; ++k) {
+      for (uint32_t r = home[k]; r < home[k + 1]; ++r) tree.refs.push_back(ids[r]);
+      for (uint32_t i = first[k]; i < first[k + 1]; ++i) tree.refs.push_back(ids[foreign[i]]);
+      tree.leaf_first.push_back(uint32_t(tree.refs.size()));
+    }
+    std::vector<float> lo(leaves * 3), hi(leaves * 3);
+    queue.enqueueReadBuffer(f.leaf_lo, CL_TRUE, 0, lo.size() * 4, lo.data());
+    queue.enqueueReadBuffer(f.leaf_hi, CL_TRUE, 0, hi.size() * 4, hi.data());
+    tree.leaf_boxes.resize(leaves * 6);
+    for (size_t k = 0; k < leaves; ++k) {
+      std::memcpy(&tree.leaf_boxes[6 * k], &lo[3 * k], 12);
+      std::memcpy(&tree.leaf_boxes[6 * k + 3], &hi[3 * k], 12);
+    }
     tree.oversized.resize(f.stats.oversized);
     if (!tree.oversized.empty()) {
       queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4,

@@ -51,6 +51,9 @@ struct HostTree {
   std::vector<uint64_t> sorted_keys;
   /// World-space positions of every triangle, by global id (9 floats each).
   std::vector<float> triangles;
+  /// Box of each leaf's contents (6 floats: lo xyz, hi xyz), which traversal tests before the
+  /// leaf's triangles.
+  std::vector<float> leaf_boxes;
 };
 
 /// Copies frame's tree, grid and triangles back to the host.
