@@ -28,6 +28,14 @@ int64_t first_non_finite(std::span<const float> v) {
   return -1;
 }
 
+// Index of the first coordinate beyond the engine's range (+-kMaxCoordinate), or -1.
+int64_t first_out_of_range(std::span<const float> v) {
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (std::fabs(v[i]) > kMaxCoordinate) return int64_t(i);
+  }
+  return -1;
+}
+
 }  // namespace
 
 std::span<const float> as_span(const flatbuffers::Vector<float>* v) {
@@ -125,6 +133,14 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
         return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
                        bad / 3);
       }
+      // The engine refuses these too, but only when the frame is built: by then the frame
+      // number is taken and earlier meshes of this update are uploaded.
+      if (const int64_t far = first_out_of_range(values); far >= 0) {
+        return invalid(fmt::format("mesh {}: vertex {} coordinate {} is {}, beyond the supported "
+                                   "range of +-1e18",
+                                   mesh, far / 3, "xyz"[far % 3], values[size_t(far)]),
+                       far / 3);
+      }
     }
   }
   seen.clear();
@@ -146,8 +162,9 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
         return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
                        mesh);
       }
-      if (first_non_finite(values) >= 0) {
-        return invalid(fmt::format("mesh {}: transform has a NaN or Inf entry", mesh), mesh);
+      // The element is the transform's entry, as CreateScene reports it (the engine's check).
+      if (const int64_t bad = first_non_finite(values); bad >= 0) {
+        return invalid(fmt::format("mesh {}: transform element {} is not finite", mesh, bad), bad);
       }
     }
   }

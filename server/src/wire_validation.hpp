@@ -25,7 +25,7 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
 
 /// Checks UpdateFrame against a scene of `vertex_counts`: mesh indices in
 /// range and named once per kind, position counts equal to the mesh's,
-/// transforms of 12 floats, everything finite.
+/// transforms of 12 floats, everything finite, coordinates within +-1e18.
 std::optional<Failure> check_update(const wire::UpdateFrame& m,
                                     std::span<const uint32_t> vertex_counts);
 

@@ -106,11 +106,42 @@ TEST_F(ErrorPaths, MeshIndexOutOfRangeAndNamedTwice) {
 TEST_F(ErrorPaths, NaNTransform) {
   FrameUpdate update;
   Transform t = kIdentityTransform;
-  t[3] = std::numeric_limits<float>::quiet_NaN();
+  t[7] = std::numeric_limits<float>::quiet_NaN();
   update.transforms.push_back({1, t});
   auto e = expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
-  EXPECT_EQ(e.element(), 1);
+  EXPECT_EQ(e.element(), 7);  // the transform's entry, as CreateScene reports it
+  EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
+  auto meshes = meshes_;
+  meshes[1].transform = t;
+  e = expect_error([&] { conn_.create_scene(meshes); }, ErrorCode::InvalidArgument);
+  EXPECT_EQ(e.element(), 7);
+  EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
   expect_previous_frame_serves();
+}
+
+// Finite coordinates beyond +-1e18 are refused before the update is accepted: the frame
+// number stays free and the meshes named before the bad one are not changed.
+TEST_F(ErrorPaths, CoordinatesBeyondRange) {
+  auto moved = meshes_[0].positions;
+  for (size_t i = 2; i < moved.size(); i += 3) moved[i] += 0.25f;
+  auto far = meshes_[1].positions;
+  far[3 * 4 + 2] = 2e18f;
+  FrameUpdate update;
+  update.positions = {{0, moved}, {1, far}};
+  auto e = expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
+  EXPECT_EQ(e.element(), 4);  // the vertex
+  EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
+  expect_previous_frame_serves();
+  // Frame 1 is still free, and building it without mesh 0 keeps mesh 0 where it was.
+  FrameUpdate same;
+  same.transforms.push_back({1, kIdentityTransform});
+  EXPECT_EQ(conn_.update_frame(scene_, 1, same).frame, 1u);
+  expect_same_hits(baseline_.hits(), conn_.trace(scene_, rays_).hits());
+
+  auto meshes = meshes_;
+  meshes[0].positions[3 * 2] = -3e18f;
+  e = expect_error([&] { conn_.create_scene(meshes); }, ErrorCode::InvalidArgument);
+  EXPECT_EQ(e.element(), 2);
 }
 
 TEST_F(ErrorPaths, TransformOfWrongSize) {
