@@ -13,7 +13,7 @@ PACKAGES=(
   libasio-dev libflatbuffers-dev flatbuffers-compiler
   libtinygltf-dev nlohmann-json3-dev libstb-dev
   libspdlog-dev libcli11-dev zlib1g-dev
-  libgtest-dev libembree-dev python3-matplotlib
+  libgtest-dev libembree-dev python3-matplotlib python3-venv
   assimp-testmodels libassimp-dev
   clang-format
 )

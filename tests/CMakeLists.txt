@@ -3,7 +3,7 @@ include(GoogleTest)
 # One folder per part under test.
 set(parts engine io)
 if(PATHKD_WITH_SERVICE)
-  list(APPEND parts server clients)
+  list(APPEND parts server clients python)
 endif()
 if(PATHKD_WITH_BENCH)
   list(APPEND parts bench)
