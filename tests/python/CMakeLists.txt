@@ -58,3 +58,9 @@ if(NOT _skip_example)
 endif()
 pathkd_python_test(python.example _skip_example --system-site-packages
   -- "${CMAKE_CURRENT_SOURCE_DIR}/test_example.py")
+
+# The C++ client's side of the overhead measurement (overhead/overhead.py); not a test,
+# built on request: cmake --build build --target pathkd-client-timing
+add_executable(pathkd-client-timing EXCLUDE_FROM_ALL overhead/client_timing.cpp)
+target_link_libraries(pathkd-client-timing PRIVATE pathkd_client)
+target_compile_options(pathkd-client-timing PRIVATE -Wall -Wextra)

@@ -19,13 +19,10 @@ from typing import Iterator, List, Optional
 import pytest
 
 import pathkd
+from scenes import ENGINE_ENV
 
 REPO = Path(__file__).resolve().parents[2]
 
-# One PoCL thread: the engine's known multi-threaded build race (README, "Known gaps";
-# tests/engine SceneApi.RebuildDeterminism) would otherwise make a build miss a closest
-# hit now and then, and these tests compare hits exactly. On a GPU this has no effect.
-ENGINE_ENV = {"POCL_MAX_PTHREAD_COUNT": "1"}
 
 
 def _executable(variable: str, default: str) -> Path:

@@ -10,7 +10,10 @@ from typing import Tuple
 
 import numpy as np
 
-from conftest import ENGINE_ENV
+# One PoCL thread: the engine's known multi-threaded build race (README, "Known gaps";
+# tests/engine SceneApi.RebuildDeterminism) would otherwise make a build miss a closest
+# hit now and then, and these tests compare hits exactly. On a GPU this has no effect.
+ENGINE_ENV = {"POCL_MAX_PTHREAD_COUNT": "1"}
 
 OUT_DTYPE = np.dtype([("t", "<f4"), ("prim", "<u4"), ("u", "<f4"), ("v", "<f4")])
 

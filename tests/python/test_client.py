@@ -279,3 +279,30 @@ def test_generated_code_is_not_committed():
         check=True,
     ).stdout
     assert listed == ""
+
+
+def test_reply_buffers_are_reused_only_when_no_result_refers_to_them(client):
+    """Replies of 1 MiB and more come in buffers that are recycled once the last view of
+    them is gone; a result still held keeps its bytes."""
+    import gc
+
+    pool = client._conn._buffers
+    with client.create_scene([uv_sphere(1.0, (0, 0, 0), 16, 24)]) as s:
+        rays_a, rays_b = random_rays(60_000, 1), random_rays(60_000, 2)  # 1.2 MB of hits
+        kept = s.cast_rays(rays_a)
+        kept_uvs = kept["primitive_uvs"]
+        expected_t, expected_uv = kept["t_hit"].copy(), kept_uvs.copy()
+        del kept
+        for _ in range(4):  # each reply released at once: its buffer is reused
+            other = s.cast_rays(rays_b)
+            assert not np.array_equal(other["t_hit"], expected_t)
+            del other
+            gc.collect()
+        assert len(pool._free) == 1
+        np.testing.assert_array_equal(kept_uvs, expected_uv)  # never overwritten
+        del kept_uvs
+        gc.collect()
+        assert len(pool._free) == 2
+        again = s.cast_rays(rays_a)
+        np.testing.assert_array_equal(again["t_hit"], expected_t)
+        assert len(pool._free) == 1

@@ -87,8 +87,26 @@ def _uint(value: Any, limit: int, what: str) -> int:
     return v
 
 
+_scratch = threading.local()
+_SCRATCH_MAX_BYTES = 64 << 20
+
+
+def _scratch_rays(count: int) -> np.ndarray:
+    """A (count, 8) float32 array of this thread's, reused from call to call: the rays are
+    sent before the call that converted them returns, and fresh pages cost more than the
+    conversion itself."""
+    buf = getattr(_scratch, "rays", None)
+    if buf is None or buf.shape[0] < count:
+        buf = np.empty((count, 8), dtype="<f4")
+        if buf.nbytes <= _SCRATCH_MAX_BYTES:
+            _scratch.rays = buf
+    return buf[:count]
+
+
 def _rays8(rays: Any, tnear: Optional[float], tfar: Optional[float]) -> Tuple[np.ndarray, tuple]:
-    """Rays as one flat float32 array of 8 per ray, without a copy when they already are."""
+    """Rays as one flat float32 array of 8 per ray, without a copy when they already are.
+    Six-column rays are converted into a scratch array valid until the next conversion on
+    the same thread."""
     a = np.asarray(rays)
     if a.ndim < 1 or a.shape[-1] not in (6, 8):
         raise ValueError(
@@ -101,11 +119,10 @@ def _rays8(rays: Any, tnear: Optional[float], tfar: Optional[float]) -> Tuple[np
             raise ValueError("tnear/tfar apply to 6-column rays; 8-column rays carry tmin, tmax")
         return np.ascontiguousarray(a, dtype="<f4").reshape(-1), shape
     six = a.reshape(-1, 6)
-    out = np.empty((six.shape[0], 8), dtype="<f4")
-    out[:, 0:3] = six[:, 0:3]
-    out[:, 3] = 0.0 if tnear is None else tnear
-    out[:, 4:7] = six[:, 3:6]
-    out[:, 7] = np.inf if tfar is None else tfar
+    out = _scratch_rays(six.shape[0])
+    halves = out.reshape(-1, 2, 4)  # [origin, tmin], [direction, tmax]
+    halves[:, :, 0:3] = six.reshape(-1, 2, 3)
+    halves[:, :, 3] = (0.0 if tnear is None else tnear, np.inf if tfar is None else tfar)
     return out.reshape(-1), shape
 
 

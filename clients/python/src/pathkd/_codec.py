@@ -229,7 +229,7 @@ class Reply:
 
     __slots__ = ("buffer", "request_id", "message_type", "_table")
 
-    def __init__(self, buffer: bytearray) -> None:
+    def __init__(self, buffer) -> None:  # bytearray, or a uint8 array of the bytes
         if len(buffer) < 12 or bytes(buffer[8:12]) != FILE_IDENTIFIER:
             raise _errors.ProtocolError(
                 f"reply of {len(buffer) - 4} bytes is not an Envelope buffer (identifier PKD1)"

@@ -14,8 +14,11 @@ import collections
 import socket
 import struct
 import threading
+import weakref
 from concurrent.futures import Future
 from typing import Callable, Deque, List, Optional, Sequence, Tuple, TypeVar, Union
+
+import numpy as np
 
 from . import _errors
 from ._codec import Reply
@@ -48,6 +51,49 @@ def parse_address(address: Address) -> Tuple[str, int]:
         raise ValueError(f"address {text!r}: port {port!r} is not a number") from None
 
 
+class ReplyBuffers:
+    """Large reply buffers, reused once no array refers to them any more.
+
+    Results are numpy views of the reply's bytes; a fresh 20 MiB buffer for a million hits
+    costs more in page faults than the copy from the socket, so buffers of at least
+    ``min_bytes`` go back to a small free list when the last view of them dies (numpy keeps
+    one root memoryview per buffer alive for as long as any view exists; the finalizer
+    watches it). At most ``keep`` buffers are kept.
+    """
+
+    def __init__(self, keep: int = 2, min_bytes: int = 1 << 20) -> None:
+        self._keep = keep
+        self._min = min_bytes
+        self._lock = threading.Lock()
+        self._free: List[bytearray] = []
+
+    def take(self, n: int) -> bytearray:
+        if n >= self._min:
+            with self._lock:
+                fits = [b for b in self._free if n <= len(b) <= 2 * n]
+                if fits:
+                    raw = min(fits, key=len)
+                    self._free.remove(raw)
+                    return raw
+        return bytearray(n)
+
+    def wrap(self, raw: bytearray, n: int) -> np.ndarray:
+        """The first `n` bytes of `raw` as the array every view of this reply derives from."""
+        store = np.frombuffer(raw, dtype=np.uint8, count=n)
+        if len(raw) >= self._min:
+            weakref.finalize(store.base, self._give_back, raw)
+        return store
+
+    def _give_back(self, raw: bytearray) -> None:
+        with self._lock:
+            if len(self._free) < self._keep:
+                self._free.append(raw)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._free.clear()
+
+
 class Connection:
     """One TCP connection to pathkd-server with a reader thread. Thread-safe."""
 
@@ -62,6 +108,7 @@ class Connection:
         self._pending: Deque[Tuple[int, Future, Decoder]] = collections.deque()
         self._next_id = 1
         self._closed: Optional[BaseException] = None
+        self._buffers = ReplyBuffers()
         self._reader = threading.Thread(
             target=self._read_loop, name=f"pathkd-reader-{host}:{port}", daemon=True
         )
@@ -164,11 +211,12 @@ class Connection:
                 (length,) = struct.unpack("<I", prefix)
                 if length < 8:
                     raise _errors.ProtocolError(f"reply length prefix {length} is below 8")
-                buffer = bytearray(4 + length)
-                buffer[:4] = prefix
-                if not self._recv_exactly(memoryview(buffer)[4:]):
+                raw = self._buffers.take(4 + length)
+                raw[:4] = prefix
+                if not self._recv_exactly(memoryview(raw)[4 : 4 + length]):
                     raise _errors.ConnectionClosed("the server closed the connection")
-                self._dispatch(Reply(buffer))
+                self._dispatch(Reply(self._buffers.wrap(raw, 4 + length)))
+                del raw
         except (_errors.ProtocolError, _errors.ConnectionClosed, _errors.Error) as e:
             self._fail(e)
         except OSError as e:
@@ -238,3 +286,4 @@ class Connection:
             self._sock.close()
         except OSError:
             pass
+        self._buffers.clear()
