@@ -306,3 +306,19 @@ def test_reply_buffers_are_reused_only_when_no_result_refers_to_them(client):
         again = s.cast_rays(rays_a)
         np.testing.assert_array_equal(again["t_hit"], expected_t)
         assert len(pool._free) == 1
+
+
+def test_default_limits_cap_a_batch_below_max_rays(client):
+    """max_rays_per_batch rays of 32 bytes fill max_message_bytes exactly with the
+    defaults, so the envelope pushes such a batch over: the client refuses it unsent
+    (the server would close the connection) and the connection stays open."""
+    limits = client.welcome.limits
+    assert limits.max_rays_per_batch * 32 == limits.max_message_bytes  # the defaults
+    rays = np.zeros((limits.max_rays_per_batch, 8), np.float32)  # untouched pages
+    with client.create_scene([TRIANGLE]) as s:
+        with pytest.raises(pathkd.LimitExceeded) as info:
+            s.cast_rays_async(rays)
+        assert info.value.request_id is None
+        assert info.value.element > limits.max_message_bytes
+        assert client.outstanding == 0
+        s.cast_rays(rays[:4])

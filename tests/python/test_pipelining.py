@@ -142,3 +142,20 @@ def test_asyncio(client):
     for k, h in enumerate(hits, start=1):
         assert h.frame >= k
         np.testing.assert_allclose(h["t_hit"], 10.0 - 0.1 * h.frame, rtol=1e-5)
+
+
+def test_queries_queued_before_a_drop_still_answer(client):
+    """DropScene answers at once; traces of the scene already sent still run and answer
+    (README, "Requests and replies"); later ones get NotFound."""
+    scene = client.create_scene([PLANE])
+    scene.update_async(transforms={0: lift(0.5)})
+    queued = [scene.cast_rays_async(down_rays(2000)) for _ in range(3)]
+    dropped = scene.drop_async()
+    late = scene.cast_rays_async(down_rays(8), min_frame=0)
+    assert dropped.result(60) == scene.id
+    for f in queued:
+        r = f.result(60)
+        assert r.frame == 1
+        np.testing.assert_allclose(r["t_hit"], 9.5, rtol=1e-5)
+    with pytest.raises(pathkd.NotFound):
+        late.result(60)
