@@ -85,21 +85,22 @@ def test_latest_built_frame_never_goes_back(client):
 
 
 def test_refused_frame_in_the_pipeline(client):
-    """A refused update fails its own future; queries sent before the refusal is known
-    asked for it and get FrameUnavailable; later ones trace the frames before it."""
+    """A refused update fails its own future, and no query can trace its frame; once the
+    refusal is known, queries trace the frames before it again."""
     rays = down_rays(8)
     scene = client.create_scene([PLANE])
     good = scene.update_async(transforms={0: lift(1.0)})
     bad_transform = lift(2.0)
     bad_transform[0, 0] = np.nan
     bad = scene.update_async(transforms={0: bad_transform})
-    query = scene.cast_rays_async(rays)
+    # Asks for frame 2 explicitly: whenever the refusal arrives, frame 2 never exists.
+    query = scene.cast_rays_async(rays, min_frame=2)
     assert good.result(60).frame == 1
     with pytest.raises(pathkd.InvalidArgument):
         bad.result(60)
     with pytest.raises(pathkd.FrameUnavailable):
         query.result(60)
-    after = scene.cast_rays(rays)
+    after = scene.cast_rays(rays)  # the default min_frame went back to frame 1
     assert after.frame == 1 and scene.frame == 1
     np.testing.assert_allclose(after["t_hit"], 9.0, rtol=1e-5)
     assert scene.update().frame == 3  # numbering goes on past the refused 2
