@@ -103,6 +103,19 @@ def test_rays_are_sent_without_a_copy():
             assert start % 8 == 0  # relative to the buffer start, prefix included
 
 
+def test_six_column_rays_of_any_layout_convert_exactly():
+    rng = np.random.default_rng(0)
+    six = rng.normal(size=(1000, 6)).astype(np.float32)
+    for src in (six, six.astype(np.float64), np.asfortranarray(six), six[::2], six.reshape(10, 100, 6)):
+        floats, shape = pathkd._client._rays8(src, 0.5, 7.0)
+        rays = floats.reshape(-1, 8)
+        flat = np.asarray(src, np.float32).reshape(-1, 6)
+        assert shape == src.shape[:-1]
+        np.testing.assert_array_equal(rays[:, 0:3], flat[:, 0:3])
+        np.testing.assert_array_equal(rays[:, 4:7], flat[:, 3:6])
+        assert (rays[:, 3] == 0.5).all() and (rays[:, 7] == 7.0).all()
+
+
 def test_mesh_forms_and_conversions(client):
     v, t = uv_sphere(1.0, (0, 0, 0), 6, 8)
     rays = random_rays(300, 6)

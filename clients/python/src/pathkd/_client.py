@@ -87,6 +87,7 @@ def _uint(value: Any, limit: int, what: str) -> int:
     return v
 
 
+_HALF_RAY = np.dtype([("xyz", "V12"), ("t", "<f4")])  # ox oy oz tmin, or dx dy dz tmax
 _scratch = threading.local()
 _SCRATCH_MAX_BYTES = 64 << 20
 
@@ -120,9 +121,17 @@ def _rays8(rays: Any, tnear: Optional[float], tfar: Optional[float]) -> Tuple[np
         return np.ascontiguousarray(a, dtype="<f4").reshape(-1), shape
     six = a.reshape(-1, 6)
     out = _scratch_rays(six.shape[0])
-    halves = out.reshape(-1, 2, 4)  # [origin, tmin], [direction, tmax]
-    halves[:, :, 0:3] = six.reshape(-1, 2, 3)
-    halves[:, :, 3] = (0.0 if tnear is None else tnear, np.inf if tfar is None else tfar)
+    bounds = (0.0 if tnear is None else tnear, np.inf if tfar is None else tfar)
+    if six.dtype == np.dtype("<f4") and six.flags.c_contiguous:
+        # Origin and direction as 12-byte items into [origin, tmin], [direction, tmax]:
+        # one memcpy per item, faster than numpy's float-by-float strided copy.
+        halves = out.view(_HALF_RAY).reshape(-1, 2)
+        halves["xyz"] = six.view("V12").reshape(-1, 2)
+        halves["t"] = bounds
+    else:  # other dtypes or strides: converted while copied
+        halves = out.reshape(-1, 2, 4)
+        halves[:, :, 0:3] = six.reshape(-1, 2, 3)
+        halves[:, :, 3] = bounds
     return out.reshape(-1), shape
 
 
