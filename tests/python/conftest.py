@@ -19,7 +19,6 @@ from typing import Iterator, List, Optional
 import pytest
 
 import pathkd
-from scenes import ENGINE_ENV
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -41,13 +40,11 @@ class ServerProcess:
     """pathkd-server as a child process on 127.0.0.1 and the port the OS picks."""
 
     def __init__(self, exe: Path, *args: str, timeout: float = 60.0) -> None:
-        env = dict(os.environ, **ENGINE_ENV)
         self.proc = subprocess.Popen(
             [str(exe), "--listen", "127.0.0.1:0", "--log-level", "warn", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
-            env=env,
         )
         self.output: collections.deque = collections.deque(maxlen=200)
         ready = threading.Event()

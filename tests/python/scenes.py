@@ -3,17 +3,11 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 from typing import Tuple
 
 import numpy as np
-
-# One PoCL thread: the engine's known multi-threaded build race (README, "Known gaps";
-# tests/engine SceneApi.RebuildDeterminism) would otherwise make a build miss a closest
-# hit now and then, and these tests compare hits exactly. On a GPU this has no effect.
-ENGINE_ENV = {"POCL_MAX_PTHREAD_COUNT": "1"}
 
 OUT_DTYPE = np.dtype([("t", "<f4"), ("prim", "<u4"), ("u", "<f4"), ("v", "<f4")])
 
@@ -99,7 +93,6 @@ def run_trace(exe: Path, tmp: Path, vertices, triangles, rays8, mode: str = "clo
         [str(exe), str(mesh), str(rays), str(out), "--mode", mode, "--quiet"],
         capture_output=True,
         text=True,
-        env=dict(os.environ, **ENGINE_ENV),
         timeout=300,
     )
     assert proc.returncode == 0, f"pathkd-trace failed ({proc.returncode}): {proc.stderr}"
