@@ -30,11 +30,17 @@ typedef struct {
   float tmax;
   uint kx, ky, kz;
   float sx, sy, sz;
+#ifdef PATHKD_HAS_FP64
+  double3 dir_d;  // the direction, for t in double
+#endif
 } RayFrame;
 
 inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
   RayFrame f;
   f.org = o;
+#ifdef PATHKD_HAS_FP64
+  f.dir_d = convert_double3(d);
+#endif
   f.tmin = tmin;
   f.tmax = tmax;
   float3 ad = fabs(d);
@@ -78,13 +84,39 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
   float det = U + V + W;
   if (det == 0.0f) return false;
-  // t from the normalized barycentrics rather than (U Az + V Bz + W Cz) / det:
-  // that triple product overflows for coordinates near 1e13 and underflows
-  // near 1e-12, while this form holds over the whole validated range.
   float rcp = 1.0f / det;
   float u = U * rcp, v = V * rcp, w = W * rcp;
+#ifdef PATHKD_HAS_FP64
+  // t from the plane through the three vertices, in double. Differences of
+  // float coordinates are exact in double, so the normal errs only by the
+  // rounding of its products (relative 2^-52 of |e1||e2|, against a normal of
+  // |e1||e2| times the sliver's aspect), and t by that over the ray's cosine.
+  // Any float formula relative to the ray origin (interpolating the vertices'
+  // distances by barycentrics, or a float normal) errs on a sliver by the
+  // coordinates' ulp over its width, about 1e-2 of the vertex distances, and
+  // lets a ray leaving the surface hit its own triangle. A t within the error
+  // bound below tmin (an origin on the triangle with tmin = 0) counts as tmin.
+  double3 o = convert_double3(f->org);
+  double3 p0 = convert_double3(v0);
+  double3 e1 = convert_double3(v1) - p0, e2 = convert_double3(v2) - p0;
+  double3 n = cross(e1, e2);
+  double3 a = p0 - o;
+  double num = dot(n, a), den = dot(n, f->dir_d);
+  if (den == 0.0) return false;  // the ray lies in the plane
+  double td = num / den;
+  double3 ae1 = fabs(e1), ae2 = fabs(e2), aa = fabs(a);
+  double err = (ae1.x + ae1.y + ae1.z) * (ae2.x + ae2.y + ae2.z) * (aa.x + aa.y + aa.z) /
+               fabs(den) * 0x1.0p-48;
+  if (!(td >= (double)f->tmin - err && td <= (double)t_best)) return false;
+  float t = (float)fmax(td, (double)f->tmin);
+  if (!(t <= t_best)) return false;
+#else
+  // Without fp64: the normalized barycentrics interpolate the vertices'
+  // distances along the ray (no overflow up to 1e13, no underflow to 1e-12),
+  // exact to float rounding except on slivers (see above).
   float t = (u * Az + v * Bz + w * Cz) * f->sz;
   if (!(t >= f->tmin && t <= t_best)) return false;
+#endif
   *t_out = t;
   *u_out = v;
   *v_out = w;

@@ -82,6 +82,8 @@ std::vector<Candidate> enumerate() {
       info.platform = platforms[p].getInfo<CL_PLATFORM_NAME>();
       info.name = devices[d].getInfo<CL_DEVICE_NAME>();
       info.is_gpu = (devices[d].getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_GPU) != 0;
+      info.has_fp64 =
+          devices[d].getInfo<CL_DEVICE_EXTENSIONS>().find("cl_khr_fp64") != std::string::npos;
       out.push_back({platforms[p], devices[d], info, p, d});
     }
   }

@@ -23,7 +23,7 @@ else()
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
-set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api)
+set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision)
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)

@@ -22,6 +22,9 @@ struct DeviceInfo {
   std::string platform;
   std::string name;
   bool is_gpu = false;
+  /// Double precision (cl_khr_fp64): hit distances are then computed in double (see README,
+  /// "Traversal and robustness").
+  bool has_fp64 = false;
 };
 
 /// Which device to use. Empty selects $PATHKD_DEVICE, or else the first GPU,
