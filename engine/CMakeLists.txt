@@ -1,12 +1,12 @@
-#The value types(rays, hits, meshes, build knobs, stats, errors) : header only,
-#for every library that passes them around without running the engine.
+# The value types (rays, hits, meshes, build knobs, stats, errors): header only,
+# for every library that passes them around without running the engine.
 add_library(pathkd_types INTERFACE)
 target_include_directories(pathkd_types INTERFACE
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/types/include>")
 target_compile_features(pathkd_types INTERFACE cxx_std_20)
 
-#The engine : host C++ over OpenCL.Its public headers(include / pathkd) name no
-#OpenCL, Asio or FlatBuffers type.
+# The engine: host C++ over OpenCL. Its public headers (include/pathkd) name no
+# OpenCL, Asio or FlatBuffers type.
 add_library(pathkd_engine
   src/validate.cpp
   src/cl_device.cpp
@@ -25,8 +25,8 @@ target_compile_options(pathkd_engine PRIVATE -Wall -Wextra)
 
 add_subdirectory(inspect)  # download_tree, for the tests
 
-#Mesh files(OBJ, PLY, OFF, glTF bind pose)->MeshData.Kept apart from the
-#engine so that the engine knows no file format.
+# Mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData. Kept apart from the
+# engine so that the engine knows no file format.
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt")
   add_subdirectory(io)
 endif()

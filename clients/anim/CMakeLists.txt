@@ -1,13 +1,21 @@
-#pathkd_anim : glTF 2.0 animations(and an embedded procedural one) evaluated
-#per the glTF 2.0 specification into per - frame meshes for the engine or server.
+# pathkd_anim: glTF 2.0 animations (and an embedded procedural one) evaluated
+# per the glTF 2.0 specification into per-frame meshes for the engine or server.
 find_package(TinyGLTF REQUIRED)
 
-    add_library(pathkd_anim src / math.cpp src / model.cpp src / sampler.cpp src /
-                topology.cpp src / accessor_reader.cpp src / gltf_loader.cpp src /
-                animator.cpp src / procedural.cpp src / camera.cpp)
-        target_include_directories(pathkd_anim PUBLIC include PRIVATE src)
-            target_link_libraries(pathkd_anim PUBLIC pathkd_types)
-#Debian ships tinygltf as a shared library built with stb_image and
-#nlohmann - json(README.Debian) : link it, define no TINYGLTF_IMPLEMENTATION.
-                target_link_libraries(pathkd_anim PRIVATE TinyGLTF::TinyGLTF)
-                    target_compile_options(pathkd_anim PRIVATE - Wall - Wextra)
+add_library(pathkd_anim
+  src/math.cpp
+  src/model.cpp
+  src/sampler.cpp
+  src/topology.cpp
+  src/accessor_reader.cpp
+  src/gltf_loader.cpp
+  src/animator.cpp
+  src/procedural.cpp
+  src/camera.cpp
+)
+target_include_directories(pathkd_anim PUBLIC include PRIVATE src)
+target_link_libraries(pathkd_anim PUBLIC pathkd_types)
+# Debian ships tinygltf as a shared library built with stb_image and
+# nlohmann-json (README.Debian): link it, define no TINYGLTF_IMPLEMENTATION.
+target_link_libraries(pathkd_anim PRIVATE TinyGLTF::TinyGLTF)
+target_compile_options(pathkd_anim PRIVATE -Wall -Wextra)

@@ -1,16 +1,25 @@
-#pathkd_meshio : mesh files(OBJ, PLY, OFF, glTF bind pose)->pathkd::MeshData.
-find_package(ZLIB REQUIRED) find_package(TinyGLTF REQUIRED) #Debian's libtinygltf-dev: a shared library, built with stb
+# pathkd_meshio: mesh files (OBJ, PLY, OFF, glTF bind pose) -> pathkd::MeshData.
+find_package(ZLIB REQUIRED)
+find_package(TinyGLTF REQUIRED)  # Debian's libtinygltf-dev: a shared library, built with stb
 
-    add_library(pathkd_meshio src / io_error.cpp src / file_bytes.cpp src / text_scan.cpp src /
-                mesh_builder.cpp src / obj_reader.cpp src / ply_reader.cpp src /
-                off_reader.cpp src / gltf_reader.cpp src / mesh_io.cpp)
-#Only the value types(MeshData, Error) are used, all inline : no pathkd_engine,
-#so that mesh I / O and its tests build and run without OpenCL.
-        target_include_directories(pathkd_meshio PUBLIC include PRIVATE src)
-            target_link_libraries(pathkd_meshio PUBLIC pathkd_types)
-#libtinygltf.so carries the implementation(and links libstb itself), so no
-#translation unit here defines TINYGLTF_IMPLEMENTATION or STB_IMAGE_IMPLEMENTATION.
-                target_link_libraries(pathkd_meshio PRIVATE ZLIB::ZLIB TinyGLTF::TinyGLTF)
-                    target_compile_features(pathkd_meshio PUBLIC cxx_std_20) target_compile_options(
-                        pathkd_meshio PRIVATE - Wall - Wextra)
-                        set_target_properties(pathkd_meshio PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_library(pathkd_meshio
+  src/io_error.cpp
+  src/file_bytes.cpp
+  src/text_scan.cpp
+  src/mesh_builder.cpp
+  src/obj_reader.cpp
+  src/ply_reader.cpp
+  src/off_reader.cpp
+  src/gltf_reader.cpp
+  src/mesh_io.cpp
+)
+# Only the value types (MeshData, Error) are used, all inline: no pathkd_engine,
+# so that mesh I/O and its tests build and run without OpenCL.
+target_include_directories(pathkd_meshio PUBLIC include PRIVATE src)
+target_link_libraries(pathkd_meshio PUBLIC pathkd_types)
+# libtinygltf.so carries the implementation (and links libstb itself), so no
+# translation unit here defines TINYGLTF_IMPLEMENTATION or STB_IMAGE_IMPLEMENTATION.
+target_link_libraries(pathkd_meshio PRIVATE ZLIB::ZLIB TinyGLTF::TinyGLTF)
+target_compile_features(pathkd_meshio PUBLIC cxx_std_20)
+target_compile_options(pathkd_meshio PRIVATE -Wall -Wextra)
+set_target_properties(pathkd_meshio PROPERTIES POSITION_INDEPENDENT_CODE ON)
