@@ -22,11 +22,12 @@ option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
 option(PATHKD_WITH_BENCH "Build bench/ (needs Embree)" ON)
 
 add_subdirectory(kernels)   # .cl sources, embedded into the binary at build time
-add_subdirectory(engine)    # host C++: device, buffers, build pipeline, trace
+add_subdirectory(engine)    # host C++: device, buffers, build pipeline, trace; pathkd-trace
+add_subdirectory(meshio)    # mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData
 if(PATHKD_WITH_SERVICE)
   add_subdirectory(proto)   # FlatBuffers wire schemas (flatc at build time)
   add_subdirectory(server)  # pathkd-server
-  add_subdirectory(clients) # client library, pathkd-trace, replay, render
+  add_subdirectory(clients) # client library, animation, replay, render
 endif()
 if(PATHKD_WITH_BENCH)
   add_subdirectory(bench)   # pathkd-bench against Embree

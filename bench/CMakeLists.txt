@@ -19,6 +19,14 @@ target_compile_options(pathkd_bench_core PRIVATE -Wall -Wextra)
 # Watertightness of the oracle needs edge functions without fused multiply-add.
 set_source_files_properties(src/oracle.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
 
+# pathkd-server-overhead: the service's cost over in-process engine calls
+# (prints figures, asserts nothing). Needs the server, not Embree.
+if(PATHKD_WITH_SERVICE)
+  add_executable(pathkd-server-overhead overhead/overhead.cpp)
+  target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client CLI11::CLI11)
+  target_compile_options(pathkd-server-overhead PRIVATE -Wall -Wextra)
+endif()
+
 find_package(embree 3 QUIET)
 find_package(CLI11 QUIET)
 find_package(nlohmann_json 3 QUIET)

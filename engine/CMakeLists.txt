@@ -23,10 +23,5 @@ target_link_libraries(pathkd_engine PUBLIC pathkd_types
                       PRIVATE OpenCL::OpenCL pathkd_kernels Threads::Threads)
 target_compile_options(pathkd_engine PRIVATE -Wall -Wextra)
 
-add_subdirectory(inspect)  # download_tree, for the tests
-
-# Mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData. Kept apart from the
-# engine so that the engine knows no file format.
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt")
-  add_subdirectory(io)
-endif()
+add_subdirectory(inspect)      # download_tree, for the tests
+add_subdirectory(tools/trace)  # pathkd-trace: MESH + RAYS -> OUT through the engine

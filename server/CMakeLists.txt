@@ -25,8 +25,3 @@ target_compile_options(pathkd_server_core PRIVATE -Wall -Wextra)
 add_executable(pathkd-server src/main.cpp)
 target_link_libraries(pathkd-server PRIVATE pathkd_server_core CLI11::CLI11)
 target_compile_options(pathkd-server PRIVATE -Wall -Wextra)
-
-# Service overhead against in-process engine calls (prints figures).
-add_executable(pathkd-server-overhead tools/overhead.cpp)
-target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client CLI11::CLI11)
-target_compile_options(pathkd-server-overhead PRIVATE -Wall -Wextra)

@@ -3,10 +3,9 @@
 find_package(CLI11 REQUIRED CONFIG)
 find_package(nlohmann_json REQUIRED)
 
-# What pathkd-replay and pathkd-render share: a spawned server, latency
-# figures, one replaying connection.
+# What pathkd-replay and pathkd-render share: latency figures, one replaying
+# connection (the spawned server is pathkd_client's).
 add_library(pathkd_replay_core STATIC
-  src/server_process.cpp
   src/latency_stats.cpp
   src/replay_client.cpp
   src/replay_summary.cpp

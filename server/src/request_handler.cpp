@@ -6,9 +6,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include "hits_builder.hpp"
 #include "pathkd/wire/buffer_pool.hpp"
 #include "pathkd/wire/envelope.hpp"
+#include "pathkd/wire/struct_vector_builder.hpp"
 #include "wire_validation.hpp"
 
 namespace pathkd::server {
@@ -359,7 +359,8 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
   try {
     // The engine writes its hits straight into the reply: no copy of a
     // million-ray result.
-    HitsBuilder fbb(rays.size() * sizeof(Hit) + 256, &wire::PoolAllocator::instance());
+    wire::StructVectorBuilder fbb(rays.size() * sizeof(Hit) + 256,
+                                  &wire::PoolAllocator::instance());
     flatbuffers::Offset<flatbuffers::Vector<const wire::Hit*>> hits;
     flatbuffers::Offset<flatbuffers::Vector<uint8_t>> occluded;
     const auto t0 = Clock::now();

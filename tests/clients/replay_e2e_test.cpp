@@ -14,8 +14,8 @@
 #include "pathkd/anim/animator.hpp"
 #include "pathkd/anim/procedural.hpp"
 #include "pathkd/client/connection.hpp"
+#include "pathkd/client/server_process.hpp"
 #include "replay_client.hpp"
-#include "server_process.hpp"
 
 namespace {
 
@@ -60,12 +60,12 @@ TEST(ReplayEndToEnd, ProceduralTwoClientsWritesTheSummary) {
 }
 
 TEST(ReplayEndToEnd, FourClientsPipeliningLoseAndReorderNothing) {
-  pathkd::replay::ServerProcess server(PATHKD_SERVER_EXE, {"--log-level", "warn"});
+  pathkd::client::ServerProcess server(PATHKD_SERVER_EXE, {"--log-level", "warn"});
   pathkd::anim::ProceduralConfig pc;
   pc.grid = 24;
   const pathkd::anim::Model model = pathkd::anim::make_procedural_model(pc);
   pathkd::replay::ReplayConfig c;
-  std::tie(c.host, c.port) = pathkd::replay::split_endpoint(server.endpoint());
+  std::tie(c.host, c.port) = pathkd::client::split_endpoint(server.endpoint());
   c.width = 32;
   c.height = 32;
   c.frames = 25;
@@ -93,12 +93,12 @@ TEST(ReplayEndToEnd, FourClientsPipeliningLoseAndReorderNothing) {
 TEST(ReplayEndToEnd, DeformedPositionsReachTheServer) {
   // The ribbon at mid-clip: no twist, wave weight 1, so z = 0.25 sin(2 pi x / 1.3)
   // cos(pi y / 2) exactly. Rays straight down onto it must hit at 10 - z.
-  pathkd::replay::ServerProcess server(PATHKD_SERVER_EXE, {"--log-level", "warn"});
+  pathkd::client::ServerProcess server(PATHKD_SERVER_EXE, {"--log-level", "warn"});
   pathkd::anim::ProceduralConfig pc;
   pc.grid = 64;
   const pathkd::anim::Model model = pathkd::anim::make_procedural_model(pc);
   pathkd::anim::Animator a(model, 0u);
-  const auto [host, port] = pathkd::replay::split_endpoint(server.endpoint());
+  const auto [host, port] = pathkd::client::split_endpoint(server.endpoint());
   pathkd::client::Connection conn(host, port);
   conn.hello("replay-e2e");
   const uint64_t scene = conn.create_scene(a.mesh_data(), 0).scene_id;

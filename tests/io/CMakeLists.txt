@@ -1,10 +1,11 @@
 # Mesh I/O tests: each reader on files the tests write, malformed inputs, the
-# shared meshes' counts (skipped without ../shared/data), and pathkd-trace run
-# end to end against a brute-force oracle.
+# shared meshes' counts (skipped without ../shared/data). pathkd-trace's tests,
+# which use pathkd_io_test_files, are in engine/tools/trace/tests.
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_library(pathkd_io_test_files STATIC test_files.cpp)
+target_include_directories(pathkd_io_test_files PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(pathkd_io_test_files PUBLIC pathkd_meshio GTest::gtest ZLIB::ZLIB)
 
 add_executable(pathkd_io_tests
@@ -23,15 +24,5 @@ target_compile_definitions(pathkd_io_tests PRIVATE
 target_compile_options(pathkd_io_tests PRIVATE -Wall -Wextra)
 gtest_discover_tests(pathkd_io_tests DISCOVERY_TIMEOUT 60)
 
-# The end-to-end test runs the real tool as a process, so it only needs the
-# tool's path; it exists only where the tool (and so the engine) is built.
-if(TARGET pathkd-trace)
-  add_executable(pathkd_trace_cli_tests trace_cli_test.cpp)
-  target_link_libraries(pathkd_trace_cli_tests PRIVATE
-    pathkd_io_test_files nlohmann_json::nlohmann_json GTest::gtest_main)
-  target_compile_definitions(pathkd_trace_cli_tests PRIVATE
-    PATHKD_TRACE_EXE="$<TARGET_FILE:pathkd-trace>")
-  target_compile_options(pathkd_trace_cli_tests PRIVATE -Wall -Wextra)
-  add_dependencies(pathkd_trace_cli_tests pathkd-trace)
-  gtest_discover_tests(pathkd_trace_cli_tests DISCOVERY_TIMEOUT 60)
-endif()
+# pathkd-trace's own tests live beside the tool.
+add_subdirectory("${PROJECT_SOURCE_DIR}/engine/tools/trace/tests" trace)

@@ -15,9 +15,9 @@
 #include "pathkd/anim/gltf_loader.hpp"
 #include "pathkd/anim/procedural.hpp"
 #include "pathkd/client/connection.hpp"
+#include "pathkd/client/server_process.hpp"
 #include "pathkd/mesh_io.hpp"
 #include "png_writer.hpp"
-#include "server_process.hpp"
 #include "shading.hpp"
 
 namespace {
@@ -125,15 +125,15 @@ int main(int argc, char** argv) {
     const double duration = animator.duration();
     const double t0 = time >= 0 ? time : duration / 2;
 
-    std::unique_ptr<pathkd::replay::ServerProcess> spawned;
+    std::unique_ptr<pathkd::client::ServerProcess> spawned;
     if (!spawn_server.empty()) {
       bool has_log_level = false;
       for (const std::string& a : server_args) has_log_level |= a.rfind("--log-level", 0) == 0;
       if (!has_log_level) server_args.insert(server_args.end(), {"--log-level", "warn"});
-      spawned = std::make_unique<pathkd::replay::ServerProcess>(spawn_server, server_args);
+      spawned = std::make_unique<pathkd::client::ServerProcess>(spawn_server, server_args);
       server = spawned->endpoint();
     }
-    const auto [host, port] = pathkd::replay::split_endpoint(server);
+    const auto [host, port] = pathkd::client::split_endpoint(server);
     pathkd::client::Connection conn(host, port);
     conn.hello("pathkd-render");
 

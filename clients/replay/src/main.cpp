@@ -17,9 +17,9 @@
 #include "pathkd/anim/animator.hpp"
 #include "pathkd/anim/gltf_loader.hpp"
 #include "pathkd/anim/procedural.hpp"
+#include "pathkd/client/server_process.hpp"
 #include "replay_client.hpp"
 #include "replay_summary.hpp"
-#include "server_process.hpp"
 
 namespace {
 
@@ -117,18 +117,18 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::unique_ptr<pathkd::replay::ServerProcess> spawned;
+  std::unique_ptr<pathkd::client::ServerProcess> spawned;
   try {
     if (!spawn_server.empty()) {
       bool has_log_level = false;
       for (const std::string& a : server_args) has_log_level |= a.rfind("--log-level", 0) == 0;
       if (!has_log_level) server_args.insert(server_args.end(), {"--log-level", "warn"});
       std::cerr << "pathkd-replay: starting " << spawn_server << "\n";
-      spawned = std::make_unique<pathkd::replay::ServerProcess>(spawn_server, server_args);
+      spawned = std::make_unique<pathkd::client::ServerProcess>(spawn_server, server_args);
       server = spawned->endpoint();
       std::cerr << "pathkd-replay: server listening on " << server << "\n";
     }
-    std::tie(config.host, config.port) = pathkd::replay::split_endpoint(server);
+    std::tie(config.host, config.port) = pathkd::client::split_endpoint(server);
   } catch (const std::exception& e) {
     std::cerr << "pathkd-replay: " << e.what() << "\n";
     return 2;

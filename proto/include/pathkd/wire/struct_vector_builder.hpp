@@ -9,10 +9,10 @@
 
 #include <flatbuffers/flatbuffers.h>
 
-namespace pathkd::server {
+namespace pathkd::wire {
 
 /// A builder whose struct vectors the engine can fill in place.
-class HitsBuilder : public flatbuffers::FlatBufferBuilder {
+class StructVectorBuilder : public flatbuffers::FlatBufferBuilder {
  public:
   using flatbuffers::FlatBufferBuilder::FlatBufferBuilder;
 
@@ -32,4 +32,4 @@ class HitsBuilder : public flatbuffers::FlatBufferBuilder {
   }
 };
 
-}  // namespace pathkd::server
+}  // namespace pathkd::wire

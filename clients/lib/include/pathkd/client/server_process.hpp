@@ -3,11 +3,14 @@
 #pragma once
 
 #include <sys/types.h>
+
+#include <cstdint>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
-namespace pathkd::replay {
+namespace pathkd::client {
 
 /// Starts `executable --listen 127.0.0.1:0 <args>` and waits for its
 /// "listening on HOST:PORT" line. The destructor stops it (SIGTERM, then
@@ -38,4 +41,4 @@ class ServerProcess {
 /// Splits "HOST:PORT"; throws std::invalid_argument naming the text.
 std::pair<std::string, uint16_t> split_endpoint(const std::string& endpoint);
 
-}  // namespace pathkd::replay
+}  // namespace pathkd::client

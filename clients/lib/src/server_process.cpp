@@ -1,4 +1,4 @@
-#include "server_process.hpp"
+#include "pathkd/client/server_process.hpp"
 
 #include <poll.h>
 #include <signal.h>
@@ -12,7 +12,7 @@
 
 extern char** environ;
 
-namespace pathkd::replay {
+namespace pathkd::client {
 
 std::pair<std::string, uint16_t> split_endpoint(const std::string& endpoint) {
   const auto colon = endpoint.rfind(':');
@@ -119,4 +119,4 @@ int ServerProcess::stop() {
 
 ServerProcess::~ServerProcess() { stop(); }
 
-}  // namespace pathkd::replay
+}  // namespace pathkd::client
