@@ -12,24 +12,47 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(PATHKD_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of the shared test meshes (optional)")
 
-find_package(Threads REQUIRED)
-find_package(OpenCL REQUIRED)
+# Parts beyond the engine can be left out (a quicker build while working on it).
+option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
+option(PATHKD_WITH_BENCH "Build bench/ (pathkd-bench needs Embree)" ON)
+option(PATHKD_WERROR "Treat compiler warnings as errors (./pathkd.sh test turns it on)" OFF)
+
+include(cmake/Dependencies.cmake)
+
+# The one set of warnings, linked by every target of the tree (see the end of this file).
+add_library(pathkd_warnings INTERFACE)
+target_compile_options(pathkd_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       $<$<BOOL:${PATHKD_WERROR}>:-Werror>)
 
 enable_testing()
 
-# Parts beyond the engine can be left out (a quicker build while working on it).
-option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
-option(PATHKD_WITH_BENCH "Build bench/ (needs Embree)" ON)
-
-add_subdirectory(kernels)   # .cl sources, embedded into the binary at build time
-add_subdirectory(engine)    # host C++: device, buffers, build pipeline, trace; pathkd-trace
-add_subdirectory(meshio)    # mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData
+add_subdirectory(kernels)    # .cl sources, embedded into the binary at build time
+add_subdirectory(engine)     # host C++: device, buffers, build pipeline, trace; pathkd-trace
+add_subdirectory(meshio)     # mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData
 if(PATHKD_WITH_SERVICE)
-  add_subdirectory(proto)   # FlatBuffers wire schemas (flatc at build time)
-  add_subdirectory(server)  # pathkd-server
-  add_subdirectory(clients) # client library, animation, replay, render
+  add_subdirectory(proto)    # FlatBuffers wire schema (flatc at build time), framing
+  add_subdirectory(server)   # pathkd-server
+  add_subdirectory(clients)  # client library, animation, replay, render
 endif()
 if(PATHKD_WITH_BENCH)
-  add_subdirectory(bench)   # pathkd-bench against Embree
+  add_subdirectory(bench)    # pathkd-bench against Embree, pathkd-server-overhead
 endif()
 add_subdirectory(tests)
+
+# Every library and executable defined above compiles with pathkd_warnings: walked
+# here rather than named in each folder, so that no translation unit is left out.
+# BUILD_INTERFACE keeps it out of the installed targets' usage requirements.
+function(pathkd_link_warnings dir)
+  get_property(targets DIRECTORY "${dir}" PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(target IN LISTS targets)
+    get_target_property(type ${target} TYPE)
+    if(type MATCHES "^(STATIC_LIBRARY|SHARED_LIBRARY|MODULE_LIBRARY|OBJECT_LIBRARY|EXECUTABLE)$")
+      target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:pathkd_warnings>)
+    endif()
+  endforeach()
+  get_property(subdirs DIRECTORY "${dir}" PROPERTY SUBDIRECTORIES)
+  foreach(subdir IN LISTS subdirs)
+    pathkd_link_warnings("${subdir}")
+  endforeach()
+endfunction()
+pathkd_link_warnings("${PROJECT_SOURCE_DIR}")

@@ -48,9 +48,11 @@ install_packages() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# Configures (its output shown: it says which optional parts are not built and why)
+# and builds; extra arguments go to the configure step.
 build() {
   log "configuring and building in $BUILD_DIR/"
-  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@"
   cmake --build "$BUILD_DIR" -j "$(nproc)"
 }
 
@@ -73,7 +75,7 @@ case "${1:-}" in
     shift
     install_packages
     check_format
-    build
+    build -DPATHKD_WERROR=ON  # a warning fails the test run (and CI, which runs this)
     log "running the tests"
     # --repeat until-pass:3: SceneApi.RebuildDeterminism exposes a known, not yet found race in
     # the multi-threaded build (about 1 run in 5 on 2 threads; never with one PoCL thread).

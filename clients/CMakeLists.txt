@@ -1,6 +1,5 @@
-# Clients of the engine and of the server; one tool or library per folder.
-foreach(dir lib anim replay render)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+# Clients of the server; one tool or library per folder.
+add_subdirectory(lib)     # pathkd_client: requests, replies, a connection, a spawned server
+add_subdirectory(anim)    # pathkd_anim: glTF animations evaluated into per-frame meshes
+add_subdirectory(replay)  # pathkd-replay
+add_subdirectory(render)  # pathkd-render

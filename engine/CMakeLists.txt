@@ -21,7 +21,6 @@ target_compile_definitions(pathkd_engine PRIVATE
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(pathkd_engine PUBLIC pathkd_types
                       PRIVATE OpenCL::OpenCL pathkd_kernels Threads::Threads)
-target_compile_options(pathkd_engine PRIVATE -Wall -Wextra)
 
 add_subdirectory(inspect)      # download_tree, for the tests
 add_subdirectory(tools/trace)  # pathkd-trace: MESH + RAYS -> OUT through the engine

@@ -1,6 +1,4 @@
 # pathkd_meshio: mesh files (OBJ, PLY, OFF, glTF bind pose) -> pathkd::MeshData.
-find_package(ZLIB REQUIRED)
-find_package(TinyGLTF REQUIRED)  # Debian's libtinygltf-dev: a shared library, built with stb
 
 add_library(pathkd_meshio
   src/io_error.cpp
@@ -21,5 +19,4 @@ target_link_libraries(pathkd_meshio PUBLIC pathkd_types)
 # translation unit here defines TINYGLTF_IMPLEMENTATION or STB_IMAGE_IMPLEMENTATION.
 target_link_libraries(pathkd_meshio PRIVATE ZLIB::ZLIB TinyGLTF::TinyGLTF)
 target_compile_features(pathkd_meshio PUBLIC cxx_std_20)
-target_compile_options(pathkd_meshio PRIVATE -Wall -Wextra)
 set_target_properties(pathkd_meshio PROPERTIES POSITION_INDEPENDENT_CODE ON)

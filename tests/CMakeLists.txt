@@ -1,15 +1,11 @@
-find_package(GTest REQUIRED)
-include(GoogleTest)
-# One folder per part under test.
-set(parts engine io)
+# One folder per part under test (pathkd-trace's tests are beside it, in
+# engine/tools/trace/tests; the brute-force oracle, used by tests and bench, in oracle/).
+add_subdirectory(engine)
+add_subdirectory(io)
 if(PATHKD_WITH_SERVICE)
-  list(APPEND parts server clients)
+  add_subdirectory(server)
+  add_subdirectory(clients)
 endif()
 if(PATHKD_WITH_BENCH)
-  list(APPEND parts bench)
+  add_subdirectory(bench)
 endif()
-foreach(dir IN LISTS parts)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
-    add_subdirectory(${dir})
-  endif()
-endforeach()

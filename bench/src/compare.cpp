@@ -40,10 +40,9 @@ bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
 }
 
 MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
-                           std::span<const Ray> primary, std::span<const Ray> incoherent,
+                           std::span<const Ray> primary_rays, std::span<const Ray> incoherent_rays,
                            std::span<const uint32_t> sources) {
   MismatchCount m;
-  const std::span<const Ray> primary_rays = primary, incoherent_rays = incoherent;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<Hit>& ref_closest, const std::vector<Hit>& ref_any,
                    bool incoherent) {
@@ -75,10 +74,10 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
 }
 
 MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle, double t_tolerance,
-                                  std::span<const Ray> primary, std::span<const Ray> incoherent,
+                                  std::span<const Ray> primary_rays,
+                                  std::span<const Ray> incoherent_rays,
                                   std::span<const uint32_t> sources) {
   MismatchCount m;
-  const std::span<const Ray> primary_rays = primary, incoherent_rays = incoherent;
   auto batch = [&](const std::vector<Hit>& closest, const std::vector<Hit>& any,
                    const std::vector<uint32_t>& index, const std::vector<OracleHit>& truth,
                    bool incoherent) {

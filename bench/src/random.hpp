@@ -17,7 +17,8 @@ class Rng {
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   /// Uniform integer in [0, n), n > 0 (multiply-shift; bias below 2^-32 for n < 2^32).
   uint64_t below(uint64_t n) {
-    return static_cast<uint64_t>((static_cast<unsigned __int128>(engine_()) * n) >> 64);
+    __extension__ typedef unsigned __int128 Wide;  // a GCC and Clang extension (-Wpedantic)
+    return static_cast<uint64_t>((static_cast<Wide>(engine_()) * n) >> 64);
   }
 
  private:

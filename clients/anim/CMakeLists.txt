@@ -1,6 +1,5 @@
 # pathkd_anim: glTF 2.0 animations (and an embedded procedural one) evaluated
 # per the glTF 2.0 specification into per-frame meshes for the engine or server.
-find_package(TinyGLTF REQUIRED)
 
 add_library(pathkd_anim
   src/math.cpp
@@ -18,4 +17,3 @@ target_link_libraries(pathkd_anim PUBLIC pathkd_types)
 # Debian ships tinygltf as a shared library built with stb_image and
 # nlohmann-json (README.Debian): link it, define no TINYGLTF_IMPLEMENTATION.
 target_link_libraries(pathkd_anim PRIVATE TinyGLTF::TinyGLTF)
-target_compile_options(pathkd_anim PRIVATE -Wall -Wextra)

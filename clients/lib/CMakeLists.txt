@@ -9,4 +9,3 @@ add_library(pathkd_client STATIC
 )
 target_include_directories(pathkd_client PUBLIC include)
 target_link_libraries(pathkd_client PUBLIC pathkd_proto Threads::Threads)
-target_compile_options(pathkd_client PRIVATE -Wall -Wextra)

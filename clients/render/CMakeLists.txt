@@ -1,9 +1,5 @@
 # pathkd-render: traces a camera view of a mesh file, a glTF animation frame or
 # the procedural scene through pathkd-server and writes PNG images.
-find_package(CLI11 REQUIRED CONFIG)
-find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
-# Debian's libstb-dev ships the implementations in libstb (no STB_*_IMPLEMENTATION here).
-find_library(STB_LIBRARY stb REQUIRED)
 
 add_executable(pathkd-render
   src/main.cpp
@@ -11,7 +7,7 @@ add_executable(pathkd-render
   src/png_writer.cpp
 )
 target_include_directories(pathkd-render PRIVATE src)
+# Debian's libstb-dev ships the implementations in libstb (no STB_*_IMPLEMENTATION here).
 target_include_directories(pathkd-render SYSTEM PRIVATE "${STB_INCLUDE_DIR}")
 target_link_libraries(pathkd-render PRIVATE pathkd_replay_core pathkd_meshio CLI11::CLI11
   "${STB_LIBRARY}")
-target_compile_options(pathkd-render PRIVATE -Wall -Wextra)

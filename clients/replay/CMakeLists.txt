@@ -1,7 +1,5 @@
 # pathkd-replay: replays glTF animations (or the embedded procedural one)
 # against pathkd-server and measures the per-frame rebuild end to end.
-find_package(CLI11 REQUIRED CONFIG)
-find_package(nlohmann_json REQUIRED)
 
 # What pathkd-replay and pathkd-render share: latency figures, one replaying
 # connection (the spawned server is pathkd_client's).
@@ -13,8 +11,6 @@ add_library(pathkd_replay_core STATIC
 target_include_directories(pathkd_replay_core PUBLIC src)
 target_link_libraries(pathkd_replay_core PUBLIC pathkd_anim pathkd_client nlohmann_json::nlohmann_json
   Threads::Threads)
-target_compile_options(pathkd_replay_core PRIVATE -Wall -Wextra)
 
 add_executable(pathkd-replay src/main.cpp)
 target_link_libraries(pathkd-replay PRIVATE pathkd_replay_core CLI11::CLI11)
-target_compile_options(pathkd-replay PRIVATE -Wall -Wextra)

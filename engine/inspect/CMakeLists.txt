@@ -6,4 +6,3 @@ target_include_directories(pathkd_engine_inspect PUBLIC include
 target_compile_definitions(pathkd_engine_inspect PRIVATE
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(pathkd_engine_inspect PUBLIC pathkd_engine PRIVATE OpenCL::OpenCL)
-target_compile_options(pathkd_engine_inspect PRIVATE -Wall -Wextra)

@@ -18,8 +18,8 @@
 namespace pathkd::server {
 
 struct Server::Impl {
-  Impl(Engine& engine, ServerConfig config)
-      : config(std::move(config)),
+  Impl(Engine& engine, ServerConfig server_config)
+      : config(std::move(server_config)),
         context(engine, this->config),
         work(asio::make_work_guard(io)),
         acceptor(io),

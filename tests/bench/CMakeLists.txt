@@ -14,7 +14,6 @@ target_link_libraries(bench_core_tests PRIVATE pathkd_bench_core GTest::gtest_ma
 gtest_discover_tests(bench_core_tests DISCOVERY_TIMEOUT 60)
 
 if(TARGET pathkd-bench)
-  find_package(nlohmann_json 3 REQUIRED)
   set(_out "${CMAKE_CURRENT_BINARY_DIR}/quick_out")
   add_test(NAME bench_quick_run
            COMMAND ${CMAKE_COMMAND} -E env POCL_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/pocl_cache

@@ -1,8 +1,5 @@
 # Tests of the clients: animation evaluation (pathkd_anim), bad glTF input, and
 # the replay tool end to end against a real pathkd-server.
-find_package(TinyGLTF REQUIRED)
-find_package(nlohmann_json REQUIRED)
-find_package(assimp QUIET)
 
 add_executable(pathkd_anim_tests
   gltf_writer.cpp

@@ -9,7 +9,6 @@ add_library(pathkd_engine_testlib STATIC
 target_include_directories(pathkd_engine_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(pathkd_engine_testlib PUBLIC pathkd_engine pathkd_engine_inspect
   GTest::gtest Threads::Threads)
-target_compile_options(pathkd_engine_testlib PRIVATE -Wall -Wextra)
 if(EXISTS "${PATHKD_SHARED_DATA}")
   get_filename_component(pathkd_data_abs "${PATHKD_SHARED_DATA}" ABSOLUTE)
   target_compile_definitions(pathkd_engine_testlib PRIVATE "PATHKD_SHARED_DATA=\"${pathkd_data_abs}\"")
@@ -20,7 +19,6 @@ if(TARGET pathkd_meshio)
   target_link_libraries(pathkd_engine_testlib PRIVATE pathkd_meshio)
   target_compile_definitions(pathkd_engine_testlib PRIVATE PATHKD_HAVE_MESHIO)
 else()
-  find_package(ZLIB REQUIRED)
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
@@ -28,7 +26,6 @@ set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_ap
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)
-  target_compile_options(pathkd_test_${name} PRIVATE -Wall -Wextra)
   # One process per executable: each process pays for an Engine (OpenCL context, programs
   # from PoCL's cache, about a second here), so per-test processes would double the time.
   add_test(NAME engine.${name} COMMAND pathkd_test_${name})

@@ -129,10 +129,10 @@ OracleScene make_oracle_scene(std::span<const MeshData> meshes) {
         s.bounds.grow(tri[i]);
         if (!identity) {
           for (int row = 0; row < 3; ++row) {
-            double m = std::fabs(mesh.transform[row * 4 + 3]);
+            double row_mag = std::fabs(mesh.transform[row * 4 + 3]);
             for (int col = 0; col < 3; ++col)
-              m += std::fabs(mesh.transform[row * 4 + col] * p[col]);
-            mag = std::max(mag, m);
+              row_mag += std::fabs(mesh.transform[row * 4 + col] * p[col]);
+            mag = std::max(mag, row_mag);
           }
         }
       }

@@ -213,9 +213,9 @@ TEST_P(ExtremeScales, WorkOrAreRefused) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scales, ExtremeScales, ::testing::Values(1e-12, 1e13, 1e20, 6e38),
-                         [](const auto& info) {
+                         [](const auto& param_info) {
                            char buf[32];
-                           std::snprintf(buf, sizeof buf, "%g", info.param);
+                           std::snprintf(buf, sizeof buf, "%g", param_info.param);
                            std::string n = buf;
                            for (char& ch : n)
                              if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';

@@ -37,9 +37,9 @@ TEST_P(SoupStages, KeysSortTreeAndReferences) {
 INSTANTIATE_TEST_SUITE_P(Seeds, SoupStages,
                          ::testing::Combine(::testing::Values<uint64_t>(1, 2, 3, 4, 5),
                                             ::testing::Values<uint32_t>(1, 2, 64, 1000, 2000)),
-                         [](const auto& info) {
-                           return "seed" + std::to_string(std::get<0>(info.param)) + "_n" +
-                                  std::to_string(std::get<1>(info.param));
+                         [](const auto& param_info) {
+                           return "seed" + std::to_string(std::get<0>(param_info.param)) + "_n" +
+                                  std::to_string(std::get<1>(param_info.param));
                          });
 
 TEST(Stages, LargeSoupKeysAndTree) {
@@ -170,7 +170,7 @@ INSTANTIATE_TEST_SUITE_P(
                       ConfigCase{"radix_bits_4", with(&BuildConfig::radix_bits, 4)},
                       ConfigCase{"radix_bits_11", with(&BuildConfig::radix_bits, 11)},
                       ConfigCase{"radix_bits_0", with(&BuildConfig::radix_bits, 0)}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(Stages, SortIndependentOfRadixDigitWidth) {
   const TestScene s = random_soup(9, 5000);

@@ -1,8 +1,6 @@
 # Mesh I/O tests: each reader on files the tests write, malformed inputs, the
 # shared meshes' counts (skipped without ../shared/data). pathkd-trace's tests,
 # which use pathkd_io_test_files, are in engine/tools/trace/tests.
-find_package(ZLIB REQUIRED)
-find_package(nlohmann_json REQUIRED)
 
 add_library(pathkd_io_test_files STATIC test_files.cpp)
 target_include_directories(pathkd_io_test_files PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -21,8 +19,4 @@ target_link_libraries(pathkd_io_tests PRIVATE
   pathkd_io_test_files pathkd_meshio nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(pathkd_io_tests PRIVATE
   PATHKD_SHARED_DATA="${PATHKD_SHARED_DATA}")
-target_compile_options(pathkd_io_tests PRIVATE -Wall -Wextra)
 gtest_discover_tests(pathkd_io_tests DISCOVERY_TIMEOUT 60)
-
-# pathkd-trace's own tests live beside the tool.
-add_subdirectory("${PROJECT_SOURCE_DIR}/engine/tools/trace/tests" trace)

@@ -57,7 +57,7 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenModel{"NoScene", "TestNoRootNode/NoScene.gltf", ErrorCode::kParseError,
                     "default scene 0"},
         BrokenModel{"Draco", "draco/2CylinderEngine.gltf", ErrorCode::kParseError, ""}),
-    [](const testing::TestParamInfo<BrokenModel>& info) { return info.param.label; });
+    [](const testing::TestParamInfo<BrokenModel>& param_info) { return param_info.param.label; });
 
 TEST(AssimpGltf, ValidModelsLoad) {
   REQUIRE_MODEL(engine, "2CylinderEngine-glTF-Binary/2CylinderEngine.glb");

@@ -116,7 +116,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadObj{"BadCorner", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/x 2 3\n", "bad face corner"},
         BadObj{"UnknownStatement", "v 0 0 0\nbogus 1 2 3\n", "line 2"},
         BadObj{"BinaryGarbage", "\x7f\x45LF\x02\x01\x01\n\x03\x00", "unknown statement"}),
-    [](const testing::TestParamInfo<BadObj>& info) { return info.param.label; });
+    [](const testing::TestParamInfo<BadObj>& param_info) { return param_info.param.label; });
 
 }  // namespace
 }  // namespace pathkd::test

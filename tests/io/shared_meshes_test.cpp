@@ -45,7 +45,7 @@ INSTANTIATE_TEST_SUITE_P(
         // glTF vertex counts are per primitive instance, not from the README.
         SharedMesh{"BrainStem", "animated/BrainStem/BrainStem.glb", 61666, 34159},
         SharedMesh{"CesiumMilkTruck", "animated/CesiumMilkTruck/CesiumMilkTruck.gltf", 3624, 4823}),
-    [](const testing::TestParamInfo<SharedMesh>& info) { return info.param.label; });
+    [](const testing::TestParamInfo<SharedMesh>& param_info) { return param_info.param.label; });
 
 }  // namespace
 }  // namespace pathkd::test

@@ -4,12 +4,10 @@
 add_library(pathkd_server_testlib STATIC test_support.cpp)
 target_include_directories(pathkd_server_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_client GTest::gtest)
-target_compile_options(pathkd_server_testlib PRIVATE -Wall -Wextra)
 
 foreach(name framing scene_state handler client round_trip error_paths sessions)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
-  target_compile_options(pathkd_server_${name}_tests PRIVATE -Wall -Wextra)
   gtest_discover_tests(pathkd_server_${name}_tests DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS server TIMEOUT 120)
 endforeach()

@@ -1,6 +1,4 @@
 # pathkd-trace: MESH + RAYS -> OUT through the engine (see src/usage.hpp).
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json REQUIRED)
 
 add_executable(pathkd-trace
   src/main.cpp
@@ -9,4 +7,5 @@ add_executable(pathkd-trace
 )
 target_link_libraries(pathkd-trace PRIVATE
   pathkd_engine pathkd_meshio CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_options(pathkd-trace PRIVATE -Wall -Wextra)
+
+add_subdirectory(tests)  # the tool run end to end against the brute-force oracle

@@ -5,6 +5,5 @@ target_link_libraries(pathkd_trace_cli_tests PRIVATE
   pathkd_io_test_files nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(pathkd_trace_cli_tests PRIVATE
   PATHKD_TRACE_EXE="$<TARGET_FILE:pathkd-trace>")
-target_compile_options(pathkd_trace_cli_tests PRIVATE -Wall -Wextra)
 add_dependencies(pathkd_trace_cli_tests pathkd-trace)
 gtest_discover_tests(pathkd_trace_cli_tests DISCOVERY_TIMEOUT 60)
