@@ -17,6 +17,7 @@ option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
 option(PATHKD_WITH_BENCH "Build bench/ (pathkd-bench needs Embree)" ON)
 option(PATHKD_WERROR "Treat compiler warnings as errors (./pathkd.sh test turns it on)" OFF)
 
+include(GNUInstallDirs)
 include(cmake/Dependencies.cmake)
 
 # The one set of warnings, linked by every target of the tree (see the end of this file).
@@ -38,6 +39,7 @@ if(PATHKD_WITH_BENCH)
   add_subdirectory(bench)    # pathkd-bench against Embree, pathkd-server-overhead
 endif()
 add_subdirectory(tests)
+include(cmake/Install.cmake)  # pathkdConfig.cmake, for find_package(pathkd)
 
 # Every library and executable defined above compiles with pathkd_warnings: walked
 # here rather than named in each folder, so that no translation unit is left out.

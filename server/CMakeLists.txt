@@ -20,3 +20,4 @@ target_link_libraries(pathkd_server_core PUBLIC pathkd_engine pathkd_proto spdlo
 
 add_executable(pathkd-server src/main.cpp)
 target_link_libraries(pathkd-server PRIVATE pathkd_server_core CLI11::CLI11)
+install(TARGETS pathkd-server RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")

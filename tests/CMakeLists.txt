@@ -9,3 +9,4 @@ endif()
 if(PATHKD_WITH_BENCH)
   add_subdirectory(bench)
 endif()
+add_subdirectory(install)  # the installed package, used by a project outside the tree

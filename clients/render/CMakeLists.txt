@@ -11,3 +11,4 @@ target_include_directories(pathkd-render PRIVATE src)
 target_include_directories(pathkd-render SYSTEM PRIVATE "${STB_INCLUDE_DIR}")
 target_link_libraries(pathkd-render PRIVATE pathkd_replay_core pathkd_meshio CLI11::CLI11
   "${STB_LIBRARY}")
+install(TARGETS pathkd-render RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")

@@ -14,3 +14,4 @@ target_link_libraries(pathkd_replay_core PUBLIC pathkd_anim pathkd_client nlohma
 
 add_executable(pathkd-replay src/main.cpp)
 target_link_libraries(pathkd-replay PRIVATE pathkd_replay_core CLI11::CLI11)
+install(TARGETS pathkd-replay RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")

@@ -8,4 +8,6 @@ add_executable(pathkd-trace
 target_link_libraries(pathkd-trace PRIVATE
   pathkd_engine pathkd_meshio CLI11::CLI11 nlohmann_json::nlohmann_json)
 
+install(TARGETS pathkd-trace RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+
 add_subdirectory(tests)  # the tool run end to end against the brute-force oracle
