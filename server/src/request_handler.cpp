@@ -140,7 +140,7 @@ void RequestHandler::handle(wire::MessageBuffer message) {
     case wire::Message::Hello:
       return on_hello(seq, id, *envelope->message_as_Hello());
     case wire::Message::CreateScene:
-      return on_create_scene(seq, id, *envelope->message_as_CreateScene());
+      return on_create_scene(seq, id, *envelope->message_as_CreateScene(), owner);
     case wire::Message::UpdateFrame:
       return on_update_frame(seq, id, *envelope->message_as_UpdateFrame(), owner);
     case wire::Message::TraceRays:
@@ -194,7 +194,8 @@ void RequestHandler::on_hello(uint64_t seq, uint64_t id, const wire::Hello& m) {
   complete(seq, make_welcome(id, context_.device, context_.config.limits));
 }
 
-void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::CreateScene& m) {
+void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::CreateScene& m,
+                                     std::shared_ptr<const wire::MessageBuffer> owner) {
   // Failed creations still in the table do not count against the limit.
   for (auto it = scenes_.begin(); it != scenes_.end();) {
     if (it->second->creation_failed()) {
@@ -212,14 +213,16 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
           int64_t(limits.max_scenes_per_connection)});
     return;
   }
-  std::vector<MeshData> meshes;
-  if (auto failure = read_meshes(m, limits, meshes)) {
+  // Views into the message, which the build task keeps alive: the engine
+  // validates each mesh and copies it once, straight into device memory.
+  std::vector<MeshView> meshes;
+  if (auto failure = mesh_views(m, limits, meshes)) {
     fail(seq, id, *failure);
     return;
   }
   std::vector<uint32_t> vertex_counts;
   uint32_t triangles = 0;
-  for (const auto& mesh : meshes) {
+  for (const MeshView& mesh : meshes) {
     vertex_counts.push_back(uint32_t(mesh.positions.size() / 3));
     triangles += uint32_t(mesh.indices.size() / 3);
   }
@@ -229,19 +232,21 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
                                             triangles, context_.builds);
   scenes_.emplace(scene_id, scene);
   context_.stats.scene_opened();
-  spdlog::info("{}: scene {} created: {} meshes, {} triangles", peer_, scene_id, meshes.size(),
-               triangles);
   auto self = shared_from_this();
   scene->post_build([this, self, seq, id, scene = scene.get(), first_frame,
-                     meshes = std::move(meshes)]() mutable {
+                     meshes = std::move(meshes), owner = std::move(owner)] {
     const auto t0 = Clock::now();
     try {
-      scene->scene() = std::make_unique<Scene>(context_.engine, std::move(meshes));
+      // Refuses NaN/Inf coordinates and indices out of range, naming them, as the
+      // Error reply then does (failure_from).
+      scene->scene() = std::make_unique<Scene>(context_.engine, std::span<const MeshView>(meshes));
       auto frame = scene->scene()->build();
       const double ms = ms_since(t0);
       context_.stats.frame_built(frame->stats().build_ms, false);
       const TreeStats stats = frame->stats();
       scene->publish(first_frame, std::move(frame));
+      spdlog::info("{}: scene {} created: {} meshes, {} triangles", peer_, scene->id(),
+                   scene->mesh_count(), scene->triangle_count());
       spdlog::debug("{}: scene {} frame {} built in {:.2f} ms", peer_, scene->id(), first_frame,
                     ms);
       complete(seq, make_scene_created(id, scene->id(), first_frame, stats));

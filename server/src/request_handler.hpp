@@ -51,7 +51,8 @@ class RequestHandler : public std::enable_shared_from_this<RequestHandler> {
   void drop_all_scenes();
 
   void on_hello(uint64_t seq, uint64_t id, const wire::Hello& m);
-  void on_create_scene(uint64_t seq, uint64_t id, const wire::CreateScene& m);
+  void on_create_scene(uint64_t seq, uint64_t id, const wire::CreateScene& m,
+                       std::shared_ptr<const wire::MessageBuffer> owner);
   void on_update_frame(uint64_t seq, uint64_t id, const wire::UpdateFrame& m,
                        std::shared_ptr<const wire::MessageBuffer> owner);
   void on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& m,

@@ -35,8 +35,8 @@ std::span<const float> as_span(const flatbuffers::Vector<float>* v) {
   return {v->data(), v->size()};
 }
 
-std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimits& limits,
-                                   std::vector<MeshData>& out) {
+std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimits& limits,
+                                  std::vector<MeshView>& out) {
   const auto* meshes = m.meshes();
   if (!meshes || meshes->size() == 0) return invalid("a scene needs at least one mesh", -1);
   if (meshes->size() > limits.max_meshes_per_scene) {
@@ -45,7 +45,6 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
                                limits.max_meshes_per_scene),
                    int64_t(limits.max_meshes_per_scene)};
   }
-  // Totals first: nothing is copied for a scene over the limit.
   uint64_t triangles = 0;
   for (uint32_t i = 0; i < meshes->size(); ++i) {
     const wire::Mesh* mesh = meshes->Get(i);
@@ -79,21 +78,13 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
   }
   out.clear();
   out.reserve(meshes->size());
-  for (uint32_t i = 0; i < meshes->size(); ++i) {
-    const wire::Mesh* w = meshes->Get(i);
-    MeshData mesh;
-    if (w->indices()) mesh.indices.assign(w->indices()->begin(), w->indices()->end());
-    const auto positions = as_span(w->positions());
-    mesh.positions.assign(positions.begin(), positions.end());
-    if (w->transform() && w->transform()->size() == 12) {
-      for (uint32_t k = 0; k < 12; ++k) mesh.transform[k] = w->transform()->Get(k);
+  for (const wire::Mesh* w : *meshes) {
+    MeshView& mesh = out.emplace_back();
+    if (const auto* indices = w->indices()) mesh.indices = {indices->data(), indices->size()};
+    mesh.positions = as_span(w->positions());
+    if (const auto* t = w->transform(); t && t->size() == 12) {
+      std::copy(t->begin(), t->end(), mesh.transform.begin());
     }
-    try {
-      validate_mesh(mesh, i);
-    } catch (const pathkd::Error& e) {
-      return failure_from(e);
-    }
-    out.push_back(std::move(mesh));
   }
   return std::nullopt;
 }

@@ -1,6 +1,7 @@
-// Checks of verified wire input against the limits and the engine's rules,
-// done before any engine work. The verifier has already proven every offset
-// in bounds; these check what the numbers mean.
+// Checks of verified wire input against the limits, done before any engine
+// work. The verifier has already proven every offset in bounds; these check
+// what the numbers mean: sizes, counts, limits. What the engine checks itself
+// (coordinates, index ranges of a new scene) is left to it.
 #pragma once
 
 #include <cstdint>
@@ -17,11 +18,13 @@ namespace pathkd::server {
 /// A float vector of the wire as a span (empty when absent).
 std::span<const float> as_span(const flatbuffers::Vector<float>* v);
 
-/// Copies CreateScene's meshes into `out` after checking the mesh and
-/// triangle limits, the transform size and, through validate_mesh, every
-/// index and coordinate.
-std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimits& limits,
-                                   std::vector<MeshData>& out);
+/// CreateScene's meshes as views into the message (which must outlive them),
+/// after checking the wire's structure: at least one mesh and at most the mesh
+/// limit, index and position counts multiples of 3, the triangle and vertex
+/// limits, transforms of 0 or 12 floats. Coordinates and indices are checked
+/// once, by the engine's Scene constructor, with the same codes and messages.
+std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimits& limits,
+                                  std::vector<MeshView>& out);
 
 /// Checks UpdateFrame against a scene of `vertex_counts`: mesh indices in
 /// range and named once per kind, position counts equal to the mesh's,
