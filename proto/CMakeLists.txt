@@ -13,7 +13,7 @@ add_custom_command(
   VERBATIM)
 add_custom_target(pathkd_proto_generate DEPENDS "${gen_header}")
 
-add_library(pathkd_proto STATIC src/framing.cpp src/envelope.cpp src/buffer_pool.cpp "${gen_header}")
+add_library(pathkd_proto STATIC src/framing.cpp src/envelope.cpp src/values.cpp src/buffer_pool.cpp "${gen_header}")
 add_dependencies(pathkd_proto pathkd_proto_generate)
 target_include_directories(pathkd_proto PUBLIC
   "${CMAKE_CURRENT_SOURCE_DIR}/include" "${CMAKE_CURRENT_BINARY_DIR}/include")

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "pathkd/engine.hpp"
-#include "pathkd/wire/pathkd_generated.h"
+#include "pathkd/wire/envelope.hpp"
 
 namespace pathkd::server {
 
@@ -16,9 +16,10 @@ struct Failure {
   int64_t element = -1;  ///< the offending element's index, or -1
 };
 
-/// The engine's codes are the wire's codes 1..6 (pathkd::ErrorCode is stable).
+/// An engine error as the wire states it: the same code (wire::to_wire), message
+/// and element.
 inline Failure failure_from(const pathkd::Error& e) {
-  return {wire::ErrorCode(uint32_t(e.code())), e.what(), e.element()};
+  return {wire::to_wire(e.code()), e.what(), e.element()};
 }
 
 }  // namespace pathkd::server

@@ -16,10 +16,6 @@ namespace pathkd::server {
 
 using ReplyBuffer = flatbuffers::DetachedBuffer;
 
-/// Wraps `message` in an Envelope echoing request_id and finishes the buffer.
-ReplyBuffer finish_reply(flatbuffers::FlatBufferBuilder& fbb, uint64_t request_id,
-                         wire::Message type, flatbuffers::Offset<void> message);
-
 ReplyBuffer make_error(uint64_t request_id, const Failure& failure);
 ReplyBuffer make_welcome(uint64_t request_id, const std::string& device,
                          const ServiceLimits& limits);

@@ -380,7 +380,7 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
     }
     context_.stats.rays_traced(rays.size(), ms_since(t0));
     auto msg = wire::CreateHits(fbb, scene, frame_number, m.mode(), hits, occluded);
-    complete(seq, finish_reply(fbb, id, wire::Message::Hits, msg.Union()));
+    complete(seq, wire::finish_envelope(fbb, id, wire::Message::Hits, msg.Union()));
   } catch (const pathkd::Error& e) {
     fail(seq, id, failure_from(e));
   } catch (const std::exception& e) {

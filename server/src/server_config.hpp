@@ -5,25 +5,12 @@
 #include <string>
 
 #include "pathkd/engine.hpp"
-#include "pathkd/wire/framing.hpp"
+#include "pathkd/wire/values.hpp"
 
 namespace pathkd::server {
 
-/// Limits a client sees in Welcome; every one is checked before the work it bounds.
-struct ServiceLimits {
-  /// Largest length prefix accepted; checked before anything is allocated.
-  uint32_t max_message_bytes = wire::kDefaultMaxMessageBytes;
-  /// Rays in one TraceRays (8M rays are 256 MiB of request).
-  uint32_t max_rays_per_batch = 1u << 23;
-  /// Triangles of one scene, all meshes together (engine ceiling: kMaxTriangles).
-  uint32_t max_triangles_per_scene = 1u << 23;
-  /// Meshes of one scene.
-  uint32_t max_meshes_per_scene = 4096;
-  /// Scenes one connection may hold at once.
-  uint32_t max_scenes_per_connection = 16;
-  /// Unanswered requests after which the server stops reading a connection.
-  uint32_t max_pipelined_requests = 256;
-};
+/// Limits a client sees in Welcome (the wire's struct, shared with the client library).
+using wire::ServiceLimits;
 
 /// The whole configuration of one server (the CLI fills it).
 struct ServerConfig {

@@ -9,23 +9,12 @@
 #include <mutex>
 #include <vector>
 
+#include "pathkd/wire/values.hpp"
+
 namespace pathkd::server {
 
-/// A copy of the counters at one moment.
-struct StatsSnapshot {
-  double uptime_s = 0;
-  uint64_t connections_accepted = 0;
-  uint64_t connections_open = 0;
-  uint64_t scenes_open = 0;
-  uint64_t frames_built = 0;
-  uint64_t frames_over_budget = 0;
-  double build_ms_p50 = 0;
-  double build_ms_p99 = 0;
-  uint64_t rays_traced = 0;
-  double trace_ms_total = 0;
-  double rays_per_second = 0;
-  std::map<uint32_t, uint64_t> errors;  ///< wire error code -> replies sent
-};
+/// A copy of the counters at one moment (the wire's struct, shared with the client library).
+using wire::StatsSnapshot;
 
 /// The live counters; every method is thread-safe.
 class ServiceStats {

@@ -1,6 +1,7 @@
 #include "pathkd/client/replies.hpp"
 
 #include "pathkd/wire/envelope.hpp"
+#include "pathkd/wire/values.hpp"
 
 namespace pathkd::client {
 
@@ -47,11 +48,7 @@ Reply decode_reply(wire::MessageBuffer message) {
       w.protocol_version = m->protocol_version();
       if (m->server_version()) w.server_version = m->server_version()->str();
       if (m->device()) w.device = m->device()->str();
-      if (const auto* l = m->limits()) {
-        w.limits = {l->max_message_bytes(),         l->max_rays_per_batch(),
-                    l->max_triangles_per_scene(),   l->max_meshes_per_scene(),
-                    l->max_scenes_per_connection(), l->max_pipelined_requests()};
-      }
+      w.limits = wire::read_limits(m->limits());
       reply.body = std::move(w);
       break;
     }
@@ -69,26 +66,9 @@ Reply decode_reply(wire::MessageBuffer message) {
     case wire::Message::Hits:
       reply.body = Hits(std::move(message));
       break;
-    case wire::Message::StatsReply: {
-      const auto* m = envelope->message_as_StatsReply();
-      StatsReply s;
-      s.uptime_s = m->uptime_s();
-      s.connections_accepted = m->connections_accepted();
-      s.connections_open = m->connections_open();
-      s.scenes_open = m->scenes_open();
-      s.frames_built = m->frames_built();
-      s.frames_over_budget = m->frames_over_budget();
-      s.build_ms_p50 = m->build_ms_p50();
-      s.build_ms_p99 = m->build_ms_p99();
-      s.rays_traced = m->rays_traced();
-      s.trace_ms_total = m->trace_ms_total();
-      s.rays_per_second = m->rays_per_second();
-      if (const auto* errors = m->errors()) {
-        for (const wire::ErrorCount* e : *errors) s.errors[uint32_t(e->code())] = e->count();
-      }
-      reply.body = std::move(s);
+    case wire::Message::StatsReply:
+      reply.body = wire::read_stats_reply(*envelope->message_as_StatsReply());
       break;
-    }
     case wire::Message::SceneDropped:
       reply.body = SceneDropped{envelope->message_as_SceneDropped()->scene_id()};
       break;

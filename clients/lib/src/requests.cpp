@@ -9,13 +9,6 @@ namespace pathkd::client {
 
 namespace {
 
-RequestBuffer finish(flatbuffers::FlatBufferBuilder& fbb, uint64_t request_id, wire::Message type,
-                     flatbuffers::Offset<void> message) {
-  auto envelope = wire::CreateEnvelope(fbb, request_id, type, message);
-  wire::FinishSizePrefixedEnvelopeBuffer(fbb, envelope);
-  return fbb.Release();
-}
-
 flatbuffers::Offset<flatbuffers::Vector<float>> floats(flatbuffers::FlatBufferBuilder& fbb,
                                                        std::span<const float> v) {
   return fbb.CreateVector(v.data(), v.size());
@@ -30,7 +23,7 @@ RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
   flatbuffers::Offset<flatbuffers::String> token;
   if (!auth_token.empty()) token = fbb.CreateString(auth_token.data(), auth_token.size());
   auto msg = wire::CreateHello(fbb, protocol_version, name, token);
-  return finish(fbb, request_id, wire::Message::Hello, msg.Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::Hello, msg.Union());
 }
 
 RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
@@ -49,7 +42,7 @@ RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData>
     list.push_back(wire::CreateMesh(fbb, indices, positions, transform));
   }
   auto msg = wire::CreateCreateScene(fbb, fbb.CreateVector(list), first_frame);
-  return finish(fbb, request_id, wire::Message::CreateScene, msg.Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::CreateScene, msg.Union());
 }
 
 RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t frame,
@@ -69,7 +62,7 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
   auto msg = wire::CreateUpdateFrame(fbb, scene, frame,
                                      positions.empty() ? 0 : fbb.CreateVector(positions),
                                      transforms.empty() ? 0 : fbb.CreateVector(transforms));
-  return finish(fbb, request_id, wire::Message::UpdateFrame, msg.Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::UpdateFrame, msg.Union());
 }
 
 RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
@@ -80,7 +73,7 @@ RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const 
   // Ray is exactly 8 floats (envelope.hpp): one copy into the message.
   if (!rays.empty()) std::memcpy(out, rays.data(), rays.size_bytes());
   auto msg = wire::CreateTraceRays(fbb, scene, values, wire::to_wire(mode), min_frame);
-  return finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::TraceRays, msg.Union());
 }
 
 GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
@@ -92,20 +85,21 @@ GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::sp
   auto values = fbb.CreateUninitializedVector<float>(rays.size() * wire::kFloatsPerRay, &out);
   auto msg = wire::CreateTraceRays(fbb, scene, values, wire::to_wire(mode), min_frame);
   GatheredTrace result;
-  result.buffer = finish(fbb, request_id, wire::Message::TraceRays, msg.Union());
+  result.buffer = wire::finish_envelope(fbb, request_id, wire::Message::TraceRays, msg.Union());
   result.rays_offset = size_t(reinterpret_cast<uint8_t*>(out) - result.buffer.data());
   return result;
 }
 
 RequestBuffer encode_stats(uint64_t request_id) {
   flatbuffers::FlatBufferBuilder fbb(64);
-  return finish(fbb, request_id, wire::Message::Stats, wire::CreateStats(fbb).Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::Stats,
+                               wire::CreateStats(fbb).Union());
 }
 
 RequestBuffer encode_drop_scene(uint64_t request_id, uint64_t scene) {
   flatbuffers::FlatBufferBuilder fbb(64);
   auto msg = wire::CreateDropScene(fbb, scene);
-  return finish(fbb, request_id, wire::Message::DropScene, msg.Union());
+  return wire::finish_envelope(fbb, request_id, wire::Message::DropScene, msg.Union());
 }
 
 }  // namespace pathkd::client

@@ -1,5 +1,6 @@
-// Verified access to a received message, and the layout ties between the wire
-// types and the engine's plain types (Ray, Hit, TreeStats).
+// Verified access to a received message, the one way to finish a message, and
+// the ties between the wire types and the engine's plain types (Ray, Hit,
+// TraceMode, ErrorCode). The field-by-field conversions are in values.hpp.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +16,13 @@ namespace pathkd::wire {
 /// is out of bounds. Nothing of a message is read before this succeeds.
 const Envelope* verify_envelope(const MessageBuffer& message);
 
+/// Wraps `message` (of union type `type`) in an Envelope carrying `request_id` and
+/// finishes the buffer size-prefixed: exactly the bytes to write to the socket.
+/// Requests and replies alike.
+flatbuffers::DetachedBuffer finish_envelope(flatbuffers::FlatBufferBuilder& fbb,
+                                            uint64_t request_id, Message type,
+                                            flatbuffers::Offset<void> message);
+
 /// Hits are copied as raw 20-byte records between the engine and the wire.
 static_assert(FLATBUFFERS_LITTLEENDIAN, "the wire is little-endian");
 static_assert(sizeof(wire::Hit) == sizeof(pathkd::Hit));
@@ -25,14 +33,42 @@ static_assert(offsetof(pathkd::Hit, t) == 0 && offsetof(pathkd::Hit, prim) == 4 
 inline constexpr uint32_t kFloatsPerRay = sizeof(pathkd::Ray) / sizeof(float);
 static_assert(kFloatsPerRay == 8);
 
-/// Engine figures to the wire.
-flatbuffers::Offset<TreeStats> make_tree_stats(flatbuffers::FlatBufferBuilder& fbb,
-                                               const pathkd::TreeStats& stats);
-/// Wire figures to the engine's struct (absent fields are zero).
-pathkd::TreeStats read_tree_stats(const TreeStats* stats);
-
 /// The pathkd::TraceMode of a wire mode, and back.
 pathkd::TraceMode to_engine(TraceMode mode);
 TraceMode to_wire(pathkd::TraceMode mode);
+
+/// The wire code of an engine error. The schema gives the engine's codes their
+/// numbers (1..6); a new engine code fails the build here (-Wswitch), a renumbered
+/// one at the static_asserts below.
+constexpr ErrorCode to_wire(pathkd::ErrorCode code) {
+  switch (code) {
+    case pathkd::ErrorCode::kInvalidArgument:
+      return ErrorCode::InvalidArgument;
+    case pathkd::ErrorCode::kLimitExceeded:
+      return ErrorCode::LimitExceeded;
+    case pathkd::ErrorCode::kDeviceError:
+      return ErrorCode::DeviceError;
+    case pathkd::ErrorCode::kNotFound:
+      return ErrorCode::NotFound;
+    case pathkd::ErrorCode::kIoError:
+      return ErrorCode::IoError;
+    case pathkd::ErrorCode::kParseError:
+      return ErrorCode::ParseError;
+  }
+  return ErrorCode::DeviceError;  // not an engine code: only a corrupted value gets here
+}
+static_assert(uint32_t(to_wire(pathkd::ErrorCode::kInvalidArgument)) == 1 &&
+              uint32_t(to_wire(pathkd::ErrorCode::kLimitExceeded)) == 2 &&
+              uint32_t(to_wire(pathkd::ErrorCode::kDeviceError)) == 3 &&
+              uint32_t(to_wire(pathkd::ErrorCode::kNotFound)) == 4 &&
+              uint32_t(to_wire(pathkd::ErrorCode::kIoError)) == 5 &&
+              uint32_t(to_wire(pathkd::ErrorCode::kParseError)) == 6);
+static_assert(uint32_t(pathkd::ErrorCode::kInvalidArgument) == 1 &&
+                  uint32_t(pathkd::ErrorCode::kLimitExceeded) == 2 &&
+                  uint32_t(pathkd::ErrorCode::kDeviceError) == 3 &&
+                  uint32_t(pathkd::ErrorCode::kNotFound) == 4 &&
+                  uint32_t(pathkd::ErrorCode::kIoError) == 5 &&
+                  uint32_t(pathkd::ErrorCode::kParseError) == 6,
+              "the wire promises the engine's numbers (proto/pathkd.fbs, ErrorCode)");
 
 }  // namespace pathkd::wire

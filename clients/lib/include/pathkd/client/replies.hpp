@@ -11,6 +11,7 @@
 #include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
 #include "pathkd/wire/pathkd_generated.h"  // wire::ErrorCode, to compare ServerError::code()
+#include "pathkd/wire/values.hpp"
 
 namespace pathkd::client {
 
@@ -41,15 +42,8 @@ class ConnectionError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Welcome.limits: what the server accepts.
-struct Limits {
-  uint64_t max_message_bytes = 0;
-  uint32_t max_rays_per_batch = 0;
-  uint32_t max_triangles_per_scene = 0;
-  uint32_t max_meshes_per_scene = 0;
-  uint32_t max_scenes_per_connection = 0;
-  uint32_t max_pipelined_requests = 0;
-};
+/// Welcome.limits: what the server accepts (all zero when the server sent none).
+using Limits = wire::ServiceLimits;
 
 /// Reply to Hello.
 struct Welcome {
@@ -102,20 +96,7 @@ class Hits {
 };
 
 /// Reply to Stats: server-wide counters since start.
-struct StatsReply {
-  double uptime_s = 0;
-  uint64_t connections_accepted = 0;
-  uint64_t connections_open = 0;
-  uint64_t scenes_open = 0;
-  uint64_t frames_built = 0;
-  uint64_t frames_over_budget = 0;
-  double build_ms_p50 = 0;
-  double build_ms_p99 = 0;
-  uint64_t rays_traced = 0;
-  double trace_ms_total = 0;
-  double rays_per_second = 0;
-  std::map<uint32_t, uint64_t> errors;  ///< wire error code -> Error replies sent
-};
+using StatsReply = wire::StatsSnapshot;
 
 /// Reply to DropScene.
 struct SceneDropped {
