@@ -28,6 +28,7 @@ target_compile_options(pathkd_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
 enable_testing()
 
 add_subdirectory(kernels)    # .cl sources, embedded into the binary at build time
+add_subdirectory(stats)      # median and percentile, for every tool that reports timings
 add_subdirectory(engine)     # host C++: device, buffers, build pipeline, trace; pathkd-trace
 add_subdirectory(meshio)     # mesh files (OBJ, PLY, OFF, glTF bind pose) -> MeshData
 if(PATHKD_WITH_SERVICE)

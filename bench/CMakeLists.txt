@@ -10,11 +10,10 @@ add_library(pathkd_bench_core STATIC
   src/rays.cpp
   src/oracle.cpp
   src/compare.cpp
-  src/stats.cpp
   src/schedule.cpp
 )
 target_include_directories(pathkd_bench_core PUBLIC src)
-target_link_libraries(pathkd_bench_core PUBLIC pathkd_types Threads::Threads)
+target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats Threads::Threads)
 # Watertightness of the oracle needs edge functions without fused multiply-add.
 set_source_files_properties(src/oracle.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
 
@@ -22,7 +21,8 @@ set_source_files_properties(src/oracle.cpp PROPERTIES COMPILE_OPTIONS "-ffp-cont
 # (prints figures, asserts nothing). Needs the server, not Embree.
 if(PATHKD_WITH_SERVICE)
   add_executable(pathkd-server-overhead overhead/overhead.cpp)
-  target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client CLI11::CLI11)
+  target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client pathkd_stats
+    CLI11::CLI11)
 endif()
 
 # pathkd-bench itself needs Embree (optional, cmake/Dependencies.cmake).

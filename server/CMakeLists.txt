@@ -16,7 +16,7 @@ target_include_directories(pathkd_server_core SYSTEM PUBLIC "${ASIO_INCLUDE_DIR}
 target_compile_definitions(pathkd_server_core PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED
   PRIVATE PATHKD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(pathkd_server_core PUBLIC pathkd_engine pathkd_proto spdlog::spdlog
-  Threads::Threads)
+  Threads::Threads PRIVATE pathkd_stats)
 
 add_executable(pathkd-server src/main.cpp)
 target_link_libraries(pathkd-server PRIVATE pathkd_server_core CLI11::CLI11)

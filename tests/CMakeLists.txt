@@ -1,5 +1,6 @@
 # One folder per part under test (pathkd-trace's tests are beside it, in
 # engine/tools/trace/tests; the brute-force oracle, used by tests and bench, in oracle/).
+add_subdirectory(stats)
 add_subdirectory(engine)
 add_subdirectory(io)
 if(PATHKD_WITH_SERVICE)

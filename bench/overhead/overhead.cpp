@@ -15,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include "pathkd/client/connection.hpp"
+#include "pathkd/stats.hpp"
 #include "server.hpp"
 
 namespace {
@@ -23,12 +24,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  const size_t rank = std::min(v.size() - 1, size_t(std::ceil(p * double(v.size()))) - 1);
-  return v[rank];
 }
 
 // A bumpy sphere of 2 * n * 2n triangles: enough depth for real traversal.
@@ -81,7 +76,7 @@ Timing time_calls(int repeats, F&& call) {
     call();
     ms.push_back(ms_since(t0));
   }
-  return {percentile(ms, 0.5), percentile(ms, 0.99)};
+  return {pathkd::percentile(ms, 50), pathkd::percentile(ms, 99)};
 }
 
 }  // namespace

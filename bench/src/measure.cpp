@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <limits>
 
-#include "stats.hpp"
+#include "pathkd/stats.hpp"
 
 namespace pathkd::bench {
 namespace {

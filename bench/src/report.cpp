@@ -5,7 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "stats.hpp"
+#include "pathkd/stats.hpp"
 
 namespace pathkd::bench {
 namespace {

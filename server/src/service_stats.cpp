@@ -3,18 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-namespace pathkd::server {
+#include "pathkd/stats.hpp"
 
-namespace {
-// Nearest-rank percentile of an unsorted copy.
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  size_t rank = size_t(std::ceil(p * double(v.size())));
-  rank = std::clamp<size_t>(rank, 1, v.size()) - 1;
-  std::nth_element(v.begin(), v.begin() + ptrdiff_t(rank), v.end());
-  return v[rank];
-}
-}  // namespace
+namespace pathkd::server {
 
 ServiceStats::ServiceStats() : start_(std::chrono::steady_clock::now()) {
   build_ms_.reserve(kBuildWindow);
@@ -60,8 +51,8 @@ StatsSnapshot ServiceStats::snapshot() const {
   std::lock_guard lock(mutex_);
   s.frames_built = frames_built_;
   s.frames_over_budget = frames_over_budget_;
-  s.build_ms_p50 = percentile(build_ms_, 0.50);
-  s.build_ms_p99 = percentile(build_ms_, 0.99);
+  s.build_ms_p50 = percentile(build_ms_, 50);
+  s.build_ms_p99 = percentile(build_ms_, 99);
   s.rays_traced = rays_traced_;
   s.trace_ms_total = trace_ms_total_;
   s.rays_per_second = trace_ms_total_ > 0 ? double(rays_traced_) / (trace_ms_total_ / 1000.0) : 0;

@@ -5,7 +5,6 @@
 add_executable(bench_core_tests
   oracle_test.cpp
   compare_test.cpp
-  stats_test.cpp
   rays_test.cpp
   synthetic_test.cpp
   schedule_test.cpp

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "latency_stats.hpp"
+#include "pathkd/stats.hpp"
 
 namespace pathkd::replay {
 
@@ -31,14 +31,14 @@ Summary summarize(const std::vector<ClientResult>& results) {
     if (!r.error.empty()) s.errors.push_back("client " + std::to_string(i) + ": " + r.error);
   }
   s.fps = results.empty() ? 0 : fps_sum / results.size();
-  s.build_ms_p50 = percentile(build, 0.50);
-  s.build_ms_p99 = percentile(build, 0.99);
-  s.frame_latency_ms_p50 = percentile(frame, 0.50);
-  s.frame_latency_ms_p95 = percentile(frame, 0.95);
-  s.frame_latency_ms_p99 = percentile(frame, 0.99);
-  s.query_latency_ms_p50 = percentile(query, 0.50);
-  s.query_latency_ms_p95 = percentile(query, 0.95);
-  s.query_latency_ms_p99 = percentile(query, 0.99);
+  s.build_ms_p50 = percentile(build, 50);
+  s.build_ms_p99 = percentile(build, 99);
+  s.frame_latency_ms_p50 = percentile(frame, 50);
+  s.frame_latency_ms_p95 = percentile(frame, 95);
+  s.frame_latency_ms_p99 = percentile(frame, 99);
+  s.query_latency_ms_p50 = percentile(query, 50);
+  s.query_latency_ms_p95 = percentile(query, 95);
+  s.query_latency_ms_p99 = percentile(query, 99);
   s.rays_per_second = s.elapsed_s > 0 ? rays / s.elapsed_s : 0;
   s.hit_fraction = rays ? double(hits) / rays : 0;
   if (!results.empty()) {

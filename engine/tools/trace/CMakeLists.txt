@@ -6,7 +6,7 @@ add_executable(pathkd-trace
   src/trace_stats.cpp
 )
 target_link_libraries(pathkd-trace PRIVATE
-  pathkd_engine pathkd_meshio CLI11::CLI11 nlohmann_json::nlohmann_json)
+  pathkd_engine pathkd_meshio pathkd_stats CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 install(TARGETS pathkd-trace RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
 

@@ -13,6 +13,7 @@
 
 #include "pathkd/engine.hpp"
 #include "pathkd/mesh_io.hpp"
+#include "pathkd/stats.hpp"
 #include "ray_file.hpp"
 #include "trace_stats.hpp"
 #include "usage.hpp"
@@ -120,7 +121,7 @@ int run(const Options& options) {
       "tree: %u nodes, %u leaves, depth %u, %.2f references per triangle, "
       "build median %.2f ms",
       report.tree.nodes, report.tree.leaves, report.tree.max_depth, report.tree.refs_per_triangle(),
-      trace::median(report.build_ms));
+      pathkd::median(report.build_ms));
 
   std::vector<Ray> batch;
   std::vector<Hit> hits;

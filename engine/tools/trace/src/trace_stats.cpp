@@ -1,18 +1,13 @@
 #include "trace_stats.hpp"
 
+#include "pathkd/stats.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 
 namespace pathkd::trace {
-
-double median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  std::sort(values.begin(), values.end());
-  const size_t mid = values.size() / 2;
-  return values.size() % 2 ? values[mid] : 0.5 * (values[mid - 1] + values[mid]);
-}
 
 nlohmann::ordered_json stats_json(const TraceRun& run) {
   const TreeStats& t = run.tree;

@@ -29,9 +29,6 @@ struct TraceRun {
   double trace_ms = 0;  ///< Frame::trace calls only, file I/O excluded
 };
 
-/// Median of a non-empty list (the mean of the middle two for an even count).
-double median(std::vector<double> values);
-
 /// The stats object; field names are the documented, stable ones.
 nlohmann::ordered_json stats_json(const TraceRun& run);
 

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include "stats.hpp"
+#include "pathkd/stats.hpp"
 
-namespace pathkd::bench {
+namespace pathkd {
 namespace {
 
 TEST(Stats, MedianOddEvenEmpty) {
@@ -22,4 +22,4 @@ TEST(Stats, NearestRankPercentile) {
 }
 
 }  // namespace
-}  // namespace pathkd::bench
+}  // namespace pathkd
