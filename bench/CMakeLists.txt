@@ -8,14 +8,13 @@ add_library(pathkd_bench_core STATIC
   src/mesh.cpp
   src/synthetic.cpp
   src/rays.cpp
-  src/oracle.cpp
   src/compare.cpp
   src/schedule.cpp
 )
 target_include_directories(pathkd_bench_core PUBLIC src)
-target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats Threads::Threads)
-# Watertightness of the oracle needs edge functions without fused multiply-add.
-set_source_files_properties(src/oracle.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
+# The oracle is the tests' one (tests/oracle), so that the accuracy figures come from
+# the same judge as the engine tests.
+target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats pathkd_oracle Threads::Threads)
 
 # pathkd-server-overhead: the service's cost over in-process engine calls
 # (prints figures, asserts nothing). Needs the server, not Embree.

@@ -1,5 +1,6 @@
 # One folder per part under test (pathkd-trace's tests are beside it, in
-# engine/tools/trace/tests; the brute-force oracle, used by tests and bench, in oracle/).
+# engine/tools/trace/tests), and the brute-force oracle that tests and bench share.
+add_subdirectory(oracle)
 add_subdirectory(stats)
 add_subdirectory(engine)
 add_subdirectory(io)

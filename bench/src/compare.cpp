@@ -35,7 +35,7 @@ bool closest_differs(const Hit& a, const Hit& b, double t_tolerance) {
 bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
   if (is_hit(a) != b.hit()) return true;
   if (!is_hit(a)) return false;
-  if (a.prim == b.prim && a.mesh == 0) return false;
+  if (a.prim == b.tri && a.mesh == 0) return false;
   return std::abs(double(a.t) - b.t) > t_tolerance;
 }
 
@@ -85,7 +85,7 @@ MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
       if (!is_traced(closest[index[k]]) || !is_traced(any[index[k]])) continue;
       uint32_t i = index[k];
       bool self = incoherent && i < sources.size() &&
-                  (closest[i].prim == sources[i] || truth[k].prim == sources[i] ||
+                  (closest[i].prim == sources[i] || truth[k].tri == sources[i] ||
                    any[i].prim == sources[i]);
       bool differs = closest_differs(closest[i], truth[k], t_tolerance);
       bool any_differs = is_hit(any[i]) != truth[k].hit();

@@ -6,10 +6,12 @@
 #include <span>
 #include <vector>
 
-#include "oracle.hpp"
+#include "oracle.hpp"  // tests/oracle
 #include "pathkd/types.hpp"
 
 namespace pathkd::bench {
+
+using test::OracleHit;
 
 /// Share of the scene diagonal that two closest-hit distances may differ by
 /// when the triangles differ (ties between coincident or adjacent triangles).

@@ -106,7 +106,7 @@ nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits,
       auto it = std::lower_bound(idx.begin(), idx.end(), ex.index);
       if (it != idx.end() && *it == ex.index) {
         const OracleHit& o = truth[it - idx.begin()];
-        e["oracle"] = {{"t", o.hit() ? o.t : -1.0}, {"prim", o.hit() ? int64_t(o.prim) : -1}};
+        e["oracle"] = {{"t", o.hit() ? o.t : -1.0}, {"prim", o.hit() ? int64_t(o.tri) : -1}};
       }
     }
     out.push_back(e);
@@ -289,7 +289,8 @@ int run(const Options& opt, const std::string& command_line) {
         std::vector<Ray> sample;
         for (uint32_t k : oracle.primary_index) sample.push_back(primary[k]);
         for (uint32_t k : oracle.incoherent_index) sample.push_back(incoherent[k]);
-        std::vector<OracleHit> truth = oracle_closest(mesh, sample, opt.threads);
+        std::vector<OracleHit> truth =
+            test::closest_hits(mesh.positions, mesh.indices, sample, opt.threads);
         oracle.primary.assign(truth.begin(), truth.begin() + oracle.primary_index.size());
         oracle.incoherent.assign(truth.begin() + oracle.primary_index.size(), truth.end());
       };

@@ -23,8 +23,8 @@ TEST(Compare, OtherTriangleDiffersOnlyBeyondTolerance) {
 TEST(Compare, HitAgainstMissDiffers) {
   EXPECT_TRUE(closest_differs(Hit{1.0f, 5, 0, 0, 0}, kMiss, 1e-3));
   EXPECT_FALSE(closest_differs(kMiss, kMiss, 1e-3));
-  EXPECT_TRUE(closest_differs(kMiss, OracleHit{2.0, 3}, 1e-3));
-  EXPECT_FALSE(closest_differs(Hit{2.0f, 3, 0, 0, 0}, OracleHit{2.0, 3}, 1e-3));
+  EXPECT_TRUE(closest_differs(kMiss, OracleHit{3, 2.0}, 1e-3));
+  EXPECT_FALSE(closest_differs(Hit{2.0f, 3, 0, 0, 0}, OracleHit{3, 2.0}, 1e-3));
 }
 
 TEST(Compare, CountsEachRayOnceAndSkipsUntraced) {
@@ -48,7 +48,7 @@ TEST(Compare, OracleSubsampleUsesIndices) {
   a.primary_any = {kMiss, Hit{0, 0, 0, 0, 0}};
   OracleHits o;
   o.primary_index = {1};
-  o.primary = {OracleHit{4.0, 7}};
+  o.primary = {OracleHit{7, 4.0}};
   MismatchCount m = compare_with_oracle(a, o, 1e-6, {}, {});
   EXPECT_EQ(m.rays, 1u);
   EXPECT_EQ(m.rays_differing, 0u);

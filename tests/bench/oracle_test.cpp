@@ -1,4 +1,6 @@
-// The oracle on hand-made cases: known hits, edges, vertices, planes, tmin/tmax.
+// The oracle's exact brute force as the benchmark uses it (test::closest_hits,
+// tests/oracle), on hand-made cases and the benchmark's generated scenes: known
+// hits, edges, vertices, planes, tmin/tmax, thread counts.
 #include <cmath>
 #include <limits>
 
@@ -18,6 +20,13 @@ Ray ray(float ox, float oy, float oz, float dx, float dy, float dz, float tmin =
   return Ray{{ox, oy, oz}, tmin, {dx, dy, dz}, tmax};
 }
 
+using test::OracleHit;
+
+std::vector<OracleHit> closest_hits(const TriangleMesh& mesh, const std::vector<Ray>& rays,
+                                    unsigned threads) {
+  return test::closest_hits(mesh.positions, mesh.indices, rays, threads);
+}
+
 /// Two triangles forming the unit square in z = 0, sharing the diagonal.
 TriangleMesh unit_square() {
   TriangleMesh m;
@@ -27,16 +36,16 @@ TriangleMesh unit_square() {
 }
 
 TEST(Oracle, HitsTheTriangleInFront) {
-  auto hits = oracle_closest(unit_square(), std::vector{ray(0.75f, 0.25f, 2, 0, 0, -1)}, 1);
+  auto hits = closest_hits(unit_square(), std::vector{ray(0.75f, 0.25f, 2, 0, 0, -1)}, 1);
   ASSERT_TRUE(hits[0].hit());
-  EXPECT_EQ(hits[0].prim, 0u);
+  EXPECT_EQ(hits[0].tri, 0u);
   EXPECT_DOUBLE_EQ(hits[0].t, 2.0);
 }
 
 TEST(Oracle, BothWindingsHit) {
-  auto hits = oracle_closest(unit_square(), std::vector{ray(0.25f, 0.75f, -3, 0, 0, 1)}, 1);
+  auto hits = closest_hits(unit_square(), std::vector{ray(0.25f, 0.75f, -3, 0, 0, 1)}, 1);
   ASSERT_TRUE(hits[0].hit());
-  EXPECT_EQ(hits[0].prim, 1u);
+  EXPECT_EQ(hits[0].tri, 1u);
   EXPECT_DOUBLE_EQ(hits[0].t, 3.0);
 }
 
@@ -44,9 +53,9 @@ TEST(Oracle, SharedEdgeAndVertexAreWatertight) {
   // Through the shared diagonal, and through the shared corner (0, 0).
   std::vector<Ray> rays = {ray(0.5f, 0.5f, 1, 0, 0, -1), ray(0, 0, 1, 0, 0, -1),
                            ray(0.3f, 0.3f, 1, 0, 0, -1)};
-  for (const OracleHit& h : oracle_closest(unit_square(), rays, 1)) {
+  for (const OracleHit& h : closest_hits(unit_square(), rays, 1)) {
     ASSERT_TRUE(h.hit());
-    EXPECT_EQ(h.prim, 0u);  // ties go to the lowest index
+    EXPECT_EQ(h.tri, 0u);  // ties go to the lowest index
     EXPECT_DOUBLE_EQ(h.t, 1.0);
   }
 }
@@ -68,12 +77,12 @@ TEST(Oracle, SeededRaysThroughEdgesOfAClosedMeshNeverEscape) {
       rays.push_back(ray(c[0], c[1], c[2], target[0] - c[0], target[1] - c[1], target[2] - c[2]));
     }
   }
-  auto hits = oracle_closest(torus, rays, 2);
+  auto hits = closest_hits(torus, rays, 2);
   for (size_t k = 0; k < hits.size(); ++k) EXPECT_TRUE(hits[k].hit()) << "ray " << k;
 }
 
 TEST(Oracle, RayInThePlaneMisses) {
-  auto hits = oracle_closest(unit_square(), std::vector{ray(-1, 0.5f, 0, 1, 0, 0)}, 1);
+  auto hits = closest_hits(unit_square(), std::vector{ray(-1, 0.5f, 0, 1, 0, 0)}, 1);
   EXPECT_FALSE(hits[0].hit());
 }
 
@@ -82,7 +91,7 @@ TEST(Oracle, IntervalIsInclusive) {
   std::vector<Ray> rays = {ray(0.6f, 0.2f, 2, 0, 0, -1, 2.0f, 2.0f),   // t == tmin == tmax
                            ray(0.6f, 0.2f, 2, 0, 0, -1, 2.5f, kInf),   // behind tmin
                            ray(0.6f, 0.2f, 2, 0, 0, -1, 0.0f, 1.5f)};  // beyond tmax
-  auto hits = oracle_closest(m, rays, 1);
+  auto hits = closest_hits(m, rays, 1);
   EXPECT_TRUE(hits[0].hit());
   EXPECT_FALSE(hits[1].hit());
   EXPECT_FALSE(hits[2].hit());
@@ -95,10 +104,10 @@ TEST(Oracle, ClosestOfStackedTrianglesAndThreadsAgree) {
   Bounds b = bounds_of(boxes);
   auto rays = incoherent_rays(boxes, b, 500, 99);
   rays.push_back(ray(0.5f, 0.25f, -1, 0, 0, 1));
-  auto one = oracle_closest(boxes, rays, 1);
-  auto two = oracle_closest(boxes, rays, 2);
+  auto one = closest_hits(boxes, rays, 1);
+  auto two = closest_hits(boxes, rays, 2);
   for (size_t k = 0; k < rays.size(); ++k) {
-    EXPECT_EQ(one[k].prim, two[k].prim);
+    EXPECT_EQ(one[k].tri, two[k].tri);
     EXPECT_EQ(one[k].t, two[k].t);
   }
   ASSERT_TRUE(one.back().hit());

@@ -1,13 +1,12 @@
-# Engine tests: a double-precision brute-force oracle, seeded scene and ray
-# generators, host-side tree checks, and one GoogleTest executable per topic.
+# Engine tests: seeded scene and ray generators, host-side tree checks, and one
+# GoogleTest executable per topic, judged by the brute-force oracle (tests/oracle).
 add_library(pathkd_engine_testlib STATIC
-  oracle.cpp
   scenes.cpp
   tree_check.cpp
   test_util.cpp
 )
 target_include_directories(pathkd_engine_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(pathkd_engine_testlib PUBLIC pathkd_engine pathkd_engine_inspect
+target_link_libraries(pathkd_engine_testlib PUBLIC pathkd_engine pathkd_engine_inspect pathkd_oracle
   GTest::gtest Threads::Threads)
 if(EXISTS "${PATHKD_SHARED_DATA}")
   get_filename_component(pathkd_data_abs "${PATHKD_SHARED_DATA}" ABSOLUTE)

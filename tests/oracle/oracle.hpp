@@ -1,13 +1,20 @@
-// Double-precision brute-force ray oracle and the hit contract it decides.
+// The double-precision brute-force ray oracle: the one judge of the engine tests,
+// pathkd-trace's tests and the benchmark (pathkd_oracle; it lives under tests/
+// because it is test code, and bench/ links it so that the benchmark's accuracy
+// figures come from the same judge).
 //
-// The oracle tests every ray against every triangle in double precision and
-// classifies each (ray, triangle) pair as a definite hit, a definite miss, or
-// ambiguous: the ray passes within a small margin of the triangle's boundary
-// (an edge, the tmin/tmax window, or the triangle's plane when the ray is
-// parallel to it, or the triangle is degenerate). Ambiguous pairs are where a
-// float engine may legitimately decide either way; nothing else is excused.
+// Every ray is tested against every triangle with one algorithm, Woop, Benthin
+// and Wald's watertight test in double (watertight.hpp). Oracle classifies each
+// (ray, triangle) pair as a definite hit, a definite miss, or ambiguous: the ray
+// passes within a small margin of the triangle's boundary (an edge, the
+// tmin/tmax window, or the triangle's plane when the ray is parallel to it, or
+// the triangle is degenerate). Ambiguous pairs are where a float engine may
+// legitimately decide either way; nothing else is excused. closest_hits is the
+// same test without margins, fast enough for a million-triangle benchmark scene.
 //
-// Contract (DESIGN.md, "The contract"), with the tolerances of `Tolerance`:
+// The contract the engine promises (the closest hit equals the brute-force one:
+// the same triangle, or one at the same distance within a stated tolerance; any
+// hit agrees on hit or miss), with the tolerances of `Tolerance`:
 // - closest hit: an engine hit X at t must be a real hit (X is a definite or
 //   ambiguous hit, the point org + t*dir lies on X, tmin <= t <= tmax), and no
 //   definite hit may lie closer than t - tol_t. This accepts exactly "the same
@@ -24,7 +31,7 @@
 #include <string>
 #include <vector>
 
-#include "pathkd/engine.hpp"
+#include "pathkd/types.hpp"
 
 namespace pathkd::test {
 
@@ -77,7 +84,8 @@ V3 apply_transform(const Transform& m, const float* p);
 
 /// Tolerances of the contract, all relative to the scene's size.
 struct Tolerance {
-  /// Closest-hit distance tolerance, times the scene diagonal (DESIGN: scaled, never absolute).
+  /// Closest-hit distance tolerance, times the scene diagonal (scaled with the scene, never
+  /// absolute).
   double t_rel = 1e-5;
   /// Edge margin in barycentric units: a ray this close to an edge may hit or miss.
   double bary_margin = 1e-5;
@@ -107,6 +115,7 @@ struct OracleHit {
   double t = INFINITY;
   double u = 0, v = 0;
   uint32_t ambiguous = 0;  ///< number of ambiguous pairs
+  bool hit() const { return tri != kInvalidId; }
 };
 
 /// Outcome of comparing the engine's hits with the oracle.
@@ -178,6 +187,17 @@ class Oracle {
   V3 centre_;
   double max_xf_ = 0;
 };
+
+/// The exact closest hit of every ray over every triangle of one mesh (positions
+/// in world space, 3 indices a triangle), for the benchmark: the watertight test
+/// without margins, so `ambiguous` stays 0 and tri is the triangle's index. A ray
+/// through an edge shared by two triangles hits at least one of them; both
+/// windings hit; a hit counts for tmin <= t <= tmax (the engine's rule); ties go
+/// to the lowest index. Blocks of triangles are tested vectorized, rays split over
+/// `threads` threads; the answers do not depend on the thread count.
+std::vector<OracleHit> closest_hits(std::span<const float> positions,
+                                    std::span<const uint32_t> indices, std::span<const Ray> rays,
+                                    unsigned threads);
 
 /// Describes a ray for failure messages (hex-exact floats).
 std::string describe_ray(const Ray& ray);

@@ -1,4 +1,5 @@
-// Double-precision brute-force oracle: see oracle.hpp for the contract.
+// Double-precision brute-force oracle: see oracle.hpp for the contract. Built
+// with -ffp-contract=off, like everything that uses watertight.hpp.
 #include "oracle.hpp"
 
 #include <algorithm>
@@ -8,6 +9,8 @@
 #include <mutex>
 #include <sstream>
 #include <thread>
+
+#include "watertight.hpp"
 
 namespace pathkd::test {
 
@@ -248,17 +251,15 @@ PairResult Oracle::test_prepared(const Ray& ray, const RayCtx& ctx, const Prepar
     return r;
   }
 
-  // Moller-Trumbore in double, relative to the ray origin.
-  const V3 e1 = p.b - p.a, e2 = p.c - p.a;
-  const V3 pvec = cross(d, e2);
-  const double det = dot(e1, pvec);
-  const double inv = 1.0 / det;
-  const V3 tvec = o - p.a;
-  const double u = dot(tvec, pvec) * inv;
-  const V3 qvec = cross(tvec, e1);
-  const double v = dot(d, qvec) * inv;
-  const double t = dot(e2, qvec) * inv;
-  const double w = 1.0 - u - v;
+  // The watertight test in double, relative to the ray origin; not parallel, so
+  // det is far from 0.
+  const watertight::Shear s = watertight::make_shear(d.x, d.y, d.z);
+  const V3 a = p.a - o, b = p.b - o, c = p.c - o;
+  const watertight::Edges e = watertight::edges(s, a[s.kx], a[s.ky], a[s.kz], b[s.kx], b[s.ky],
+                                                b[s.kz], c[s.kx], c[s.ky], c[s.kz]);
+  const double det = e.u + e.v + e.w;
+  const double t = e.t_num / det;
+  const double u = e.v / det, v = e.w / det, w = e.u / det;
   r.t = t;
   r.u = u;
   r.v = v;
