@@ -8,6 +8,7 @@ add_library(pathkd_meshio
   src/obj_reader.cpp
   src/ply_reader.cpp
   src/off_reader.cpp
+  src/gltf_accessors.cpp
   src/gltf_reader.cpp
   src/mesh_io.cpp
 )

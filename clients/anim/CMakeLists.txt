@@ -6,7 +6,6 @@ add_library(pathkd_anim
   src/model.cpp
   src/sampler.cpp
   src/topology.cpp
-  src/accessor_reader.cpp
   src/gltf_loader.cpp
   src/animator.cpp
   src/procedural.cpp
@@ -17,3 +16,5 @@ target_link_libraries(pathkd_anim PUBLIC pathkd_types)
 # Debian ships tinygltf as a shared library built with stb_image and
 # nlohmann-json (README.Debian): link it, define no TINYGLTF_IMPLEMENTATION.
 target_link_libraries(pathkd_anim PRIVATE TinyGLTF::TinyGLTF)
+# The glTF accessor reader is pathkd_meshio's (pathkd/gltf_accessors.hpp).
+target_link_libraries(pathkd_anim PRIVATE pathkd_meshio)

@@ -1,9 +1,9 @@
 // glTF 2.0 through tinygltf (Debian's libtinygltf, which parses the JSON with
 // nlohmann_json and decodes GLB containers, data URIs and external buffers).
 // tinygltf checks the document's shape but not every byte range, so each
-// accessor is checked here against its buffer view and buffer before a byte
-// of it is read. The bind pose is the default scene's node hierarchy at rest:
-// each mesh instance is placed by its node's world transform, except that a
+// accessor is checked against its buffer view and buffer before a byte of it
+// is read (gltf_accessors.cpp, shared with pathkd_anim). The bind pose is the default scene's node
+// hierarchy at rest: each mesh instance is placed by its node's world transform, except that a
 // skinned mesh ignores its node's transform, as the glTF 2.0 specification
 // (section "Skins") requires; morph targets are not applied.
 #include <tiny_gltf.h>
@@ -18,6 +18,7 @@
 
 #include "io_error.hpp"
 #include "mesh_builder.hpp"
+#include "pathkd/gltf_accessors.hpp"
 #include "readers.hpp"
 
 namespace pathkd::io {
@@ -57,7 +58,7 @@ Matrix4 multiply(const Matrix4& a, const Matrix4& b) {
 class GltfReader {
  public:
   GltfReader(const tinygltf::Model& model, const std::string& name)
-      : model_(model), builder_(name, MeshFormat::kGltf) {}
+      : model_(model), accessors_(model), builder_(name, MeshFormat::kGltf) {}
 
   LoadedMesh read(MeshFormat format) {
     check_extensions();
@@ -187,185 +188,15 @@ class GltfReader {
     }
   }
 
-  struct ElementView {
-    const unsigned char* data = nullptr;  // nullptr: no buffer view, all zeros
-    size_t stride = 0;
-    size_t count = 0;
-    int component_type = 0;
-    size_t component_size = 0;
-  };
-
-  static size_t component_size(int type) {
-    switch (type) {
-      case TINYGLTF_COMPONENT_TYPE_BYTE:
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-        return 1;
-      case TINYGLTF_COMPONENT_TYPE_SHORT:
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
-        return 2;
-      case TINYGLTF_COMPONENT_TYPE_INT:
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-      case TINYGLTF_COMPONENT_TYPE_FLOAT:
-        return 4;
-      default:
-        return 0;
+  // An accessor through the shared reader (pathkd/gltf_accessors.hpp), its
+  // errors restated as this file's ("NAME: WHERE: WHAT").
+  template <class Read>
+  auto read_accessor(Read&& read) const {
+    try {
+      return read(accessors_);
+    } catch (const Error& e) {
+      throw_parse_error(builder_.name(), "", e.what());
     }
-  }
-
-  // `count` elements of `element_size` bytes, `stride` apart, starting at
-  // `offset` within buffer view `view_index`: checked against the view and
-  // its buffer, then returned as a pointer into the buffer.
-  const unsigned char* view_bytes(int view_index, uint64_t offset, uint64_t count,
-                                  uint64_t element_size, uint64_t* stride,
-                                  const std::string& where) const {
-    if (view_index < 0 || view_index >= static_cast<int>(model_.bufferViews.size())) {
-      fail(where, "buffer view " + std::to_string(view_index) + " does not exist");
-    }
-    const tinygltf::BufferView& view = model_.bufferViews[view_index];
-    if (view.buffer < 0 || view.buffer >= static_cast<int>(model_.buffers.size())) {
-      fail(where, "buffer " + std::to_string(view.buffer) + " does not exist");
-    }
-    const tinygltf::Buffer& buffer = model_.buffers[view.buffer];
-    const uint64_t buffer_size = buffer.data.size();
-    if (view.byteOffset > buffer_size || view.byteLength > buffer_size - view.byteOffset) {
-      fail(where, "buffer view " + std::to_string(view_index) + " (bytes " +
-                      std::to_string(view.byteOffset) + " + " + std::to_string(view.byteLength) +
-                      ") exceeds buffer " + std::to_string(view.buffer) + " of " +
-                      std::to_string(buffer_size) + " bytes");
-    }
-    if (*stride == 0) *stride = view.byteStride != 0 ? view.byteStride : element_size;
-    if (*stride < element_size) {
-      fail(where, "byte stride " + std::to_string(*stride) + " is smaller than an element");
-    }
-    if (count > 0) {
-      // The last element must end inside the view; computed so as not to overflow.
-      const uint64_t length = view.byteLength;
-      const bool fits = offset <= length && element_size <= length - offset &&
-                        (count - 1) <= (length - offset - element_size) / *stride;
-      if (!fits) {
-        fail(where, std::to_string(count) + " elements at offset " + std::to_string(offset) +
-                        " exceed buffer view " + std::to_string(view_index) + " of " +
-                        std::to_string(length) + " bytes");
-      }
-    }
-    return buffer.data.data() + view.byteOffset + offset;
-  }
-
-  // Accessor `index` checked to be `components` components of one of the
-  // allowed component types.
-  ElementView accessor_view(int index, int type, std::initializer_list<int> allowed,
-                            const std::string& where) const {
-    if (index < 0 || index >= static_cast<int>(model_.accessors.size())) {
-      fail(where, "accessor " + std::to_string(index) + " does not exist");
-    }
-    const tinygltf::Accessor& accessor = model_.accessors[index];
-    const std::string here = where + ", accessor " + std::to_string(index);
-    if (accessor.type != type) fail(here, "has the wrong element type");
-    bool ok = false;
-    for (int a : allowed) ok = ok || accessor.componentType == a;
-    if (!ok) {
-      fail(here, "has unsupported component type " + std::to_string(accessor.componentType));
-    }
-    // Without a buffer view nothing above bounds the count; more elements
-    // than uint32 can index is malformed for positions and indices alike.
-    if (accessor.count > kMaxIndexableVertices) {
-      fail(here, "count " + std::to_string(accessor.count) + " is too large");
-    }
-    ElementView v;
-    v.count = accessor.count;
-    v.component_type = accessor.componentType;
-    v.component_size = component_size(accessor.componentType);
-    const uint64_t components = type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
-    if (accessor.bufferView >= 0) {
-      uint64_t stride = 0;
-      v.data = view_bytes(accessor.bufferView, accessor.byteOffset, accessor.count,
-                          components * v.component_size, &stride, here);
-      v.stride = stride;
-    }
-    return v;
-  }
-
-  static double load_component(const unsigned char* p, int type) {
-    switch (type) {
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-        return *p;
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-        uint16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-      }
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
-        uint32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      case TINYGLTF_COMPONENT_TYPE_FLOAT: {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      default:
-        return 0;  // accessor_view admits no other type
-    }
-  }
-
-  // All elements of an accessor as doubles (exact for float and uint32),
-  // `components` per element, with its sparse substitution applied.
-  std::vector<double> read_accessor(int index, int type, std::initializer_list<int> allowed,
-                                    const std::string& where) const {
-    const ElementView v = accessor_view(index, type, allowed, where);
-    const size_t components = type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
-    std::vector<double> out(v.count * components, 0.0);
-    if (v.data) {
-      for (size_t i = 0; i < v.count; ++i) {
-        for (size_t c = 0; c < components; ++c) {
-          out[i * components + c] =
-              load_component(v.data + i * v.stride + c * v.component_size, v.component_type);
-        }
-      }
-    }
-    const tinygltf::Accessor& accessor = model_.accessors[index];
-    if (accessor.sparse.isSparse) {
-      const std::string here = where + ", accessor " + std::to_string(index) + " sparse";
-      const auto& sparse = accessor.sparse;
-      if (sparse.count < 1 || static_cast<size_t>(sparse.count) > v.count) {
-        fail(here,
-             "count " + std::to_string(sparse.count) + " is not in 1.." + std::to_string(v.count));
-      }
-      const int index_type = sparse.indices.componentType;
-      if (index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
-          index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-          index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) {
-        fail(here, "indices have unsupported component type " + std::to_string(index_type));
-      }
-      const size_t index_size = component_size(index_type);
-      if (sparse.indices.byteOffset < 0 || sparse.values.byteOffset < 0) {
-        fail(here, "negative byte offset");
-      }
-      // Sparse indices and values are tightly packed (glTF 2.0, section "Sparse Accessors").
-      uint64_t index_stride = index_size;
-      const unsigned char* indices =
-          view_bytes(sparse.indices.bufferView, sparse.indices.byteOffset, sparse.count, index_size,
-                     &index_stride, here + " indices");
-      const uint64_t element_size = components * v.component_size;
-      uint64_t value_stride = element_size;
-      const unsigned char* values =
-          view_bytes(sparse.values.bufferView, sparse.values.byteOffset, sparse.count, element_size,
-                     &value_stride, here + " values");
-      for (int k = 0; k < sparse.count; ++k) {
-        const double target = load_component(indices + k * index_size, index_type);
-        if (target >= static_cast<double>(v.count)) {
-          fail(here, "index " + std::to_string(static_cast<uint64_t>(target)) + " out of range (" +
-                         std::to_string(v.count) + " elements)");
-        }
-        const size_t at = static_cast<size_t>(target);
-        for (size_t c = 0; c < components; ++c) {
-          out[at * components + c] =
-              load_component(values + k * element_size + c * v.component_size, v.component_type);
-        }
-      }
-    }
-    return out;
   }
 
   void add_mesh(int mesh_index, const Matrix4& world, const std::string& node_where) {
@@ -395,16 +226,17 @@ class GltfReader {
       }
       const auto position = primitive.attributes.find("POSITION");
       if (position == primitive.attributes.end()) fail(where, "has no POSITION attribute");
-      const std::vector<double> local =
-          read_accessor(position->second, TINYGLTF_TYPE_VEC3, {TINYGLTF_COMPONENT_TYPE_FLOAT},
-                        where + " POSITION");
+      const std::vector<float> local = read_accessor([&](const gltf::AccessorReader& r) {
+        return r.read_floats(position->second, TINYGLTF_TYPE_VEC3, where + " POSITION",
+                             gltf::Components::kFloat);
+      });
       const uint64_t vertex_count = local.size() / 3;
       const uint64_t base = builder_.vertex_count();
       if (vertex_count > kMaxIndexableVertices - base) {
         fail(where, "more vertices than uint32 indices can address");
       }
       for (uint64_t i = 0; i < vertex_count; ++i) {
-        const double* p3 = &local[i * 3];
+        const float* p3 = &local[i * 3];
         double out[3];
         for (int row = 0; row < 3; ++row) {
           out[row] = world[row] * p3[0] + world[4 + row] * p3[1] + world[8 + row] * p3[2] +
@@ -416,19 +248,15 @@ class GltfReader {
 
       std::vector<uint32_t> order;  // the primitive's vertex sequence
       if (primitive.indices >= 0) {
-        const std::vector<double> indices = read_accessor(
-            primitive.indices, TINYGLTF_TYPE_SCALAR,
-            {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-             TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
-            where + " indices");
-        order.reserve(indices.size());
-        for (size_t k = 0; k < indices.size(); ++k) {
-          if (indices[k] >= static_cast<double>(vertex_count)) {
-            fail(where + " indices", "index " + std::to_string(static_cast<uint64_t>(indices[k])) +
-                                         " at " + std::to_string(k) + " out of range (" +
+        order = read_accessor([&](const gltf::AccessorReader& r) {
+          return r.read_uints(primitive.indices, TINYGLTF_TYPE_SCALAR, where + " indices");
+        });
+        for (size_t k = 0; k < order.size(); ++k) {
+          if (order[k] >= vertex_count) {
+            fail(where + " indices", "index " + std::to_string(order[k]) + " at " +
+                                         std::to_string(k) + " out of range (" +
                                          std::to_string(vertex_count) + " vertices)");
           }
-          order.push_back(static_cast<uint32_t>(indices[k]));
         }
       } else {
         order.resize(vertex_count);
@@ -462,6 +290,7 @@ class GltfReader {
   }
 
   const tinygltf::Model& model_;
+  const gltf::AccessorReader accessors_;
   MeshBuilder builder_;
 };
 

@@ -9,10 +9,13 @@
 #include <map>
 #include <string_view>
 
-#include "accessor_reader.hpp"
+#include "pathkd/gltf_accessors.hpp"
 #include "topology.hpp"
 
 namespace pathkd::anim {
+
+using gltf::AccessorReader;
+
 namespace {
 
 [[noreturn]] void fail(const std::string& message, int64_t element = -1) {
@@ -170,8 +173,8 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
     const tinygltf::Primitive& p = gmesh.primitives[pi];
     if (!is_triangles(p.mode) || attribute(p, "POSITION") < 0) continue;
     const std::string what = mw + " primitive " + std::to_string(pi);
-    const std::vector<float> positions =
-        reader.read_floats(attribute(p, "POSITION"), TINYGLTF_TYPE_VEC3, what + " POSITION", true);
+    const std::vector<float> positions = reader.read_floats(
+        attribute(p, "POSITION"), TINYGLTF_TYPE_VEC3, what + " POSITION", gltf::Components::kAny);
     const size_t n = positions.size() / 3;
     const uint64_t base = mesh.vertex_count();
     if (base + n > pathkd::kMaxVertices) fail(mw + ": more than the limit of vertices", mi);
@@ -231,9 +234,9 @@ Mesh convert_mesh(const tinygltf::Model& gm, const AccessorReader& reader, size_
         target.resize(target.size() + 3 * n, 0.0f);
         continue;
       }
-      const std::vector<float> d =
-          reader.read_floats(it->second, TINYGLTF_TYPE_VEC3,
-                             what + " target " + std::to_string(t) + " POSITION", true);
+      const std::vector<float> d = reader.read_floats(
+          it->second, TINYGLTF_TYPE_VEC3, what + " target " + std::to_string(t) + " POSITION",
+          gltf::Components::kAny);
       if (d.size() != 3 * n) {
         fail(what + ": morph target " + std::to_string(t) + " has " + std::to_string(d.size() / 3) +
                  " displacements for " + std::to_string(n) + " vertices",

@@ -1,5 +1,8 @@
 // Reads glTF accessors into plain arrays, checking every reference and byte
-// range against the file before touching a byte (glTF 2.0 section 3.6).
+// range against the file before touching a byte (glTF 2.0 section 3.6). The one
+// accessor reader of the tree: pathkd_meshio's glTF reader (bind pose) and
+// pathkd_anim's loader (animations, skins, morph targets) both use it. Callers
+// hold a parsed tinygltf::Model; this header is not installed.
 #pragma once
 
 #include <cstdint>
@@ -10,7 +13,14 @@ namespace tinygltf {
 class Model;
 }
 
-namespace pathkd::anim {
+namespace pathkd::gltf {
+
+/// Which component types read_floats accepts.
+enum class Components {
+  kFloat,              ///< FLOAT only
+  kFloatOrNormalized,  ///< FLOAT, or normalized integers (glTF's rules for most attributes)
+  kAny,                ///< any component type; integers read as their values
+};
 
 /// Reads accessors of one loaded tinygltf model. Every failure throws
 /// pathkd::Error (kParseError) whose message starts with `what` (e.g.
@@ -25,12 +35,12 @@ class AccessorReader {
   /// Element count of accessor `index` after checking that it exists.
   size_t count(int index, const std::string& what) const;
 
-  /// Floats, `components` per element; integer components are accepted only
-  /// when normalized (or `allow_integers`), and mapped per glTF's rules
-  /// (c / 127 clamped to -1 for BYTE, c / 255 for UNSIGNED_BYTE...). Sparse
-  /// substitutions are applied. Non-finite values are refused.
+  /// Floats, components_of(type) per element, of the component types `accepted`
+  /// allows; normalized integers are mapped per glTF's rules (c / 127 clamped
+  /// to -1 for BYTE, c / 255 for UNSIGNED_BYTE...). Sparse substitutions are
+  /// applied. Non-finite values are refused.
   std::vector<float> read_floats(int index, int type, const std::string& what,
-                                 bool allow_integers = false) const;
+                                 Components accepted = Components::kFloatOrNormalized) const;
 
   /// Unsigned integers (UNSIGNED_BYTE, UNSIGNED_SHORT, UNSIGNED_INT), for
   /// indices and joints, `components` per element of type `type`.
@@ -43,4 +53,4 @@ class AccessorReader {
   const tinygltf::Model& model_;
 };
 
-}  // namespace pathkd::anim
+}  // namespace pathkd::gltf

@@ -1,4 +1,4 @@
-#include "accessor_reader.hpp"
+#include "pathkd/gltf_accessors.hpp"
 
 #include <tiny_gltf.h>
 
@@ -7,7 +7,7 @@
 
 #include "pathkd/types.hpp"
 
-namespace pathkd::anim {
+namespace pathkd::gltf {
 namespace {
 
 [[noreturn]] void fail(const std::string& what, int accessor, const std::string& why) {
@@ -61,6 +61,7 @@ const unsigned char* view_range(const tinygltf::Model& model, int view_index, ui
     fail(what, accessor, "bufferView " + std::to_string(view_index) + " does not exist");
   }
   const tinygltf::BufferView& view = model.bufferViews[static_cast<size_t>(view_index)];
+  // "bufferView N" names the property; the prose says "buffer view".
   if (view.buffer < 0 || static_cast<size_t>(view.buffer) >= model.buffers.size()) {
     fail(what, accessor,
          "bufferView " + std::to_string(view_index) + " names buffer " +
@@ -70,7 +71,7 @@ const unsigned char* view_range(const tinygltf::Model& model, int view_index, ui
   const uint64_t size = buffer.data.size();
   if (view.byteOffset > size || view.byteLength > size - view.byteOffset) {
     fail(what, accessor,
-         "bufferView " + std::to_string(view_index) + " (offset " +
+         "buffer view " + std::to_string(view_index) + " (offset " +
              std::to_string(view.byteOffset) + ", length " + std::to_string(view.byteLength) +
              ") exceeds buffer " + std::to_string(view.buffer) + " of " + std::to_string(size) +
              " bytes");
@@ -83,7 +84,7 @@ const unsigned char* view_range(const tinygltf::Model& model, int view_index, ui
          std::to_string(count) + " elements of " + std::to_string(element) + " bytes, stride " +
              std::to_string(stride) + ", from offset " + std::to_string(offset) + " need " +
              std::to_string(end) + " bytes but bufferView " + std::to_string(view_index) + " has " +
-             std::to_string(view.byteLength));
+             std::to_string(view.byteLength) + ": the accessor exceeds its buffer view");
   }
   return buffer.data.data() + view.byteOffset + offset;
 }
@@ -232,12 +233,17 @@ AccessorReader::Raw AccessorReader::locate(int index, int type, const std::strin
 }
 
 std::vector<float> AccessorReader::read_floats(int index, int type, const std::string& what,
-                                               bool allow_integers) const {
+                                               Components accepted) const {
   const Raw raw = locate(index, type, what);
   const tinygltf::Accessor& a = *raw.accessor;
-  if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !a.normalized && !allow_integers) {
-    fail(what, index,
-         "componentType " + std::to_string(a.componentType) + " must be FLOAT or normalized");
+  if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) {
+    if (accepted == Components::kFloat) {
+      fail(what, index, "componentType " + std::to_string(a.componentType) + " must be FLOAT");
+    }
+    if (accepted == Components::kFloatOrNormalized && !a.normalized) {
+      fail(what, index,
+           "componentType " + std::to_string(a.componentType) + " must be FLOAT or normalized");
+    }
   }
   const size_t n = a.count * raw.components;
   std::vector<float> out(n, 0.0f);
@@ -291,7 +297,7 @@ std::vector<float> AccessorReader::read_floats(int index, int type, const std::s
     if (!std::isfinite(out[i])) {
       fail(what, index,
            "element " + std::to_string(i / raw.components) + " component " +
-               std::to_string(i % raw.components) + " is not finite");
+               std::to_string(i % raw.components) + " is not finite (NaN or infinite)");
     }
   }
   return out;
@@ -320,4 +326,4 @@ std::vector<uint32_t> AccessorReader::read_uints(int index, int type,
   return out;
 }
 
-}  // namespace pathkd::anim
+}  // namespace pathkd::gltf
