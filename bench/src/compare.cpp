@@ -39,6 +39,39 @@ bool closest_differs(const Hit& a, const OracleHit& b, double t_tolerance) {
   return std::abs(double(a.t) - b.t) > t_tolerance;
 }
 
+namespace {
+
+/// The reference's answers for one ray.
+struct Reference {
+  bool hit;       ///< its closest query hit
+  double t;       ///< ... at this distance
+  uint32_t prim;  ///< ... this triangle (kInvalidId on a miss)
+  bool any_hit;   ///< its any-hit query hit
+  bool differs;   ///< its closest answer differs from the system's (closest_differs)
+};
+
+/// Counts one ray of batch `incoherent` at `index`: the system's closest and
+/// any-hit answers against the reference's. A hit against a miss at the ray's
+/// interval ends is an ambiguity, counted apart and not as differing.
+void compare_ray(MismatchCount& m, const Hit& closest, const Hit& any, const Reference& ref,
+                 std::span<const Ray> rays, bool incoherent, uint32_t index,
+                 std::span<const uint32_t> sources, double t_tolerance) {
+  const bool self =
+      incoherent && index < sources.size() &&
+      (closest.prim == sources[index] || ref.prim == sources[index] || any.prim == sources[index]);
+  bool differs = ref.differs;
+  bool any_differs = is_hit(any) != ref.any_hit;
+  if (differs && index < rays.size() &&
+      at_boundary(is_hit(closest), closest.t, ref.hit, ref.t, rays[index], t_tolerance)) {
+    ++m.boundary;
+    differs = false;
+    any_differs = false;  // the same ambiguity, seen by the any-hit query
+  }
+  count(m, differs, any_differs, incoherent, index, self);
+}
+
+}  // namespace
+
 MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double t_tolerance,
                            std::span<const Ray> primary_rays, std::span<const Ray> incoherent_rays,
                            std::span<const uint32_t> sources) {
@@ -50,20 +83,11 @@ MismatchCount compare_hits(const RayHits& hits, const RayHits& reference, double
       if (!is_traced(closest[k]) || !is_traced(ref_closest[k]) || !is_traced(any[k]) ||
           !is_traced(ref_any[k]))
         continue;
-      bool self = incoherent && k < sources.size() &&
-                  (closest[k].prim == sources[k] || ref_closest[k].prim == sources[k] ||
-                   any[k].prim == sources[k]);
-      bool differs = closest_differs(closest[k], ref_closest[k], t_tolerance);
-      bool any_differs = is_hit(any[k]) != is_hit(ref_any[k]);
-      std::span<const Ray> rays = incoherent ? incoherent_rays : primary_rays;
-      if (differs && k < rays.size() &&
-          at_boundary(is_hit(closest[k]), closest[k].t, is_hit(ref_closest[k]), ref_closest[k].t,
-                      rays[k], t_tolerance)) {
-        ++m.boundary;
-        differs = false;
-        any_differs = false;  // the same ambiguity, seen by the any-hit query
-      }
-      count(m, differs, any_differs, incoherent, static_cast<uint32_t>(k), self);
+      const Reference ref{is_hit(ref_closest[k]), ref_closest[k].t, ref_closest[k].prim,
+                          is_hit(ref_any[k]),
+                          closest_differs(closest[k], ref_closest[k], t_tolerance)};
+      compare_ray(m, closest[k], any[k], ref, incoherent ? incoherent_rays : primary_rays,
+                  incoherent, static_cast<uint32_t>(k), sources, t_tolerance);
     }
   };
   batch(hits.primary_closest, hits.primary_any, reference.primary_closest, reference.primary_any,
@@ -82,22 +106,13 @@ MismatchCount compare_with_oracle(const RayHits& hits, const OracleHits& oracle,
                    const std::vector<uint32_t>& index, const std::vector<OracleHit>& truth,
                    bool incoherent) {
     for (size_t k = 0; k < index.size(); ++k) {
-      if (!is_traced(closest[index[k]]) || !is_traced(any[index[k]])) continue;
-      uint32_t i = index[k];
-      bool self = incoherent && i < sources.size() &&
-                  (closest[i].prim == sources[i] || truth[k].tri == sources[i] ||
-                   any[i].prim == sources[i]);
-      bool differs = closest_differs(closest[i], truth[k], t_tolerance);
-      bool any_differs = is_hit(any[i]) != truth[k].hit();
-      std::span<const Ray> rays = incoherent ? incoherent_rays : primary_rays;
-      if (differs && i < rays.size() &&
-          at_boundary(is_hit(closest[i]), closest[i].t, truth[k].hit(), truth[k].t, rays[i],
-                      t_tolerance)) {
-        ++m.boundary;
-        differs = false;
-        any_differs = false;
-      }
-      count(m, differs, any_differs, incoherent, i, self);
+      const uint32_t i = index[k];
+      if (!is_traced(closest[i]) || !is_traced(any[i])) continue;
+      // The oracle answers closest hits; its any-hit answer is whether there is one.
+      const Reference ref{truth[k].hit(), truth[k].t, truth[k].tri, truth[k].hit(),
+                          closest_differs(closest[i], truth[k], t_tolerance)};
+      compare_ray(m, closest[i], any[i], ref, incoherent ? incoherent_rays : primary_rays,
+                  incoherent, i, sources, t_tolerance);
     }
   };
   batch(hits.primary_closest, hits.primary_any, oracle.primary_index, oracle.primary, false);

@@ -1,7 +1,9 @@
 #include "embree_runner.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <limits>
 #include <stdexcept>
 
@@ -14,16 +16,10 @@ namespace {
 constexpr size_t kChunk = 4096;
 
 const char* quality_name(RTCBuildQuality q) {
-  switch (q) {
-    case RTC_BUILD_QUALITY_LOW:
-      return "LOW";
-    case RTC_BUILD_QUALITY_MEDIUM:
-      return "MEDIUM";
-    case RTC_BUILD_QUALITY_HIGH:
-      return "HIGH";
-    default:
-      return "REFIT";
-  }
+  // In RTCBuildQuality's order: LOW, MEDIUM, HIGH, REFIT.
+  static constexpr const char* kNames[] = {"LOW", "MEDIUM", "HIGH", "REFIT"};
+  static_assert(RTC_BUILD_QUALITY_HIGH == 2 && RTC_BUILD_QUALITY_REFIT == 3);
+  return kNames[std::min(size_t(q), std::size(kNames) - 1)];
 }
 
 Hit miss() { return Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0, kInvalidId}; }

@@ -105,19 +105,17 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   // Over the time budget some batches were traced on a subsample; their *_ms
   // are then scaled to the whole batch from the measured median.
   r["subsampled"] = subsampled;
-  r["mismatch_rate"] = vs_reference.rate();
-  r["mismatch_rays"] = vs_reference.rays_differing;
-  r["mismatch_closest"] = vs_reference.closest_differing;
-  r["mismatch_any"] = vs_reference.any_differing;
-  r["mismatch_self_hits"] = vs_reference.self_hits;
-  r["mismatch_at_interval_ends"] = vs_reference.boundary;
+  auto mismatches = [&](const std::string& prefix, const MismatchCount& c) {
+    r[prefix + "mismatch_rate"] = c.rate();
+    r[prefix + "mismatch_rays"] = c.rays_differing;
+    r[prefix + "mismatch_closest"] = c.closest_differing;
+    r[prefix + "mismatch_any"] = c.any_differing;
+    r[prefix + "mismatch_self_hits"] = c.self_hits;
+    r[prefix + "mismatch_at_interval_ends"] = c.boundary;
+  };
+  mismatches("", vs_reference);
   r["compared_rays"] = vs_reference.rays;
-  r["oracle_mismatch_rate"] = vs_oracle.rate();
-  r["oracle_mismatch_rays"] = vs_oracle.rays_differing;
-  r["oracle_mismatch_closest"] = vs_oracle.closest_differing;
-  r["oracle_mismatch_any"] = vs_oracle.any_differing;
-  r["oracle_mismatch_self_hits"] = vs_oracle.self_hits;
-  r["oracle_mismatch_at_interval_ends"] = vs_oracle.boundary;
+  mismatches("oracle_", vs_oracle);
   r["oracle_rays"] = vs_oracle.rays;
   uint64_t primary_hits = 0;
   uint64_t primary_traced = 0;

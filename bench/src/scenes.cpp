@@ -12,24 +12,22 @@ namespace pathkd::bench {
 namespace {
 
 SceneSpec file_scene(std::string name, std::string description, std::string file, bool quick) {
-  SceneSpec s;
-  s.name = std::move(name);
-  s.description = std::move(description);
-  s.file = std::move(file);
-  s.quick = quick;
-  s.full = true;
-  return s;
+  return {.name = std::move(name),
+          .description = std::move(description),
+          .file = std::move(file),
+          .generate = {},
+          .quick = quick,
+          .full = true};
 }
 
 SceneSpec generated(std::string name, std::string description, std::function<TriangleMesh()> fn,
                     bool quick, bool full) {
-  SceneSpec s;
-  s.name = std::move(name);
-  s.description = std::move(description);
-  s.generate = std::move(fn);
-  s.quick = quick;
-  s.full = full;
-  return s;
+  return {.name = std::move(name),
+          .description = std::move(description),
+          .file = {},
+          .generate = std::move(fn),
+          .quick = quick,
+          .full = full};
 }
 
 std::vector<SceneSpec> make_catalog() {

@@ -2,8 +2,10 @@
 
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "pathkd/types.hpp"
 
@@ -16,40 +18,23 @@ namespace {
 }
 
 uint32_t component_size(int component_type) {
-  switch (component_type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-      return 1;
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
-      return 2;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT:
-      return 4;
-    default:
-      return 0;  // INT and DOUBLE are not glTF 2.0 accessor types
+  // INT and DOUBLE are not glTF 2.0 accessor component types.
+  if (component_type == TINYGLTF_COMPONENT_TYPE_INT ||
+      component_type == TINYGLTF_COMPONENT_TYPE_DOUBLE) {
+    return 0;
   }
+  return uint32_t(std::max(0, tinygltf::GetComponentSizeInBytes(uint32_t(component_type))));
 }
 
 const char* type_name(int type) {
-  switch (type) {
-    case TINYGLTF_TYPE_SCALAR:
-      return "SCALAR";
-    case TINYGLTF_TYPE_VEC2:
-      return "VEC2";
-    case TINYGLTF_TYPE_VEC3:
-      return "VEC3";
-    case TINYGLTF_TYPE_VEC4:
-      return "VEC4";
-    case TINYGLTF_TYPE_MAT2:
-      return "MAT2";
-    case TINYGLTF_TYPE_MAT3:
-      return "MAT3";
-    case TINYGLTF_TYPE_MAT4:
-      return "MAT4";
-    default:
-      return "an unknown type";
+  static constexpr std::pair<int, const char*> kNames[] = {
+      {TINYGLTF_TYPE_SCALAR, "SCALAR"}, {TINYGLTF_TYPE_VEC2, "VEC2"}, {TINYGLTF_TYPE_VEC3, "VEC3"},
+      {TINYGLTF_TYPE_VEC4, "VEC4"},     {TINYGLTF_TYPE_MAT2, "MAT2"}, {TINYGLTF_TYPE_MAT3, "MAT3"},
+      {TINYGLTF_TYPE_MAT4, "MAT4"}};
+  for (const auto& [code, name] : kNames) {
+    if (code == type) return name;
   }
+  return "an unknown type";
 }
 
 // Checks that [offset, offset + (count - 1) * stride + element) lies in a
@@ -155,24 +140,7 @@ struct AccessorReader::Raw {
 };
 
 uint32_t AccessorReader::components_of(int type) {
-  switch (type) {
-    case TINYGLTF_TYPE_SCALAR:
-      return 1;
-    case TINYGLTF_TYPE_VEC2:
-      return 2;
-    case TINYGLTF_TYPE_VEC3:
-      return 3;
-    case TINYGLTF_TYPE_VEC4:
-      return 4;
-    case TINYGLTF_TYPE_MAT2:
-      return 4;
-    case TINYGLTF_TYPE_MAT3:
-      return 9;
-    case TINYGLTF_TYPE_MAT4:
-      return 16;
-    default:
-      return 0;
-  }
+  return uint32_t(std::max(0, tinygltf::GetNumComponentsInType(uint32_t(type))));
 }
 
 size_t AccessorReader::count(int index, const std::string& what) const {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <iterator>
 #include <string_view>
 
 #include "file_bytes.hpp"
@@ -33,19 +34,11 @@ std::string directory_of(const std::string& path) {
 }  // namespace
 
 const char* mesh_format_name(MeshFormat format) {
-  switch (format) {
-    case MeshFormat::kObj:
-      return "obj";
-    case MeshFormat::kPly:
-      return "ply";
-    case MeshFormat::kOff:
-      return "off";
-    case MeshFormat::kGltf:
-      return "gltf";
-    case MeshFormat::kGlb:
-      return "glb";
-  }
-  return "unknown";
+  // In MeshFormat's order.
+  static constexpr const char* kNames[] = {"obj", "ply", "off", "gltf", "glb"};
+  static_assert(std::size(kNames) == size_t(MeshFormat::kGlb) + 1);
+  const auto i = size_t(format);
+  return i < std::size(kNames) ? kNames[i] : "unknown";
 }
 
 MeshFormat mesh_format_from_path(const std::string& path) {

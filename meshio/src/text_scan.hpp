@@ -71,10 +71,11 @@ inline std::string_view strip_comment(std::string_view line, char marker = '#') 
   return at == std::string_view::npos ? line : line.substr(0, at);
 }
 
-/// The token as a double, if all of it is one (a leading '+' is accepted).
-inline std::optional<double> parse_double(std::string_view token) {
+/// The token as a number of type T, if all of it is one (a leading '+' is accepted).
+template <class T>
+std::optional<T> parse_number(std::string_view token) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  double value = 0;
+  T value = 0;
   const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
   if (ec != std::errc() || end != token.data() + token.size() || token.empty()) {
     return std::nullopt;
@@ -82,15 +83,14 @@ inline std::optional<double> parse_double(std::string_view token) {
   return value;
 }
 
+/// The token as a double, if all of it is one.
+inline std::optional<double> parse_double(std::string_view token) {
+  return parse_number<double>(token);
+}
+
 /// The token as a signed 64-bit integer, if all of it is one.
 inline std::optional<int64_t> parse_int(std::string_view token) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  int64_t value = 0;
-  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
-  if (ec != std::errc() || end != token.data() + token.size() || token.empty()) {
-    return std::nullopt;
-  }
-  return value;
+  return parse_number<int64_t>(token);
 }
 
 /// "line N" for messages.

@@ -89,60 +89,63 @@ std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimit
   return std::nullopt;
 }
 
+namespace {
+
+// Each entry of one of UpdateFrame's lists (`kind`: "positions" or "transforms"):
+// present, naming a mesh of the scene, at most once; then check(entry, mesh).
+template <class Entry, class Check>
+std::optional<Failure> check_entries(const flatbuffers::Vector<flatbuffers::Offset<Entry>>* list,
+                                     const char* kind, uint32_t meshes, Check&& check) {
+  if (!list) return std::nullopt;
+  std::unordered_set<uint32_t> seen;
+  for (uint32_t k = 0; k < list->size(); ++k) {
+    const Entry* entry = list->Get(k);
+    if (!entry) return invalid(fmt::format("{} entry {} is missing", kind, k), k);
+    const uint32_t mesh = entry->mesh();
+    if (mesh >= meshes) {
+      return invalid(
+          fmt::format("{} entry {}: mesh {} out of range (scene has {})", kind, k, mesh, meshes),
+          mesh);
+    }
+    if (!seen.insert(mesh).second) {
+      return invalid(fmt::format("{} entry {}: mesh {} named twice", kind, k, mesh), mesh);
+    }
+    if (auto failure = check(*entry, mesh)) return failure;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 std::optional<Failure> check_update(const wire::UpdateFrame& m,
                                     std::span<const uint32_t> vertex_counts) {
   const uint32_t meshes = uint32_t(vertex_counts.size());
-  std::unordered_set<uint32_t> seen;
-  if (const auto* list = m.positions()) {
-    for (uint32_t k = 0; k < list->size(); ++k) {
-      const wire::MeshPositions* p = list->Get(k);
-      if (!p) return invalid(fmt::format("positions entry {} is missing", k), k);
-      const uint32_t mesh = p->mesh();
-      if (mesh >= meshes) {
-        return invalid(
-            fmt::format("positions entry {}: mesh {} out of range (scene has {})", k, mesh, meshes),
-            mesh);
-      }
-      if (!seen.insert(mesh).second) {
-        return invalid(fmt::format("positions entry {}: mesh {} named twice", k, mesh), mesh);
-      }
-      const auto values = as_span(p->positions());
-      if (values.size() != 3ull * vertex_counts[mesh]) {
-        return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
-                                   values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
-                       mesh);
-      }
-      if (const int64_t bad = first_non_finite(values); bad >= 0) {
-        return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
-                       bad / 3);
-      }
+  auto positions = [&](const wire::MeshPositions& p, uint32_t mesh) -> std::optional<Failure> {
+    const auto values = as_span(p.positions());
+    if (values.size() != 3ull * vertex_counts[mesh]) {
+      return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
+                                 values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
+                     mesh);
     }
-  }
-  seen.clear();
-  if (const auto* list = m.transforms()) {
-    for (uint32_t k = 0; k < list->size(); ++k) {
-      const wire::MeshTransform* t = list->Get(k);
-      if (!t) return invalid(fmt::format("transforms entry {} is missing", k), k);
-      const uint32_t mesh = t->mesh();
-      if (mesh >= meshes) {
-        return invalid(fmt::format("transforms entry {}: mesh {} out of range (scene has {})", k,
-                                   mesh, meshes),
-                       mesh);
-      }
-      if (!seen.insert(mesh).second) {
-        return invalid(fmt::format("transforms entry {}: mesh {} named twice", k, mesh), mesh);
-      }
-      const auto values = as_span(t->transform());
-      if (values.size() != 12) {
-        return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
-                       mesh);
-      }
-      if (first_non_finite(values) >= 0) {
-        return invalid(fmt::format("mesh {}: transform has a NaN or Inf entry", mesh), mesh);
-      }
+    if (const int64_t bad = first_non_finite(values); bad >= 0) {
+      return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
+                     bad / 3);
     }
-  }
-  return std::nullopt;
+    return std::nullopt;
+  };
+  auto transforms = [](const wire::MeshTransform& t, uint32_t mesh) -> std::optional<Failure> {
+    const auto values = as_span(t.transform());
+    if (values.size() != 12) {
+      return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
+                     mesh);
+    }
+    if (first_non_finite(values) >= 0) {
+      return invalid(fmt::format("mesh {}: transform has a NaN or Inf entry", mesh), mesh);
+    }
+    return std::nullopt;
+  };
+  if (auto failure = check_entries(m.positions(), "positions", meshes, positions)) return failure;
+  return check_entries(m.transforms(), "transforms", meshes, transforms);
 }
 
 std::optional<Failure> check_ray_count(const wire::TraceRays& m, const ServiceLimits& limits) {

@@ -70,24 +70,27 @@ Node convert_node(const tinygltf::Model& gm, size_t i) {
   }
   node.mesh = gn.mesh;
   node.skin = gn.skin;
+  // A present TRS or matrix property: `count` finite numbers.
+  const auto check_numbers = [&](const std::vector<double>& v, size_t count, const char* name) {
+    if (v.size() != count) {
+      fail(what + ": " + name + " must have " + std::to_string(count) + " numbers", i);
+    }
+    check_finite(v, what + " " + name);
+  };
   if (!gn.translation.empty()) {
-    if (gn.translation.size() != 3) fail(what + ": translation must have 3 numbers", i);
-    check_finite(gn.translation, what + " translation");
+    check_numbers(gn.translation, 3, "translation");
     node.translation = {gn.translation[0], gn.translation[1], gn.translation[2]};
   }
   if (!gn.rotation.empty()) {
-    if (gn.rotation.size() != 4) fail(what + ": rotation must have 4 numbers", i);
-    check_finite(gn.rotation, what + " rotation");
+    check_numbers(gn.rotation, 4, "rotation");
     node.rotation = normalize({gn.rotation[0], gn.rotation[1], gn.rotation[2], gn.rotation[3]});
   }
   if (!gn.scale.empty()) {
-    if (gn.scale.size() != 3) fail(what + ": scale must have 3 numbers", i);
-    check_finite(gn.scale, what + " scale");
+    check_numbers(gn.scale, 3, "scale");
     node.scale = {gn.scale[0], gn.scale[1], gn.scale[2]};
   }
   if (!gn.matrix.empty()) {
-    if (gn.matrix.size() != 16) fail(what + ": matrix must have 16 numbers", i);
-    check_finite(gn.matrix, what + " matrix");
+    check_numbers(gn.matrix, 16, "matrix");
     Mat4 m;
     std::copy(gn.matrix.begin(), gn.matrix.end(), m.m.begin());
     node.matrix = m;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 
 namespace pathkd::anim {
 namespace {
@@ -22,16 +23,10 @@ std::string node_name(const Model& m, size_t i) {
 }
 
 const char* path_name(ChannelPath p) {
-  switch (p) {
-    case ChannelPath::kTranslation:
-      return "translation";
-    case ChannelPath::kRotation:
-      return "rotation";
-    case ChannelPath::kScale:
-      return "scale";
-    default:
-      return "weights";
-  }
+  // In ChannelPath's order.
+  static constexpr const char* kNames[] = {"translation", "rotation", "scale", "weights"};
+  static_assert(std::size(kNames) == size_t(ChannelPath::kWeights) + 1);
+  return kNames[std::min(size_t(p), std::size(kNames) - 1)];
 }
 
 void check_hierarchy(Model& m) {

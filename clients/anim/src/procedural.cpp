@@ -145,25 +145,23 @@ Model make_procedural_model(const ProceduralConfig& c) {
   wave.output = {0, 0, 0, /**/ -2.0f / float(d), 1, -2.0f / float(d), /**/ 0, 0, 0};
   anim.samplers.push_back(wave);
   anim.channels.push_back({1, 0, ChannelPath::kWeights});
-  // Orbit: the pivot turns about y in four quarter steps (slerp between them).
-  Sampler orbit_s;
-  orbit_s.components = 4;
-  orbit_s.interpolation = Interpolation::kLinear;
-  for (int k = 0; k <= 4; ++k) {
-    orbit_s.input.push_back(float(d * k / 4));
-    push(orbit_s.output, axis_angle({0, 1, 0}, 90.0 * k));
-  }
-  anim.samplers.push_back(orbit_s);
+  // LINEAR rotation keys about `axis`, a quarter turn per step over the clip
+  // (slerp between them).
+  const auto quarter_turns = [&](Vec3 axis, int steps) {
+    Sampler s;
+    s.components = 4;
+    s.interpolation = Interpolation::kLinear;
+    for (int k = 0; k <= steps; ++k) {
+      s.input.push_back(float(d * k / steps));
+      push(s.output, axis_angle(axis, 90.0 * k));
+    }
+    return s;
+  };
+  // Orbit: the pivot turns about y in four quarter steps.
+  anim.samplers.push_back(quarter_turns({0, 1, 0}, 4));
   anim.channels.push_back({2, pivot, ChannelPath::kRotation});
   // Spin: the torus tumbles about its own x axis.
-  Sampler spin;
-  spin.components = 4;
-  spin.interpolation = Interpolation::kLinear;
-  for (int k = 0; k <= 8; ++k) {
-    spin.input.push_back(float(d * k / 8));
-    push(spin.output, axis_angle({1, 0, 0}, 90.0 * k));
-  }
-  anim.samplers.push_back(spin);
+  anim.samplers.push_back(quarter_turns({1, 0, 0}, 8));
   anim.channels.push_back({3, pivot + 1, ChannelPath::kRotation});
   // Pulse: STEP scale, bigger for the second half.
   Sampler pulse;

@@ -65,17 +65,6 @@ RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t 
   return wire::finish_envelope(fbb, request_id, wire::Message::UpdateFrame, msg.Union());
 }
 
-RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
-                           TraceMode mode, uint64_t min_frame) {
-  flatbuffers::FlatBufferBuilder fbb(rays.size_bytes() + 256, &wire::PoolAllocator::instance());
-  float* out = nullptr;
-  auto values = fbb.CreateUninitializedVector<float>(rays.size() * wire::kFloatsPerRay, &out);
-  // Ray is exactly 8 floats (envelope.hpp): one copy into the message.
-  if (!rays.empty()) std::memcpy(out, rays.data(), rays.size_bytes());
-  auto msg = wire::CreateTraceRays(fbb, scene, values, wire::to_wire(mode), min_frame);
-  return wire::finish_envelope(fbb, request_id, wire::Message::TraceRays, msg.Union());
-}
-
 GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
                                     TraceMode mode, uint64_t min_frame) {
   // Room for everything up front: the builder never reallocates, so the
@@ -88,6 +77,16 @@ GatheredTrace encode_trace_gathered(uint64_t request_id, uint64_t scene, std::sp
   result.buffer = wire::finish_envelope(fbb, request_id, wire::Message::TraceRays, msg.Union());
   result.rays_offset = size_t(reinterpret_cast<uint8_t*>(out) - result.buffer.data());
   return result;
+}
+
+RequestBuffer encode_trace(uint64_t request_id, uint64_t scene, std::span<const Ray> rays,
+                           TraceMode mode, uint64_t min_frame) {
+  GatheredTrace trace = encode_trace_gathered(request_id, scene, rays, mode, min_frame);
+  // Ray is exactly 8 floats (envelope.hpp): one copy into the message.
+  if (!rays.empty()) {
+    std::memcpy(trace.buffer.data() + trace.rays_offset, rays.data(), rays.size_bytes());
+  }
+  return std::move(trace.buffer);
 }
 
 RequestBuffer encode_stats(uint64_t request_id) {

@@ -39,7 +39,7 @@ TraceMode to_wire(pathkd::TraceMode mode);
 
 /// The wire code of an engine error. The schema gives the engine's codes their
 /// numbers (1..6); a new engine code fails the build here (-Wswitch), a renumbered
-/// one at the static_asserts below.
+/// one at the static_assert below.
 constexpr ErrorCode to_wire(pathkd::ErrorCode code) {
   switch (code) {
     case pathkd::ErrorCode::kInvalidArgument:
@@ -57,18 +57,14 @@ constexpr ErrorCode to_wire(pathkd::ErrorCode code) {
   }
   return ErrorCode::DeviceError;  // not an engine code: only a corrupted value gets here
 }
-static_assert(uint32_t(to_wire(pathkd::ErrorCode::kInvalidArgument)) == 1 &&
-              uint32_t(to_wire(pathkd::ErrorCode::kLimitExceeded)) == 2 &&
-              uint32_t(to_wire(pathkd::ErrorCode::kDeviceError)) == 3 &&
-              uint32_t(to_wire(pathkd::ErrorCode::kNotFound)) == 4 &&
-              uint32_t(to_wire(pathkd::ErrorCode::kIoError)) == 5 &&
-              uint32_t(to_wire(pathkd::ErrorCode::kParseError)) == 6);
-static_assert(uint32_t(pathkd::ErrorCode::kInvalidArgument) == 1 &&
-                  uint32_t(pathkd::ErrorCode::kLimitExceeded) == 2 &&
-                  uint32_t(pathkd::ErrorCode::kDeviceError) == 3 &&
-                  uint32_t(pathkd::ErrorCode::kNotFound) == 4 &&
-                  uint32_t(pathkd::ErrorCode::kIoError) == 5 &&
-                  uint32_t(pathkd::ErrorCode::kParseError) == 6,
+/// Whether engine code n is wire code n for 1..6, as the schema promises.
+constexpr bool engine_codes_keep_their_numbers() {
+  for (uint32_t n = 1; n <= 6; ++n) {
+    if (uint32_t(to_wire(pathkd::ErrorCode(n))) != n) return false;
+  }
+  return true;
+}
+static_assert(engine_codes_keep_their_numbers(),
               "the wire promises the engine's numbers (proto/pathkd.fbs, ErrorCode)");
 
 }  // namespace pathkd::wire
