@@ -190,20 +190,25 @@ class ExtremeScales : public ::testing::TestWithParam<double> {};
 
 TEST_P(ExtremeScales, WorkOrAreRefused) {
   // Finite coordinates far from 1: a float Woop test forms products of three coordinates
-  // (T = U * Az), which overflow above about 1e12 and lose precision below about 1e-11. A clean
-  // Error at construction is acceptable; silently wrong hits (or a hit at t = inf) are not.
+  // (T = U * Az), which overflow above about 1e12 and lose precision below about 1e-11. The
+  // engine refuses coordinates beyond kMaxCoordinate with kInvalidArgument (validate.cpp;
+  // engine/README.md, "Limits and validation"); every other scene must give the oracle's hits.
   const double scale = GetParam();
   TestScene s = random_soup(53, 500);
+  float largest = 0;
   for (float& x : s.meshes[0].positions) {
     x = float(std::clamp((double(x) - 0.5) * scale, -3.4e38, 3.4e38));
+    largest = std::max(largest, std::fabs(x));
   }
   std::unique_ptr<Scene> scene;
   try {
     scene = std::make_unique<Scene>(engine(), s.meshes);
   } catch (const Error& e) {
-    std::printf("[ info ] scale %g refused: %s (%s)\n", scale, e.what(), error_code_name(e.code()));
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+    EXPECT_GT(largest, kMaxCoordinate) << "refused within the supported range: " << e.what();
     return;
   }
+  EXPECT_LE(largest, kMaxCoordinate) << "coordinates beyond the supported range were accepted";
   auto frame = scene->build();
   const Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = mixed_rays(54, 100, s);
