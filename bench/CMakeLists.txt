@@ -1,4 +1,5 @@
-# pathkd-bench: pathkd against Embree 3 in one process (issue 3). See README.md.
+# pathkd-bench: pathkd against Embree 3 in one process, on the same threads, scenes and
+# rays. See README.md.
 #
 # pathkd_bench_core holds what needs neither the engine nor Embree (scenes in
 # code, rays, the oracle, comparison, statistics, the time schedule), so tests/bench can test it

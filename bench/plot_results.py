@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Charts of pathkd-bench's results.json (issue 3), written next to it as PNGs.
+"""Charts of pathkd-bench's results.json, written next to it as PNGs.
 
 usage: plot_results.py RESULTS_JSON OUT_DIR
 

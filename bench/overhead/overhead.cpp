@@ -1,6 +1,6 @@
 // pathkd-server-overhead: the service's cost over in-process engine calls on
-// the same frame and rays (issue 4's targets: <= 10% for 1M-ray batches,
-// <= 1 ms added latency for 1,000-ray batches). Runs the real server
+// the same frame and rays (the server's targets: at most 10% more for 1M-ray
+// batches, at most 1 ms added latency for 1,000-ray batches). Runs the real server
 // in-process on a loopback port and a client over TCP; prints figures, asserts
 // nothing.
 #include <algorithm>

@@ -1,4 +1,4 @@
-// When two answers for the same ray count as different (issue 3): a hit against
+// When two answers for the same ray count as different: a hit against
 // a miss, or a different triangle more than a tolerance away along the ray.
 #pragma once
 

@@ -1,6 +1,6 @@
 // pathkd-bench: pathkd against Embree 3 in one process, on the same threads,
 // scenes and rays; build and trace times, tree figures and accuracy against
-// Embree ROBUST and a double-precision brute-force oracle (issue 3).
+// Embree ROBUST and the double-precision brute-force oracle (tests/oracle).
 #include <unistd.h>
 
 #include <algorithm>

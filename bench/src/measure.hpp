@@ -19,7 +19,7 @@ namespace pathkd::bench {
 
 /// How many times each step runs.
 struct Protocol {
-  /// Timed rebuilds after the cold build (issue 3: at least 10).
+  /// Timed rebuilds after the cold build (the protocol asks for at least 10).
   uint32_t rebuilds = 10;
   /// Given `rebuilds` and the cold build's ms, how many to run (schedule.hpp);
   /// empty: `rebuilds`.

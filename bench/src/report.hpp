@@ -31,7 +31,7 @@ struct RecordRole {
   bool yardstick = false;    ///< Embree LOW+DYNAMIC single rays: the ratios' denominator
 };
 
-/// One results.json record (fields named as issue 3 asks, plus detail).
+/// One results.json record (the fields bench/README.md lists, plus detail).
 nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const Measurement& m,
                            const MismatchCount& vs_reference, const MismatchCount& vs_oracle,
                            const RecordRole& role);

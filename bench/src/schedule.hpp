@@ -1,4 +1,4 @@
-// Keeps a full run inside its time limit (issue 3: at most 15 minutes here) on
+// Keeps a full run inside its time limit (at most 15 minutes on this machine) on
 // a machine whose speed and load are unknown: each scene gets a share of the
 // time left in proportion to its weight (1 + millions of triangles), each ray
 // batch a share of its scene's, each row's rebuilds a tenth of it, and pathkd's

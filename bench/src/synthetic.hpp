@@ -1,5 +1,6 @@
 // Scenes generated in code: a large smooth mesh and adversarial layouts that
-// probe what the paper leaves open (DESIGN.md): huge straddling triangles,
+// probe what the paper leaves open (triangles straddling planes, equal codes,
+// reference explosion; engine/README.md): huge straddling triangles,
 // triangles lying in split planes, and long slivers that overlap many leaves.
 #pragma once
 

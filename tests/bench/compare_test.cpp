@@ -1,4 +1,4 @@
-// The mismatch rules of issue 3.
+// The benchmark's mismatch rules (bench/README.md, "Accuracy").
 #include <limits>
 
 #include <gtest/gtest.h>

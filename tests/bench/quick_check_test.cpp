@@ -1,5 +1,5 @@
 // Reads the output of `pathkd-bench --quick` (bench_quick_run) and checks what
-// issue 3 asks of the smoke test: results.json with the required fields, the
+// the smoke test promises: results.json with the required fields, the
 // three charts, and pathkd agreeing with the brute-force oracle on every ray.
 // No timing is asserted.
 #include <cstdio>

@@ -1,5 +1,6 @@
 // Seeded scene and ray generators for the engine tests: random triangle soups,
-// the adversarial scenes named in issue 2, closed meshes for watertightness.
+// adversarial scenes (equal codes, huge straddling triangles, degenerate triangles,
+// planes on grid boundaries, far offsets), closed meshes for watertightness.
 #pragma once
 
 #include <cstdint>

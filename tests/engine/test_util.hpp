@@ -48,7 +48,7 @@ std::string shared_data_dir();
 /// Loads a mesh file (pathkd_meshio when built, else a minimal OBJ / ASCII PLY reader).
 MeshData load_test_mesh(const std::string& path);
 
-/// A named adversarial scene of issue 2 (name is a valid test-name suffix).
+/// A named adversarial scene (name is a valid test-name suffix).
 struct NamedScene {
   std::string name;
   TestScene (*make)();
@@ -57,7 +57,7 @@ struct NamedScene {
 };
 /// Prints a NamedScene parameter by its name (gtest).
 void PrintTo(const NamedScene& scene, std::ostream* os);
-/// Every adversarial scene of issue 2, plus a flat scene.
+/// Every adversarial scene of scenes.hpp, plus a flat scene.
 const std::vector<NamedScene>& adversarial_scenes();
 /// gtest name generator for NamedScene parameters.
 std::string named_scene_name(const ::testing::TestParamInfo<NamedScene>& info);

@@ -1,6 +1,7 @@
-// Every refusal of issue 4 point 3 over a real socket: the Error's code and
-// element, the connection still usable (or closed where the protocol says),
-// and the scene still serving its previous frame.
+// Every refusal of bad input and over-limit requests over a real socket (the
+// Errors table of server/README.md): the Error's code and element, the
+// connection still usable (or closed where the protocol says), and the scene
+// still serving its previous frame.
 #include <gtest/gtest.h>
 
 #include <cmath>
