@@ -1,5 +1,5 @@
 # pathkd-bench: pathkd against Embree 3 in one process, on the same threads, scenes and
-# rays. See README.md.
+# rays. See README.md here.
 #
 # pathkd_bench_core holds what needs neither the engine nor Embree (scenes in
 # code, rays, the oracle, comparison, statistics, the time schedule), so tests/bench can test it

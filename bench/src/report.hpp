@@ -27,7 +27,7 @@ struct SceneInfo {
 /// Role of a configuration in the report.
 struct RecordRole {
   bool reference = false;    ///< Embree ROBUST: what mismatch_rate is measured against
-  bool recommended = false;  ///< pathkd's default, the README's recommendation
+  bool recommended = false;  ///< pathkd's default, the recommended configuration
   bool yardstick = false;    ///< Embree LOW+DYNAMIC single rays: the ratios' denominator
 };
 

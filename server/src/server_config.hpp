@@ -1,4 +1,4 @@
-// Everything pathkd-server can be told, with the defaults the README lists.
+// Everything pathkd-server can be told, with the defaults server/README.md lists.
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 // Every refusal of bad input and over-limit requests over a real socket (the
-// Errors table of server/README.md): the Error's code and element, the
+// Errors table of proto/README.md): the Error's code and element, the
 // connection still usable (or closed where the protocol says), and the scene
 // still serving its previous frame.
 #include <gtest/gtest.h>

@@ -171,7 +171,7 @@ TEST(Verifier, RefusesWrongFileIdentifier) {
 
 TEST(Verifier, PlainBufferBehindAHandWrittenPrefixIsRefused) {
   // The protocol is FlatBuffers' size-prefixed buffer; a plain buffer with
-  // its own prefix puts 8-byte fields off their alignment (README, Framing).
+  // its own prefix puts 8-byte fields off their alignment (proto/README.md, Framing).
   flatbuffers::FlatBufferBuilder fbb;
   auto msg = CreateHelloDirect(fbb, kProtocolVersion, "plain");
   FinishEnvelopeBuffer(fbb, CreateEnvelope(fbb, 5, Message::Hello, msg.Union()));

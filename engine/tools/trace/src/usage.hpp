@@ -1,5 +1,5 @@
 // What `pathkd-trace --help` says beyond the options: the file formats and
-// exit codes, which outside tools rely on. Keep in step with README.md.
+// exit codes, which outside tools rely on. Keep in step with engine/README.md.
 #pragma once
 
 namespace pathkd::trace {
