@@ -26,7 +26,7 @@ check_format() {
   local files
   mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.cl' '*.h' 2>/dev/null || true)
   if ((${#files[@]} == 0)); then
-    mapfile -t files < <(find engine kernels server clients proto tests bench meshio \
+    mapfile -t files < <(find engine kernels server clients proto tests bench meshio stats \
       \( -name '*.cpp' -o -name '*.hpp' -o -name '*.cl' -o -name '*.h' \) 2>/dev/null)
   fi
   if ! clang-format --dry-run --Werror "${files[@]}"; then

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <map>
 
 namespace pathkd::test {
@@ -335,21 +336,12 @@ TestScene closed_box(uint32_t n, V3 lo, V3 hi) {
 Box scene_bounds(const TestScene& scene) { return make_oracle_scene(scene.meshes).bounds; }
 
 const char* ray_kind_name(RayKind kind) {
-  switch (kind) {
-    case RayKind::kRandom:
-      return "random";
-    case RayKind::kAimed:
-      return "aimed";
-    case RayKind::kInside:
-      return "inside";
-    case RayKind::kAxisParallel:
-      return "axis-parallel";
-    case RayKind::kWindow:
-      return "window";
-    case RayKind::kUnnormalized:
-      return "unnormalized";
-  }
-  return "?";
+  // In RayKind's order.
+  static constexpr const char* kNames[] = {"random",        "aimed",  "inside",
+                                           "axis-parallel", "window", "unnormalized"};
+  static_assert(std::size(kNames) == size_t(RayKind::kUnnormalized) + 1);
+  const auto i = size_t(kind);
+  return i < std::size(kNames) ? kNames[i] : "?";
 }
 
 std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const TestScene& scene) {
