@@ -26,7 +26,7 @@ check_format() {
   local files
   mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.cl' '*.h' 2>/dev/null || true)
   if ((${#files[@]} == 0)); then
-    mapfile -t files < <(find engine kernels server clients proto tests bench meshio \
+    mapfile -t files < <(find engine kernels server clients proto tests bench meshio stats \
       \( -name '*.cpp' -o -name '*.hpp' -o -name '*.cl' -o -name '*.h' \) 2>/dev/null)
   fi
   if ! clang-format --dry-run --Werror "${files[@]}"; then
@@ -48,9 +48,11 @@ install_packages() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# Configures (its output shown: it says which optional parts are not built and why)
+# and builds; extra arguments go to the configure step.
 build() {
   log "configuring and building in $BUILD_DIR/"
-  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@"
   cmake --build "$BUILD_DIR" -j "$(nproc)"
 }
 
@@ -73,7 +75,7 @@ case "${1:-}" in
     shift
     install_packages
     check_format
-    build
+    build -DPATHKD_WERROR=ON  # a warning fails the test run (and CI, which runs this)
     log "running the tests"
     ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" "$@"
     ;;

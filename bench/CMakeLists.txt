@@ -1,4 +1,5 @@
-# pathkd-bench: pathkd against Embree 3 in one process (issue 3). See README.md.
+# pathkd-bench: pathkd against Embree 3 in one process, on the same threads, scenes and
+# rays. See README.md here.
 #
 # pathkd_bench_core holds what needs neither the engine nor Embree (scenes in
 # code, rays, the oracle, comparison, statistics, the time schedule), so tests/bench can test it
@@ -8,47 +9,27 @@ add_library(pathkd_bench_core STATIC
   src/mesh.cpp
   src/synthetic.cpp
   src/rays.cpp
-  src/oracle.cpp
   src/compare.cpp
-  src/stats.cpp
   src/schedule.cpp
 )
 target_include_directories(pathkd_bench_core PUBLIC src)
-target_link_libraries(pathkd_bench_core PUBLIC pathkd_types Threads::Threads)
-target_compile_options(pathkd_bench_core PRIVATE -Wall -Wextra)
-# Watertightness of the oracle needs edge functions without fused multiply-add.
-set_source_files_properties(src/oracle.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
+# The oracle is the tests' one (tests/oracle), so that the accuracy figures come from
+# the same judge as the engine tests.
+target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats pathkd_oracle Threads::Threads)
 
-find_package(embree 3 QUIET)
-find_package(CLI11 QUIET)
-find_package(nlohmann_json 3 QUIET)
-
-set(_missing "")
-if(NOT TARGET pathkd_engine)
-  list(APPEND _missing "pathkd_engine")
+# pathkd-server-overhead: the service's cost over in-process engine calls
+# (prints figures, asserts nothing). Needs the server, not Embree.
+if(PATHKD_WITH_SERVICE)
+  add_executable(pathkd-server-overhead overhead/overhead.cpp)
+  target_link_libraries(pathkd-server-overhead PRIVATE pathkd_server_core pathkd_client pathkd_stats
+    CLI11::CLI11)
 endif()
+
+# pathkd-bench itself needs Embree (optional, cmake/Dependencies.cmake).
 if(NOT embree_FOUND)
-  list(APPEND _missing "Embree 3 (libembree-dev)")
-endif()
-if(NOT CLI11_FOUND)
-  list(APPEND _missing "CLI11 (libcli11-dev)")
-endif()
-if(NOT nlohmann_json_FOUND)
-  list(APPEND _missing "nlohmann_json (nlohmann-json3-dev)")
-endif()
-if(_missing)
-  message(STATUS "pathkd-bench not built; missing: ${_missing}")
+  message(STATUS "pathkd-bench not built; missing: Embree 3 (libembree-dev)")
   return()
 endif()
-
-# Charts need Debian's matplotlib, which lives with the system interpreter.
-if(EXISTS /usr/bin/python3)
-  set(_python /usr/bin/python3)
-else()
-  find_package(Python3 COMPONENTS Interpreter QUIET)
-  set(_python "${Python3_EXECUTABLE}")
-endif()
-set(PATHKD_BENCH_PYTHON "${_python}" CACHE FILEPATH "Python with matplotlib, for the charts")
 
 add_executable(pathkd-bench
   src/main.cpp
@@ -59,15 +40,9 @@ add_executable(pathkd-bench
   src/report.cpp
 )
 target_link_libraries(pathkd-bench PRIVATE
-  pathkd_bench_core pathkd_engine embree CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_options(pathkd-bench PRIVATE -Wall -Wextra)
+  pathkd_bench_core pathkd_engine pathkd_meshio embree CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(pathkd-bench PRIVATE
   PATHKD_BENCH_SHARED_DATA="${PATHKD_SHARED_DATA}"
   PATHKD_BENCH_PYTHON="${PATHKD_BENCH_PYTHON}"
-  PATHKD_BENCH_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_results.py")
-if(TARGET pathkd_meshio)
-  target_link_libraries(pathkd-bench PRIVATE pathkd_meshio)
-  target_compile_definitions(pathkd-bench PRIVATE PATHKD_BENCH_HAVE_MESHIO)
-else()
-  message(STATUS "pathkd-bench: pathkd_meshio not found; file scenes will be skipped")
-endif()
+  PATHKD_BENCH_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_results.py"
+  PATHKD_BENCH_HAVE_MESHIO)

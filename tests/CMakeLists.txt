@@ -1,15 +1,15 @@
-find_package(GTest REQUIRED)
-include(GoogleTest)
-# One folder per part under test.
-set(parts engine io)
+# One folder per part under test (pathkd-trace's tests are beside it, in
+# engine/tools/trace/tests), and the brute-force oracle that tests and bench share.
+add_subdirectory(oracle)
+add_subdirectory(stats)
+add_subdirectory(engine)
+add_subdirectory(io)
 if(PATHKD_WITH_SERVICE)
-  list(APPEND parts server clients python)
+  add_subdirectory(server)
+  add_subdirectory(clients)
+  add_subdirectory(python)
 endif()
 if(PATHKD_WITH_BENCH)
-  list(APPEND parts bench)
+  add_subdirectory(bench)
 endif()
-foreach(dir IN LISTS parts)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+add_subdirectory(install)  # the installed package, used by a project outside the tree

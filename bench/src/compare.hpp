@@ -1,4 +1,4 @@
-// When two answers for the same ray count as different (issue 3): a hit against
+// When two answers for the same ray count as different: a hit against
 // a miss, or a different triangle more than a tolerance away along the ray.
 #pragma once
 
@@ -6,10 +6,12 @@
 #include <span>
 #include <vector>
 
-#include "oracle.hpp"
+#include "oracle.hpp"  // tests/oracle
 #include "pathkd/types.hpp"
 
 namespace pathkd::bench {
+
+using test::OracleHit;
 
 /// Share of the scene diagonal that two closest-hit distances may differ by
 /// when the triangles differ (ties between coincident or adjacent triangles).

@@ -27,11 +27,11 @@ struct SceneInfo {
 /// Role of a configuration in the report.
 struct RecordRole {
   bool reference = false;    ///< Embree ROBUST: what mismatch_rate is measured against
-  bool recommended = false;  ///< pathkd's default, the README's recommendation
+  bool recommended = false;  ///< pathkd's default, the recommended configuration
   bool yardstick = false;    ///< Embree LOW+DYNAMIC single rays: the ratios' denominator
 };
 
-/// One results.json record (fields named as issue 3 asks, plus detail).
+/// One results.json record (the fields bench/README.md lists, plus detail).
 nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const Measurement& m,
                            const MismatchCount& vs_reference, const MismatchCount& vs_oracle,
                            const RecordRole& role);

@@ -28,7 +28,6 @@ int64_t first_non_finite(std::span<const float> v) {
   return -1;
 }
 
-// Index of the first coordinate beyond the engine's range (+-kMaxCoordinate), or -1.
 int64_t first_out_of_range(std::span<const float> v) {
   for (size_t i = 0; i < v.size(); ++i) {
     if (std::fabs(v[i]) > kMaxCoordinate) return int64_t(i);
@@ -43,8 +42,8 @@ std::span<const float> as_span(const flatbuffers::Vector<float>* v) {
   return {v->data(), v->size()};
 }
 
-std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimits& limits,
-                                   std::vector<MeshData>& out) {
+std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimits& limits,
+                                  std::vector<MeshView>& out) {
   const auto* meshes = m.meshes();
   if (!meshes || meshes->size() == 0) return invalid("a scene needs at least one mesh", -1);
   if (meshes->size() > limits.max_meshes_per_scene) {
@@ -53,7 +52,6 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
                                limits.max_meshes_per_scene),
                    int64_t(limits.max_meshes_per_scene)};
   }
-  // Totals first: nothing is copied for a scene over the limit.
   uint64_t triangles = 0;
   for (uint32_t i = 0; i < meshes->size(); ++i) {
     const wire::Mesh* mesh = meshes->Get(i);
@@ -87,88 +85,83 @@ std::optional<Failure> read_meshes(const wire::CreateScene& m, const ServiceLimi
   }
   out.clear();
   out.reserve(meshes->size());
-  for (uint32_t i = 0; i < meshes->size(); ++i) {
-    const wire::Mesh* w = meshes->Get(i);
-    MeshData mesh;
-    if (w->indices()) mesh.indices.assign(w->indices()->begin(), w->indices()->end());
-    const auto positions = as_span(w->positions());
-    mesh.positions.assign(positions.begin(), positions.end());
-    if (w->transform() && w->transform()->size() == 12) {
-      for (uint32_t k = 0; k < 12; ++k) mesh.transform[k] = w->transform()->Get(k);
+  for (const wire::Mesh* w : *meshes) {
+    MeshView& mesh = out.emplace_back();
+    if (const auto* indices = w->indices()) mesh.indices = {indices->data(), indices->size()};
+    mesh.positions = as_span(w->positions());
+    if (const auto* t = w->transform(); t && t->size() == 12) {
+      std::copy(t->begin(), t->end(), mesh.transform.begin());
     }
-    try {
-      validate_mesh(mesh, i);
-    } catch (const pathkd::Error& e) {
-      return failure_from(e);
-    }
-    out.push_back(std::move(mesh));
   }
   return std::nullopt;
 }
 
+namespace {
+
+// Each entry of one of UpdateFrame's lists (`kind`: "positions" or "transforms"):
+// present, naming a mesh of the scene, at most once; then check(entry, mesh).
+template <class Entry, class Check>
+std::optional<Failure> check_entries(const flatbuffers::Vector<flatbuffers::Offset<Entry>>* list,
+                                     const char* kind, uint32_t meshes, Check&& check) {
+  if (!list) return std::nullopt;
+  std::unordered_set<uint32_t> seen;
+  for (uint32_t k = 0; k < list->size(); ++k) {
+    const Entry* entry = list->Get(k);
+    if (!entry) return invalid(fmt::format("{} entry {} is missing", kind, k), k);
+    const uint32_t mesh = entry->mesh();
+    if (mesh >= meshes) {
+      return invalid(
+          fmt::format("{} entry {}: mesh {} out of range (scene has {})", kind, k, mesh, meshes),
+          mesh);
+    }
+    if (!seen.insert(mesh).second) {
+      return invalid(fmt::format("{} entry {}: mesh {} named twice", kind, k, mesh), mesh);
+    }
+    if (auto failure = check(*entry, mesh)) return failure;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 std::optional<Failure> check_update(const wire::UpdateFrame& m,
                                     std::span<const uint32_t> vertex_counts) {
   const uint32_t meshes = uint32_t(vertex_counts.size());
-  std::unordered_set<uint32_t> seen;
-  if (const auto* list = m.positions()) {
-    for (uint32_t k = 0; k < list->size(); ++k) {
-      const wire::MeshPositions* p = list->Get(k);
-      if (!p) return invalid(fmt::format("positions entry {} is missing", k), k);
-      const uint32_t mesh = p->mesh();
-      if (mesh >= meshes) {
-        return invalid(
-            fmt::format("positions entry {}: mesh {} out of range (scene has {})", k, mesh, meshes),
-            mesh);
-      }
-      if (!seen.insert(mesh).second) {
-        return invalid(fmt::format("positions entry {}: mesh {} named twice", k, mesh), mesh);
-      }
-      const auto values = as_span(p->positions());
-      if (values.size() != 3ull * vertex_counts[mesh]) {
-        return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
-                                   values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
-                       mesh);
-      }
-      if (const int64_t bad = first_non_finite(values); bad >= 0) {
-        return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
-                       bad / 3);
-      }
-      // The engine refuses these too, but only when the frame is built: by then the frame
-      // number is taken and earlier meshes of this update are uploaded.
-      if (const int64_t far = first_out_of_range(values); far >= 0) {
-        return invalid(fmt::format("mesh {}: vertex {} coordinate {} is {}, beyond the supported "
-                                   "range of +-1e18",
-                                   mesh, far / 3, "xyz"[far % 3], values[size_t(far)]),
-                       far / 3);
-      }
+  auto positions = [&](const wire::MeshPositions& p, uint32_t mesh) -> std::optional<Failure> {
+    const auto values = as_span(p.positions());
+    if (values.size() != 3ull * vertex_counts[mesh]) {
+      return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
+                                 values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
+                     mesh);
     }
-  }
-  seen.clear();
-  if (const auto* list = m.transforms()) {
-    for (uint32_t k = 0; k < list->size(); ++k) {
-      const wire::MeshTransform* t = list->Get(k);
-      if (!t) return invalid(fmt::format("transforms entry {} is missing", k), k);
-      const uint32_t mesh = t->mesh();
-      if (mesh >= meshes) {
-        return invalid(fmt::format("transforms entry {}: mesh {} out of range (scene has {})", k,
-                                   mesh, meshes),
-                       mesh);
-      }
-      if (!seen.insert(mesh).second) {
-        return invalid(fmt::format("transforms entry {}: mesh {} named twice", k, mesh), mesh);
-      }
-      const auto values = as_span(t->transform());
-      if (values.size() != 12) {
-        return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
-                       mesh);
-      }
-      // The element is the transform's entry, as CreateScene reports it (the engine's check).
-      if (const int64_t bad = first_non_finite(values); bad >= 0) {
-        return invalid(fmt::format("mesh {}: transform element {} is not finite", mesh, bad), bad);
-      }
+    if (const int64_t bad = first_non_finite(values); bad >= 0) {
+      return invalid(fmt::format("mesh {}: vertex {} has a NaN or Inf coordinate", mesh, bad / 3),
+                     bad / 3);
     }
-  }
-  return std::nullopt;
+    // The engine refuses these too, but only when the frame is built: by then the frame
+    // number is taken and earlier meshes of this update are uploaded.
+    if (const int64_t far = first_out_of_range(values); far >= 0) {
+      return invalid(fmt::format("mesh {}: vertex {} coordinate {} is {}, beyond the supported "
+                                 "range of +-1e18",
+                                 mesh, far / 3, "xyz"[far % 3], values[size_t(far)]),
+                     far / 3);
+    }
+    return std::nullopt;
+  };
+  auto transforms = [](const wire::MeshTransform& t, uint32_t mesh) -> std::optional<Failure> {
+    const auto values = as_span(t.transform());
+    if (values.size() != 12) {
+      return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),
+                     mesh);
+    }
+    // The element is the transform's entry, as CreateScene reports it (the engine's check).
+    if (const int64_t bad = first_non_finite(values); bad >= 0) {
+      return invalid(fmt::format("mesh {}: transform element {} is not finite", mesh, bad), bad);
+    }
+    return std::nullopt;
+  };
+  if (auto failure = check_entries(m.positions(), "positions", meshes, positions)) return failure;
+  return check_entries(m.transforms(), "transforms", meshes, transforms);
 }
 
 std::optional<Failure> check_ray_count(const wire::TraceRays& m, const ServiceLimits& limits) {

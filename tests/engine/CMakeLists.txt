@@ -1,14 +1,13 @@
-# Engine tests: a double-precision brute-force oracle, seeded scene and ray
-# generators, host-side tree checks, and one GoogleTest executable per topic.
+# Engine tests: seeded scene and ray generators, host-side tree checks, and one
+# GoogleTest executable per topic, judged by the brute-force oracle (tests/oracle).
 add_library(pathkd_engine_testlib STATIC
-  oracle.cpp
   scenes.cpp
   tree_check.cpp
   test_util.cpp
 )
 target_include_directories(pathkd_engine_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(pathkd_engine_testlib PUBLIC pathkd_engine pathkd_engine_inspect GTest::gtest Threads::Threads)
-target_compile_options(pathkd_engine_testlib PRIVATE -Wall -Wextra)
+target_link_libraries(pathkd_engine_testlib PUBLIC pathkd_engine pathkd_engine_inspect pathkd_oracle
+  GTest::gtest Threads::Threads)
 if(EXISTS "${PATHKD_SHARED_DATA}")
   get_filename_component(pathkd_data_abs "${PATHKD_SHARED_DATA}" ABSOLUTE)
   target_compile_definitions(pathkd_engine_testlib PRIVATE "PATHKD_SHARED_DATA=\"${pathkd_data_abs}\"")
@@ -19,7 +18,6 @@ if(TARGET pathkd_meshio)
   target_link_libraries(pathkd_engine_testlib PRIVATE pathkd_meshio)
   target_compile_definitions(pathkd_engine_testlib PRIVATE PATHKD_HAVE_MESHIO)
 else()
-  find_package(ZLIB REQUIRED)
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
@@ -27,7 +25,6 @@ set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_ap
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)
-  target_compile_options(pathkd_test_${name} PRIVATE -Wall -Wextra)
   # One process per executable: each process pays for an Engine (OpenCL context, programs
   # from PoCL's cache, about a second here), so per-test processes would double the time.
   add_test(NAME engine.${name} COMMAND pathkd_test_${name})
