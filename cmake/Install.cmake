@@ -5,11 +5,8 @@
 include(CMakePackageConfigHelpers)
 
 # The embedded kernels: the engine links them privately, so a static engine's
-# consumers link them too. kernels/CMakeLists.txt gives the target its source folder
-# as a plain include path (for engine/src's #include "embedded_kernels.hpp"), which an
-# export cannot carry; only the build tree needs it.
-set_target_properties(pathkd_kernels PROPERTIES EXPORT_NAME kernels INTERFACE_INCLUDE_DIRECTORIES
-  "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/kernels>")
+# consumers link them too.
+set_target_properties(pathkd_kernels PROPERTIES EXPORT_NAME kernels)
 install(TARGETS pathkd_kernels EXPORT pathkdTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
 
 set(PATHKD_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/pathkd")

@@ -20,5 +20,6 @@ add_custom_command(
   DEPENDS ${deps} "${PROJECT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
   COMMENT "Embedding OpenCL kernels")
 add_library(pathkd_kernels STATIC "${out}")
-target_include_directories(pathkd_kernels PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+# embedded_kernels.hpp is for engine/src only: nothing of it is installed.
+target_include_directories(pathkd_kernels PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>")
 set_target_properties(pathkd_kernels PROPERTIES POSITION_INDEPENDENT_CODE ON)
