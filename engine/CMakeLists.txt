@@ -15,6 +15,8 @@ add_library(pathkd_engine
   src/engine.cpp
   src/scene.cpp
   src/build_pipeline.cpp
+  src/build_kd.cpp
+  src/build_bvh.cpp
   src/frame.cpp
 )
 target_include_directories(pathkd_engine

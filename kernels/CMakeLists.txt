@@ -8,7 +8,10 @@ set(PATHKD_KERNEL_FILES
   tree.cl            # split planes and parent links by path compression
   regions.cl         # node and leaf regions, home leaves
   references.cl      # leaf references for straddling triangles
-  trace.cl           # closest-hit and any-hit traversal
+  bvh.cl             # BVH boxes bottom up, 4-wide nodes
+  triangle_test.cl   # the watertight ray/triangle test both traversals share
+  trace_kd.cl        # kd-tree traversal, closest and any hit
+  trace_bvh.cl       # BVH traversal, closest and any hit
 )
 set(out "${CMAKE_CURRENT_BINARY_DIR}/embedded_kernels.cpp")
 list(TRANSFORM PATHKD_KERNEL_FILES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/" OUTPUT_VARIABLE deps)

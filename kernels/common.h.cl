@@ -8,10 +8,15 @@
 // bit per internal node (the highest differing bits strictly decrease), so
 // the depth is at most the 63 code bits and 64 entries can never overflow.
 #define kStackSize 64
+// No parent: the root's entry in parent arrays.
+#define kNoParent 0xFFFFFFFFu
+// Leaves per work-item of the top-down walks (regions.cl, bvh.cl).
+#define kRegionBlock 32u
 
 // Header words of a build (device buffer of uints).
 #define kHeaderLeaves 0     // distinct Morton codes = leaves
 #define kHeaderRoot 1       // child reference of the root
+#define kHeaderWideNodes 2  // 4-wide BVH nodes
 #define kHeaderOversized 3  // triangles on the always-tested list
 #define kHeaderMaxDepth 4   // internal nodes on the deepest leaf path
 #define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
@@ -42,6 +47,15 @@ typedef struct {
   uint axis_left;
   uint right;
 } KdNode;
+
+// A 4-wide BVH node (bvh.cl): its children's boxes side by side, so that a
+// ray tests all four as float4 slabs, and their references (leaf << 1 | 1,
+// node << 1, or 0xFFFFFFFF for an empty slot, whose box no ray enters).
+typedef struct {
+  float4 lo_x, lo_y, lo_z;
+  float4 hi_x, hi_y, hi_z;
+  uint4 child;
+} Bvh4Node;
 
 inline uint node_axis(KdNode n) { return n.axis_left >> 30; }
 inline uint node_left(KdNode n) { return n.axis_left & 0x3FFFFFFFu; }

@@ -23,8 +23,6 @@
 // position (sort_leaf_references), and the always-tested list is placed by a
 // scan, so two builds of one scene give the same bytes.
 
-#define kNoParent 0xFFFFFFFFu
-
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only

@@ -17,9 +17,6 @@
 // neighbouring blocks; the nodes below it are the block's own, so the work is
 // about one visit per node plus one root path per block.
 
-#define kRegionBlock 32u
-#define kNoParent 0xFFFFFFFFu
-
 typedef struct {
   uint ref;
   uint parent;  // node index; for a leaf, node index << 1 | (1 on the right side)

@@ -215,3 +215,19 @@ __kernel void gather_triangles(__global const ulong* keys, uint n, uint id_bits,
   vstore3(c, 3 * r + 2, sorted_tris);
   sorted_ids[r] = id;
 }
+
+// The triangles again in a previous build's Morton order (sorted_ids), from
+// the current positions: a BVH refit keeps its order and tree.
+__kernel void gather_sorted(__global const uint* sorted_ids, uint n,
+                            __global const float* local_pos, __global const uint* tri_vertices,
+                            __global const float* transforms, __global const uint* mesh_tri_first,
+                            uint mesh_count, __global float* sorted_tris) {
+  uint r = get_global_id(0);
+  if (r >= n) return;
+  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
+  float3 a, b, c;
+  load_world_triangle(in, sorted_ids[r], &a, &b, &c);
+  vstore3(a, 3 * r + 0, sorted_tris);
+  vstore3(b, 3 * r + 1, sorted_tris);
+  vstore3(c, 3 * r + 2, sorted_tris);
+}

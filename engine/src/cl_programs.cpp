@@ -21,13 +21,17 @@ const char* embedded_text(const std::string& name) {
 ProgramCache::ProgramCache(cl::Context context, cl::Device device)
     : context_(std::move(context)), device_(std::move(device)) {}
 
-cl::Program ProgramCache::get(const std::string& file, const std::string& options) {
+cl::Program ProgramCache::get(const std::vector<std::string>& files, const std::string& options) {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto key = std::make_pair(file, options);
+  auto key = std::make_pair(files, options);
   if (auto it = programs_.find(key); it != programs_.end()) return it->second;
   // #line keeps compiler messages pointing at the real file and line.
-  std::string source = std::string("#line 1 \"common.h.cl\"\n") + embedded_text("common.h.cl") +
-                       "\n#line 1 \"" + file + "\"\n" + embedded_text(file);
+  std::string source = std::string("#line 1 \"common.h.cl\"\n") + embedded_text("common.h.cl");
+  std::string file;  // for messages
+  for (const std::string& f : files) {
+    source += "\n#line 1 \"" + f + "\"\n" + embedded_text(f);
+    file += (file.empty() ? "" : "+") + f;
+  }
   cl::Program program;
   try {
     program = cl::Program(context_, source);

@@ -6,6 +6,7 @@
 #include <mutex>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "cl_include.hpp"
 
@@ -14,15 +15,18 @@ namespace pathkd::detail {
 class ProgramCache {
  public:
   ProgramCache(cl::Context context, cl::Device device);
-  /// The built program of kernels/<file>, common.h.cl prepended. Throws
-  /// Error(kDeviceError) carrying the compiler's build log on failure.
-  cl::Program get(const std::string& file, const std::string& options = "");
+  /// The built program of kernels/<files...> in order, common.h.cl prepended.
+  /// Throws Error(kDeviceError) carrying the compiler's build log on failure.
+  cl::Program get(const std::vector<std::string>& files, const std::string& options = "");
+  cl::Program get(const std::string& file, const std::string& options = "") {
+    return get(std::vector<std::string>{file}, options);
+  }
 
  private:
   cl::Context context_;
   cl::Device device_;
   std::mutex mutex_;
-  std::map<std::pair<std::string, std::string>, cl::Program> programs_;
+  std::map<std::pair<std::vector<std::string>, std::string>, cl::Program> programs_;
 };
 
 }  // namespace pathkd::detail

@@ -32,10 +32,20 @@ static_assert(sizeof(DeviceNode) == 12);
 // Leaves per work-item of tree_regions (kernels/regions.cl).
 inline constexpr uint32_t kRegionBlock = 32;
 
+// A 4-wide BVH node (kernels/common.h.cl, Bvh4Node): the children's boxes as
+// structure of arrays, then their references.
+struct DeviceBvh4Node {
+  float lo_x[4], lo_y[4], lo_z[4];
+  float hi_x[4], hi_y[4], hi_z[4];
+  uint32_t child[4];
+};
+static_assert(sizeof(DeviceBvh4Node) == 112);
+
 // Header words (kernels/common.h.cl).
 enum HeaderWord : uint32_t {
   kHeaderLeaves = 0,
   kHeaderRoot = 1,
+  kHeaderWideNodes = 2,
   kHeaderOversized = 3,
   kHeaderMaxDepth = 4,
   kHeaderNodes = 5,

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "cl_include.hpp"
@@ -61,8 +63,10 @@ struct Engine::Impl {
 struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
-  uint32_t root = 0;
-  uint32_t node_slots = 0;  // nodes in the tree
+  std::vector<std::pair<std::string, double>> stage_ms;  // with PATHKD_PROFILE=1
+  Structure structure = Structure::kKd;
+  uint32_t root = 0;        // child reference of the root (kd: binary; BVH: 4-wide)
+  uint32_t node_slots = 0;  // binary nodes in the tree
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
@@ -77,6 +81,9 @@ struct Frame::Impl {
   cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
   cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]
   cl::Buffer sorted_keys;     // ulong[triangles], only with keep_sorted_keys (engine/inspect)
+  // BVH only.
+  cl::Buffer wide_nodes;  // Bvh4Node[wide_count]
+  uint32_t wide_count = 0;
 };
 
 namespace detail {

@@ -62,16 +62,24 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
   try {
     // A kernel object per call: setting arguments is not thread-safe on a
     // shared one, and creating one from a built program is cheap.
-    cl::Kernel kernel(engine.trace_program, "trace_rays");
     const uint32_t count = uint32_t(rays.size());
     detail::TraceBuffers buffers = engine.trace_buffers->acquire(rays.size());
     cl::CommandQueue& queue = engine.trace_queue;
     queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
-    detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
-                     f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.oversized, f.stats.oversized,
-                     f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
-                     bytes ? 1u : 0u, buffers.results);
+    cl::Kernel kernel;
+    if (f.structure == Structure::kBvh) {
+      kernel = cl::Kernel(engine.trace_program, "trace_bvh");
+      detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
+                       f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
+                       bytes ? 1u : 0u, buffers.results);
+    } else {
+      kernel = cl::Kernel(engine.trace_program, "trace_kd");
+      detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
+                       f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.oversized,
+                       f.stats.oversized, f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count,
+                       f.stats.triangles, any, bytes ? 1u : 0u, buffers.results);
+    }
     detail::enqueue(queue, kernel, count);
     queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, out_bytes, out);
     engine.trace_buffers->release(std::move(buffers));
@@ -94,6 +102,10 @@ Frame::Frame(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Frame::~Frame() = default;
 
 const TreeStats& Frame::stats() const { return impl_->stats; }
+
+const std::vector<std::pair<std::string, double>>& Frame::stage_ms() const {
+  return impl_->stage_ms;
+}
 
 void Frame::trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits) const {
   check_sizes(rays.size(), hits.size(), "hits");

@@ -24,6 +24,20 @@ void check_config(const BuildConfig& config) {
   if (config.max_leaf_size < 1) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaf_size must be >= 1");
   }
+  if (config.structure != Structure::kKd && config.structure != Structure::kBvh) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "BuildConfig.structure " + std::to_string(int(config.structure)) + " is unknown");
+  }
+  if (config.refit && config.structure != Structure::kBvh) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "BuildConfig.refit applies to the BVH only (structure is kd)");
+  }
+  if (config.refit_max_frames < 1) {
+    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.refit_max_frames must be >= 1");
+  }
+  if (!(config.refit_max_area_growth >= 1.0f)) {
+    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.refit_max_area_growth must be >= 1");
+  }
   if (config.max_leaves_per_triangle < 1) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaves_per_triangle must be >= 1");
   }
@@ -111,7 +125,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     // sub-buffers require.
     const size_t key_bytes = std::max<size_t>(size_t(n) * 8, 4);
     const size_t half = detail::round_up(key_bytes, 4096);
-    key_storage = buffer(2 * half, &persistent_bytes);
+    key_storage_bytes = 2 * half;
+    key_storage = buffer(key_storage_bytes, &persistent_bytes);
     cl_buffer_region first{0, key_bytes}, second{half, key_bytes};
     keys_a = key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &first);
     keys_b = key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &second);
@@ -150,6 +165,14 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.leaf_content_boxes = cl::Kernel(refs, "leaf_content_boxes");
     k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");
+    cl::Program bvh_program = programs.get("bvh.cl");
+    k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");
+    k.bvh_boxes = cl::Kernel(bvh_program, "bvh_boxes");
+    k.bvh_wide_flags = cl::Kernel(bvh_program, "bvh_wide_flags");
+    k.bvh_wide_nodes = cl::Kernel(bvh_program, "bvh_wide_nodes");
+    k.bvh_wide_root = cl::Kernel(bvh_program, "bvh_wide_root");
+    k.bvh_area_partial = cl::Kernel(bvh_program, "bvh_area_partial");
+    k.gather_sorted = cl::Kernel(tree, "gather_sorted");
     k.write_references = cl::Kernel(refs, "write_references");
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "creating a scene of " + std::to_string(tri_count) + " triangles");

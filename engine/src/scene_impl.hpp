@@ -28,14 +28,31 @@ struct Scene::Impl {
   // Scratch, reused by every build.
   cl::Buffer partials, key_storage, keys_a, keys_b, histogram, block_sums, deposit, extract, header,
       leaf_count, tri_leaves, in_tree, leaf_used;
+  size_t key_storage_bytes = 0;   // both key halves
   uint64_t persistent_bytes = 0;  // everything above
 
   struct Kernels {
     cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,
         radix_scatter, block_sums, scan_block_sums, block_scan, unique_count, unique_compact,
         link_bottom_up, compact_tree, compact_root, tree_regions, sort_leaf_references,
-        leaf_content_boxes, gather_triangles, count_references, write_references;
+        leaf_content_boxes, gather_triangles, count_references, write_references, bvh_parents,
+        bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial, gather_sorted;
   } k;
+
+  /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
+  struct BvhState {
+    bool valid = false;         // a BVH was built
+    bool rebuild_next = false;  // the boxes grew too much: the next frame rebuilds
+    uint32_t refits_since_rebuild = 0;
+    double area_at_rebuild = 0;  // summed surface area of the binary nodes' boxes
+    cl::Buffer nodes, leaf_home, sorted_ids, node_parent, leaf_parent, visits, wide_id;
+    cl::Buffer node_boxes, leaf_boxes;  // scratch of the latest build or refit
+    uint32_t node_total = 0, leaf_total = 0, wide_total = 0;
+    uint32_t head[detail::kHeaderWords] = {};  // header words after the rebuild
+    detail::DeviceGrid grid{};
+    /// Whether the next build may refit instead of rebuilding.
+    bool can_refit(const BuildConfig& config) const;
+  } bvh;
 
   /// Keep the sorted Morton keys in each Frame (engine/inspect, for tests).
   bool keep_keys = false;

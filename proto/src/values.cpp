@@ -42,14 +42,16 @@ static_assert(
                        flatbuffers::Offset<flatbuffers::Vector<flatbuffers::Offset<ErrorCount>>>,
                        uint64_t)>);
 
-// pathkd::TreeStats belongs to the engine (pathkd/types.hpp): 10 fields, code_bits
+// pathkd::TreeStats belongs to the engine (pathkd/types.hpp): 13 fields, code_bits
 // counted as its 3 elements.
-static_assert(field_count<pathkd::TreeStats>() == 13);
+static_assert(field_count<pathkd::TreeStats>() == 15);
 static_assert(std::is_same_v<decltype(&CreateTreeStats),
                              flatbuffers::Offset<TreeStats> (*)(
                                  Builder&, uint32_t, uint32_t, uint32_t, uint32_t, uint64_t,
                                  uint32_t, flatbuffers::Offset<flatbuffers::Vector<uint32_t>>,
-                                 uint64_t, uint64_t, uint64_t, double)>);
+                                 uint64_t, uint64_t, uint64_t, double, Structure, bool)>);
+static_assert(uint8_t(Structure::Kd) == uint8_t(pathkd::Structure::kKd) &&
+              uint8_t(Structure::Bvh) == uint8_t(pathkd::Structure::kBvh));
 
 }  // namespace
 
@@ -104,7 +106,7 @@ flatbuffers::Offset<TreeStats> make_tree_stats(flatbuffers::FlatBufferBuilder& f
   auto bits = fbb.CreateVector(s.code_bits, 3);
   return CreateTreeStats(fbb, s.triangles, s.nodes, s.leaves, s.max_depth, s.references,
                          s.oversized, bits, s.tree_bytes, s.triangle_bytes, s.peak_build_bytes,
-                         s.build_ms);
+                         s.build_ms, Structure(s.structure), s.refitted);
 }
 
 pathkd::TreeStats read_tree_stats(const TreeStats* w) {
@@ -123,6 +125,8 @@ pathkd::TreeStats read_tree_stats(const TreeStats* w) {
   s.triangle_bytes = w->triangle_bytes();
   s.peak_build_bytes = w->peak_build_bytes();
   s.build_ms = w->build_ms();
+  s.structure = w->structure() == Structure::Bvh ? pathkd::Structure::kBvh : pathkd::Structure::kKd;
+  s.refitted = w->refitted();
   return s;
 }
 

@@ -213,6 +213,20 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
           int64_t(limits.max_scenes_per_connection)});
     return;
   }
+  if (m.structure() != wire::Structure::Kd && m.structure() != wire::Structure::Bvh) {
+    fail(seq, id,
+         {ErrorCode::InvalidArgument,
+          fmt::format("structure {} is unknown (Kd = 0, Bvh = 1)", uint32_t(m.structure())),
+          int64_t(m.structure())});
+    return;
+  }
+  if (m.refit() && m.structure() != wire::Structure::Bvh) {
+    fail(seq, id, {ErrorCode::InvalidArgument, "refit applies to the Bvh structure only", -1});
+    return;
+  }
+  BuildConfig config;
+  config.structure = m.structure() == wire::Structure::Bvh ? Structure::kBvh : Structure::kKd;
+  config.refit = m.refit();
   // Views into the message, which the build task keeps alive: the engine
   // validates each mesh and copies it once, straight into device memory.
   std::vector<MeshView> meshes;
@@ -233,13 +247,14 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
   scenes_.emplace(scene_id, scene);
   context_.stats.scene_opened();
   auto self = shared_from_this();
-  scene->post_build([this, self, seq, id, scene = scene.get(), first_frame,
+  scene->post_build([this, self, seq, id, scene = scene.get(), first_frame, config,
                      meshes = std::move(meshes), owner = std::move(owner)] {
     const auto t0 = Clock::now();
     try {
       // Refuses NaN/Inf coordinates and indices out of range, naming them, as the
       // Error reply then does (failure_from).
-      scene->scene() = std::make_unique<Scene>(context_.engine, std::span<const MeshView>(meshes));
+      scene->scene() =
+          std::make_unique<Scene>(context_.engine, std::span<const MeshView>(meshes), config);
       auto frame = scene->scene()->build();
       const double ms = ms_since(t0);
       context_.stats.frame_built(frame->stats().build_ms, false);

@@ -3,6 +3,7 @@
 add_library(pathkd_engine_testlib STATIC
   scenes.cpp
   tree_check.cpp
+  bvh_check.cpp
   test_util.cpp
 )
 target_include_directories(pathkd_engine_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -21,7 +22,10 @@ else()
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
-set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision)
+set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision bvh)
+# Suites that test the kd-tree's own stages run once; the others (oracle scenes, adversarial
+# scenes, watertightness, the API) run again with every scene built as a BVH.
+set(PATHKD_KD_ONLY_TESTS checks stages bvh)
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)
@@ -29,6 +33,11 @@ foreach(name ${PATHKD_ENGINE_TESTS})
   # from PoCL's cache, about a second here), so per-test processes would double the time.
   add_test(NAME engine.${name} COMMAND pathkd_test_${name})
   set_tests_properties(engine.${name} PROPERTIES LABELS engine TIMEOUT 300)
+  if(NOT name IN_LIST PATHKD_KD_ONLY_TESTS)
+    add_test(NAME engine.${name}.bvh COMMAND pathkd_test_${name})
+    set_tests_properties(engine.${name}.bvh PROPERTIES LABELS engine TIMEOUT 300
+                         ENVIRONMENT PATHKD_TEST_STRUCTURE=bvh)
+  endif()
 endforeach()
 add_custom_target(pathkd_engine_tests DEPENDS pathkd_engine_testlib)
 foreach(name ${PATHKD_ENGINE_TESTS})

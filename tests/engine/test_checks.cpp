@@ -73,7 +73,7 @@ class TreeSelfTest : public ::testing::Test {
   void SetUp() override {
     scene_ = random_soup(3, 1500);
     BuildConfig cfg;
-    built_ = build(scene_, cfg);
+    built_ = build_kd(scene_, cfg);
     tree_ = download_tree(*built_.frame);
     options_.config = cfg;
     os_ = make_oracle_scene(scene_.meshes);

@@ -11,14 +11,20 @@
 namespace pathkd::test {
 namespace {
 
-/// Rays of every kind plus rays starting on (and parallel to) the frame's split planes.
+/// Rays of every kind plus rays starting on (and parallel to) the planes the frame's structure
+/// decides at (split planes, or BVH box faces).
 std::vector<Ray> all_rays(uint64_t seed, size_t per_kind, const TestScene& s, const Frame& frame) {
   std::vector<Ray> rays = mixed_rays(seed, per_kind, s);
-  const HostTree tree = download_tree(frame);
-  std::vector<std::pair<uint32_t, float>> planes = tree_planes(tree);
-  for (uint32_t a = 0; a < 3; ++a) {  // the root's faces too
-    planes.emplace_back(a, tree.bounds_lo[a]);
-    planes.emplace_back(a, tree.bounds_hi[a]);
+  std::vector<std::pair<uint32_t, float>> planes;
+  if (frame.stats().structure == Structure::kBvh) {
+    planes = bvh_planes(download_bvh(frame));
+  } else {
+    const HostTree tree = download_tree(frame);
+    planes = tree_planes(tree);
+    for (uint32_t a = 0; a < 3; ++a) {  // the root's faces too
+      planes.emplace_back(a, tree.bounds_lo[a]);
+      planes.emplace_back(a, tree.bounds_hi[a]);
+    }
   }
   Box box = scene_bounds(s);
   if (!box.empty()) {
@@ -90,7 +96,10 @@ TEST(Hits, TeapotRaysNearTheTeapot) {
   Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = mixed_rays(14, 300, pot);
   expect_hits_match_both(*b.frame, oracle, rays, s.name + " rays near the teapot", 0.2);
-  EXPECT_GT(b.frame->stats().oversized, 0u) << "the huge triangle should be on the oversized list";
+  if (b.frame->stats().structure == Structure::kKd) {
+    EXPECT_GT(b.frame->stats().oversized, 0u)
+        << "the huge triangle should be on the oversized list";
+  }
 }
 
 TEST(Hits, PointTrianglesAreNeverHit) {
@@ -182,7 +191,7 @@ TEST(Hits, TrianglesOnSplitPlanes) {
   // its bounds, so the grid stays the same), rebuild, and trace rays that start on those
   // planes, run parallel to them, and lie in them.
   TestScene s = box_grid(8);
-  Built first = build(s);
+  Built first = build_kd(s);
   const HostTree tree = download_tree(*first.frame);
   std::vector<std::pair<uint32_t, float>> planes = tree_planes(tree);
   if (planes.size() > 24) planes.resize(24);  // the top of the tree: the widest planes

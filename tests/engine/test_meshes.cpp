@@ -37,10 +37,10 @@ void check_mesh(const TestScene& s, uint32_t expected_triangles, size_t rays_per
   TreeCheckOptions o;
   o.config = cfg;
   o.exhaustive_refs = exhaustive;
-  const HostTree tree = expect_tree_ok(*b.frame, os, o, s.name);
+  const std::vector<std::pair<uint32_t, float>> planes = expect_tree_ok(*b.frame, os, o, s.name);
   Oracle oracle(os);
   std::vector<Ray> rays = mixed_rays(3, rays_per_kind, s);
-  std::vector<Ray> on = rays_on_planes(4, rays_per_kind, tree_planes(tree), os.bounds);
+  std::vector<Ray> on = rays_on_planes(4, rays_per_kind, planes, os.bounds);
   rays.insert(rays.end(), on.begin(), on.end());
   expect_hits_match_both(*b.frame, oracle, rays, s.name);
   const TreeStats& st = b.frame->stats();

@@ -173,7 +173,7 @@ INSTANTIATE_TEST_SUITE_P(Scales, TAccuracy,
                                            ScaledScene{"needles", needles},
                                            ScaledScene{"huge", huge}, ScaledScene{"tiny", tiny},
                                            ScaledScene{"far_offset", far_offset}),
-                         [](const auto& info) { return std::string(info.param.name); });
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(Precision, RaysFromEdgesAtTminZeroHitAtZero) {
   // A closed box offset by 1e6 (float ulp 0.0625 there): rays start exactly on edges inside its

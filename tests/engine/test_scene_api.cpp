@@ -42,7 +42,10 @@ std::string canonical_tree(const HostTree& t) {
                                 t.refs.begin() + t.leaf_first[k + 1]);
       std::sort(ids.begin(), ids.end());
       out += "L";
-      for (uint32_t id : ids) out += " " + std::to_string(id);
+      for (uint32_t id : ids) {
+        out += ' ';
+        out += std::to_string(id);
+      }
       out += ";";
       continue;
     }
@@ -78,6 +81,7 @@ TEST(SceneApi, Counts) {
 TEST(SceneApi, RebuildDeterminism) {
   const TestScene s = random_soup(77, 20000, {1.0f, 0.001f, 0.05f});
   BuildConfig cfg;
+  cfg.structure = test_structure();
   Scene a(engine(), s.meshes, cfg), b(engine(), s.meshes, cfg);
   keep_sorted_keys(a, true);
   keep_sorted_keys(b, true);
@@ -91,32 +95,15 @@ TEST(SceneApi, RebuildDeterminism) {
     EXPECT_TRUE(same_hits(h1, h3, &first)) << "builds of two equal scenes differ: " << first;
     EXPECT_TRUE(same_hits(h1, f1->trace(rays, mode), &first)) << "tracing twice differs: " << first;
   }
+  EXPECT_EQ(f1->stats().references, f2->stats().references);
+  EXPECT_TRUE(frame_bytes(*f1) == frame_bytes(*f3)) << "builds of two equal scenes differ";
+  if (cfg.structure != Structure::kKd) return;
   // The trees are the same: same keys, and the same nodes and leaf references in the order a
-  // walk from the root meets them (unused slots inside collapsed subtrees may hold anything).
+  // walk from the root meets them.
   const HostTree t1 = download_tree(*f1), t2 = download_tree(*f2);
   EXPECT_TRUE(t1.sorted_keys == t2.sorted_keys);
   std::string d1 = canonical_tree(t1), d2 = canonical_tree(t2);
   EXPECT_TRUE(d1 == d2) << "two builds give different trees";
-  EXPECT_EQ(f1->stats().references, f2->stats().references);
-}
-
-/// Every array of a downloaded tree, as bytes, so that two builds compare exactly.
-std::string tree_bytes(const HostTree& t) {
-  std::string out;
-  auto add = [&out](const auto& v) {
-    const uint64_t size = v.size();
-    out.append(reinterpret_cast<const char*>(&size), sizeof size);
-    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
-  };
-  add(t.nodes);
-  add(t.leaf_first);
-  add(t.refs);
-  add(t.oversized);
-  add(t.sorted_keys);
-  add(t.triangles);
-  add(t.leaf_boxes);
-  out.append(reinterpret_cast<const char*>(&t.root), sizeof t.root);
-  return out;
 }
 
 TEST(SceneApi, FiftyRebuildsAreByteIdentical) {
@@ -133,19 +120,22 @@ TEST(SceneApi, FiftyRebuildsAreByteIdentical) {
                      big.meshes[0].positions.end());
   for (uint32_t i : big.meshes[0].indices) m.indices.push_back(base + i);
   BuildConfig cfg;
+  cfg.structure = test_structure();
   cfg.max_leaves_per_triangle = 6;  // so that the big triangles overflow onto the list
   Scene scene(engine(), s.meshes, cfg);
   keep_sorted_keys(scene, true);
   const std::vector<Ray> rays = mixed_rays(79, 400, s);
   std::shared_ptr<const Frame> first = scene.build();
-  ASSERT_GT(first->stats().oversized, 0u) << "the scene should exercise the always-tested list";
-  ASSERT_GT(first->stats().references, first->stats().triangles) << "and foreign references";
-  const std::string bytes = tree_bytes(download_tree(*first));
+  if (cfg.structure == Structure::kKd) {
+    ASSERT_GT(first->stats().oversized, 0u) << "the scene should exercise the always-tested list";
+    ASSERT_GT(first->stats().references, first->stats().triangles) << "and foreign references";
+  }
+  const std::string bytes = frame_bytes(*first);
   const std::vector<Hit> closest = first->trace(rays, TraceMode::kClosest);
   const std::vector<Hit> any = first->trace(rays, TraceMode::kAny);
   for (int build = 1; build < 50; ++build) {
     std::shared_ptr<const Frame> f = scene.build();
-    ASSERT_TRUE(tree_bytes(download_tree(*f)) == bytes) << "build " << build << " differs";
+    ASSERT_TRUE(frame_bytes(*f) == bytes) << "build " << build << " differs";
     std::string where;
     ASSERT_TRUE(same_hits(closest, f->trace(rays, TraceMode::kClosest), &where))
         << "build " << build << ", closest hit: " << where;
@@ -188,7 +178,7 @@ TEST(SceneApi, MultipleMeshesWithTransforms) {
 
 TEST(SceneApi, UpdatesRebuildAndOldFramesStay) {
   std::vector<MeshData> m = {random_soup(21, 1000).meshes[0], random_soup(22, 1000).meshes[0]};
-  Scene scene(engine(), m);
+  Scene scene(engine(), m, test_config());
   auto frame0 = scene.build();
   const TestScene s0{"frame 0", m};
   const Oracle oracle0(make_oracle_scene(m));
@@ -216,7 +206,7 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
   // Animation can collapse a mesh: every vertex at one point, then flat, then back to normal.
   // Each frame must build, and trace what it holds.
   std::vector<MeshData> m = {random_soup(51, 1500).meshes[0]};
-  Scene scene(engine(), m);
+  Scene scene(engine(), m, test_config());
   keep_sorted_keys(scene, true);
   const std::vector<Ray> rays = mixed_rays(52, 200, {"soup", m});
   std::vector<MeshData> cur = m;
@@ -235,7 +225,7 @@ TEST(SceneApi, DegenerateFramesBuildAndRecover) {
     const Oracle oracle(make_oracle_scene(cur));
     expect_hits_match_both(*f, oracle, rays, "frame " + std::to_string(frame), 1.0);
     TreeCheckOptions o;
-    const TreeReport r = check_tree(download_tree(*f), f->stats(), make_oracle_scene(cur), o);
+    const TreeReport r = check_frame(*f, make_oracle_scene(cur), o);
     EXPECT_TRUE(r.ok()) << r.text();
   }
 }
@@ -256,7 +246,7 @@ TEST_P(ExtremeScales, WorkOrAreRefused) {
   }
   std::unique_ptr<Scene> scene;
   try {
-    scene = std::make_unique<Scene>(engine(), s.meshes);
+    scene = std::make_unique<Scene>(engine(), s.meshes, test_config());
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
     EXPECT_GT(largest, kMaxCoordinate) << "refused within the supported range: " << e.what();
@@ -299,7 +289,7 @@ TEST(SceneApi, ConcurrentTraceMatchesSerial) {
 TEST(SceneApi, TraceWhileRebuilding) {
   // A frame is immutable: tracing it while the scene rebuilds (in another thread) is unaffected.
   std::vector<MeshData> m = {random_soup(41, 3000).meshes[0]};
-  Scene scene(engine(), m);
+  Scene scene(engine(), m, test_config());
   auto frame = scene.build();
   const std::vector<Ray> rays = mixed_rays(42, 500, {"soup", m});
   const std::vector<Hit> before = frame->trace(rays, TraceMode::kClosest);

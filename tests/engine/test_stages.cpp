@@ -27,10 +27,10 @@ TEST_P(SoupStages, KeysSortTreeAndReferences) {
   const TestScene s = random_soup(seed, n, sc);
   SCOPED_TRACE(s.name);
   const BuildConfig cfg;
-  Built b = build(s, cfg);
+  Built b = build_kd(s, cfg);
   EXPECT_EQ(b.frame->stats().triangles, n);
   HostTree tree =
-      expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, n), s.name);
+      expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, n), s.name);
   EXPECT_FALSE(tree.sorted_keys.empty());
 }
 
@@ -46,9 +46,9 @@ TEST(Stages, LargeSoupKeysAndTree) {
   const TestScene s = random_soup(101, 100000, {1.0f, 0.0005f, 0.02f});
   SCOPED_TRACE(s.name);
   const BuildConfig cfg;
-  Built b = build(s, cfg);
+  Built b = build_kd(s, cfg);
   TreeCheckOptions o = options_for(cfg, s.triangles());
-  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), o, s.name);
+  expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), o, s.name);
 }
 
 class AdversarialStages : public ::testing::TestWithParam<NamedScene> {};
@@ -57,9 +57,9 @@ TEST_P(AdversarialStages, KeysSortTreeAndReferences) {
   const TestScene s = GetParam().make();
   SCOPED_TRACE(s.name);
   const BuildConfig cfg;
-  Built b = build(s, cfg);
+  Built b = build_kd(s, cfg);
   EXPECT_EQ(b.frame->stats().triangles, s.triangles());
-  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, s.triangles()), s.name);
+  expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, s.triangles()), s.name);
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, AdversarialStages, ::testing::ValuesIn(adversarial_scenes()),
@@ -70,7 +70,7 @@ TEST(Stages, FlatAxisGetsNoCodeBits) {
   // cannot use z bits.
   TestScene s = random_soup(5, 500);
   for (size_t i = 2; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] = 3.0f;
-  Built b = build(s, BuildConfig{});
+  Built b = build_kd(s, BuildConfig{});
   const HostTree tree = download_tree(*b.frame);
   EXPECT_EQ(tree.grid.bits[2], 0u)
       << "bits x/y/z " << tree.grid.bits[0] << "/" << tree.grid.bits[1] << "/" << tree.grid.bits[2];
@@ -82,7 +82,7 @@ TEST(Stages, LongThinSceneGivesMoreBitsToTheLongAxis) {
   SoupConfig sc;
   TestScene s = random_soup(6, 2000, sc);
   for (size_t i = 0; i < s.meshes[0].positions.size(); i += 3) s.meshes[0].positions[i] *= 1000.0f;
-  Built b = build(s, BuildConfig{});
+  Built b = build_kd(s, BuildConfig{});
   const HostTree tree = download_tree(*b.frame);
   EXPECT_GT(tree.grid.bits[0], tree.grid.bits[1]);
   EXPECT_GT(tree.grid.bits[0], tree.grid.bits[2]);
@@ -96,9 +96,9 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
   const TestScene s = random_soup(7, 2000);
   BuildConfig cfg;
   cfg.max_code_bits = 9;
-  Built b = build(s, cfg);
-  const HostTree tree = expect_tree_ok(*b.frame, make_oracle_scene(s.meshes),
-                                       options_for(cfg, 2000), s.name + " max_code_bits 9");
+  Built b = build_kd(s, cfg);
+  const HostTree tree = expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes),
+                                          options_for(cfg, 2000), s.name + " max_code_bits 9");
   EXPECT_LE(tree.grid.code_bits, 9u);
   EXPECT_LT(b.frame->stats().leaves, 2000u);
   Oracle oracle(make_oracle_scene(s.meshes));
@@ -111,9 +111,9 @@ TEST(Stages, ReferenceBoundIsHonoured) {
   const TestScene s = random_soup(8, 1500, {1.0f, 0.01f, 0.3f});
   BuildConfig cfg;
   cfg.max_leaves_per_triangle = 1;
-  Built b = build(s, cfg);
-  expect_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500),
-                 s.name + " max_leaves_per_triangle 1");
+  Built b = build_kd(s, cfg);
+  expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500),
+                    s.name + " max_leaves_per_triangle 1");
   EXPECT_GT(b.frame->stats().oversized, 0u);
   Oracle oracle(make_oracle_scene(s.meshes));
   const std::vector<Ray> rays = mixed_rays(8, 150, s);
@@ -143,7 +143,7 @@ TEST_P(ConfigVariants, TreeAndHitsStayCorrect) {
     return;
   }
   std::shared_ptr<const Frame> frame = scene->build();
-  expect_tree_ok(*frame, make_oracle_scene(s.meshes), options_for(cfg, 1500), GetParam().name);
+  expect_kd_tree_ok(*frame, make_oracle_scene(s.meshes), options_for(cfg, 1500), GetParam().name);
   Oracle oracle(make_oracle_scene(s.meshes));
   expect_hits_match_both(*frame, oracle, mixed_rays(12, 150, s), GetParam().name);
 }
@@ -177,7 +177,7 @@ TEST(Stages, SortIndependentOfRadixDigitWidth) {
   BuildConfig c8, c11;
   c8.radix_bits = 8;
   c11.radix_bits = 11;
-  Built b8 = build(s, c8), b11 = build(s, c11);
+  Built b8 = build_kd(s, c8), b11 = build(s, c11);
   const HostTree t8 = download_tree(*b8.frame), t11 = download_tree(*b11.frame);
   ASSERT_EQ(t8.sorted_keys.size(), 5000u);
   EXPECT_TRUE(t8.sorted_keys == t11.sorted_keys) << "radix_bits 8 and 11 sort differently";
@@ -186,7 +186,7 @@ TEST(Stages, SortIndependentOfRadixDigitWidth) {
 
 TEST(Stages, StatsAreConsistent) {
   const TestScene s = random_soup(10, 3000);
-  Built b = build(s, BuildConfig{});
+  Built b = build_kd(s, BuildConfig{});
   const TreeStats& st = b.frame->stats();
   const HostTree tree = download_tree(*b.frame);
   EXPECT_EQ(st.triangles, 3000u);

@@ -22,13 +22,86 @@ Engine& engine() {
   return e;
 }
 
-Built build(const TestScene& scene, const BuildConfig& config) {
+Structure test_structure() {
+  static const Structure s = [] {
+    const char* e = std::getenv("PATHKD_TEST_STRUCTURE");
+    return e && std::string(e) == "bvh" ? Structure::kBvh : Structure::kKd;
+  }();
+  return s;
+}
+
+BuildConfig test_config() {
+  BuildConfig c;
+  c.structure = test_structure();
+  return c;
+}
+
+namespace {
+
+Built build_as(const TestScene& scene, BuildConfig config, Structure structure) {
   Built b;
+  config.structure = structure;
   b.config = config;
   b.scene = std::make_unique<Scene>(engine(), scene.meshes, config);
   keep_sorted_keys(*b.scene, true);  // for check_tree's key and radix-tree checks
   b.frame = b.scene->build();
   return b;
+}
+
+template <class T>
+void append_bytes(std::string& out, const std::vector<T>& v) {
+  const uint64_t size = v.size();
+  out.append(reinterpret_cast<const char*>(&size), sizeof size);
+  out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+}  // namespace
+
+Built build(const TestScene& scene, const BuildConfig& config) {
+  return build_as(scene, config, test_structure());
+}
+
+Built build_kd(const TestScene& scene, const BuildConfig& config) {
+  return build_as(scene, config, Structure::kKd);
+}
+
+HostTree expect_kd_tree_ok(const Frame& frame, const OracleScene& scene,
+                           const TreeCheckOptions& options, const std::string& what) {
+  HostTree tree = download_tree(frame);
+  const TreeReport r = check_tree(tree, frame.stats(), scene, options);
+  EXPECT_TRUE(r.ok()) << what << ": " << r.text();
+  return tree;
+}
+
+TreeReport check_frame(const Frame& frame, const OracleScene& scene,
+                       const TreeCheckOptions& options) {
+  if (frame.stats().structure == Structure::kBvh) {
+    return check_bvh(download_bvh(frame), frame.stats(), scene);
+  }
+  return check_tree(download_tree(frame), frame.stats(), scene, options);
+}
+
+std::string frame_bytes(const Frame& frame) {
+  std::string out;
+  if (frame.stats().structure == Structure::kBvh) {
+    const HostBvh b = download_bvh(frame);
+    append_bytes(out, b.nodes);
+    append_bytes(out, b.leaf_first);
+    append_bytes(out, b.sorted_ids);
+    append_bytes(out, b.triangles);
+    out.append(reinterpret_cast<const char*>(&b.root), sizeof b.root);
+    return out;
+  }
+  const HostTree t = download_tree(frame);
+  append_bytes(out, t.nodes);
+  append_bytes(out, t.leaf_first);
+  append_bytes(out, t.refs);
+  append_bytes(out, t.oversized);
+  append_bytes(out, t.sorted_keys);
+  append_bytes(out, t.triangles);
+  append_bytes(out, t.leaf_boxes);
+  out.append(reinterpret_cast<const char*>(&t.root), sizeof t.root);
+  return out;
 }
 
 Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
@@ -51,12 +124,19 @@ void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<
   expect_hits_match(frame, oracle, rays, TraceMode::kAny, what, max_excused);
 }
 
-HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene,
-                        const TreeCheckOptions& options, const std::string& what) {
-  HostTree tree = download_tree(frame);
+std::vector<std::pair<uint32_t, float>> expect_tree_ok(const Frame& frame, const OracleScene& scene,
+                                                       const TreeCheckOptions& options,
+                                                       const std::string& what) {
+  if (frame.stats().structure == Structure::kBvh) {
+    const HostBvh bvh = download_bvh(frame);
+    const TreeReport r = check_bvh(bvh, frame.stats(), scene);
+    EXPECT_TRUE(r.ok()) << what << " [bvh]: " << r.text();
+    return bvh_planes(bvh);
+  }
+  const HostTree tree = download_tree(frame);
   const TreeReport r = check_tree(tree, frame.stats(), scene, options);
   EXPECT_TRUE(r.ok()) << what << ": " << r.text();
-  return tree;
+  return tree_planes(tree);
 }
 
 std::string shared_data_dir() {

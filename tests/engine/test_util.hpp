@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "bvh_check.hpp"
 #include "oracle.hpp"
 #include "pathkd/engine.hpp"
 #include "pathkd/inspect/tree_view.hpp"
@@ -22,14 +23,22 @@ namespace pathkd::test {
 /// The process's engine (programs are built once per process).
 Engine& engine();
 
+/// The structure the engine tests build: kd unless the environment says
+/// PATHKD_TEST_STRUCTURE=bvh (CTest runs each suite that does not test kd internals both ways).
+Structure test_structure();
+/// A default BuildConfig with test_structure().
+BuildConfig test_config();
+
 /// A scene built once.
 struct Built {
   std::unique_ptr<Scene> scene;
   std::shared_ptr<const Frame> frame;
   BuildConfig config;
 };
-/// Makes a Scene from `scene` and builds it.
+/// Makes a Scene from `scene` and builds it as test_structure() (config.structure is replaced).
 Built build(const TestScene& scene, const BuildConfig& config = {});
+/// The same, always as a kd-tree (tests of the kd-tree's own stages).
+Built build_kd(const TestScene& scene, const BuildConfig& config = {});
 
 /// Traces `rays` in `mode` and checks every hit with the oracle; failures are reported with
 /// `what` (which should name the scene and seed). At most `max_excused` of the rays may be
@@ -39,9 +48,20 @@ Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span
 /// Both modes.
 void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
                             const std::string& what, double max_excused = 0.05);
-/// Downloads the frame's tree and runs check_tree; failures reported with `what`.
-HostTree expect_tree_ok(const Frame& frame, const OracleScene& scene,
-                        const TreeCheckOptions& options, const std::string& what);
+/// Downloads the frame's structure and checks it (check_tree for a kd-tree, check_bvh for a
+/// BVH); failures reported with `what`. Returns the planes the structure decides at (split
+/// planes, or the BVH's box faces), widest first, for rays on planes.
+std::vector<std::pair<uint32_t, float>> expect_tree_ok(const Frame& frame, const OracleScene& scene,
+                                                       const TreeCheckOptions& options,
+                                                       const std::string& what);
+/// A kd-tree frame's checks (check_tree), returning its download.
+HostTree expect_kd_tree_ok(const Frame& frame, const OracleScene& scene,
+                           const TreeCheckOptions& options, const std::string& what);
+/// The structure checks alone.
+TreeReport check_frame(const Frame& frame, const OracleScene& scene,
+                       const TreeCheckOptions& options);
+/// Every array of the frame's downloaded structure as bytes, so that two builds compare exactly.
+std::string frame_bytes(const Frame& frame);
 
 /// The folder of the shared meshes (PATHKD_SHARED_DATA), or empty when it does not exist.
 std::string shared_data_dir();

@@ -156,7 +156,7 @@ TEST(Validation, NaNTransformNamesElement) {
 class UpdateValidation : public ::testing::Test {
  protected:
   void SetUp() override {
-    scene_ = std::make_unique<Scene>(engine(), three_meshes());
+    scene_ = std::make_unique<Scene>(engine(), three_meshes(), test_config());
     frame_ = scene_->build();
     const TestScene all{"three soups", three_meshes()};
     rays_ = mixed_rays(5, 200, all);

@@ -208,8 +208,10 @@ Welcome Connection::hello(std::string_view client_name, std::string_view auth_to
   return impl_->call<Welcome>(encode_hello(impl_->next_id, client_name, auth_token));
 }
 
-SceneCreated Connection::create_scene(std::span<const MeshData> meshes, uint64_t first_frame) {
-  return impl_->call<SceneCreated>(encode_create_scene(impl_->next_id, meshes, first_frame));
+SceneCreated Connection::create_scene(std::span<const MeshData> meshes, uint64_t first_frame,
+                                      const SceneOptions& options) {
+  return impl_->call<SceneCreated>(
+      encode_create_scene(impl_->next_id, meshes, first_frame, options));
 }
 
 FrameBuilt Connection::update_frame(uint64_t scene, uint64_t frame, const FrameUpdate& update) {
@@ -231,8 +233,9 @@ uint64_t Connection::send_hello(std::string_view client_name, std::string_view a
   return impl_->send(encode_hello(impl_->next_id, client_name, auth_token));
 }
 
-uint64_t Connection::send_create_scene(std::span<const MeshData> meshes, uint64_t first_frame) {
-  return impl_->send(encode_create_scene(impl_->next_id, meshes, first_frame));
+uint64_t Connection::send_create_scene(std::span<const MeshData> meshes, uint64_t first_frame,
+                                       const SceneOptions& options) {
+  return impl_->send(encode_create_scene(impl_->next_id, meshes, first_frame, options));
 }
 
 uint64_t Connection::send_update_frame(uint64_t scene, uint64_t frame, const FrameUpdate& update) {

@@ -27,7 +27,7 @@ RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
 }
 
 RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
-                                  uint64_t first_frame) {
+                                  uint64_t first_frame, const SceneOptions& options) {
   size_t bytes = 256;
   for (const auto& m : meshes) bytes += 4 * (m.indices.size() + m.positions.size()) + 128;
   // Large requests reuse mapped pages (BufferPool).
@@ -41,7 +41,8 @@ RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData>
     if (m.transform != kIdentityTransform) transform = floats(fbb, m.transform);
     list.push_back(wire::CreateMesh(fbb, indices, positions, transform));
   }
-  auto msg = wire::CreateCreateScene(fbb, fbb.CreateVector(list), first_frame);
+  auto msg = wire::CreateCreateScene(fbb, fbb.CreateVector(list), first_frame,
+                                     wire::Structure(options.structure), options.refit);
   return wire::finish_envelope(fbb, request_id, wire::Message::CreateScene, msg.Union());
 }
 

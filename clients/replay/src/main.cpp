@@ -80,6 +80,13 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1u, 64u));
   app.add_flag("--any-hit", config.any_hit, "trace any-hit (occlusion) instead of closest hit");
+  std::string structure = "kd";
+  app.add_option("--structure", structure, "what each scene builds: the paper's kd-tree or a BVH")
+      ->check(CLI::IsMember({"kd", "bvh"}))
+      ->capture_default_str();
+  app.add_flag("--refit", config.scene.refit,
+               "BVH: refit the previous frame's boxes instead of rebuilding (needs --structure "
+               "bvh)");
   app.add_option("--json", json_path, "write the summary to this JSON file");
   app.add_option("--grid", grid, "procedural scene: quads per ribbon side (2 * grid^2 triangles)")
       ->capture_default_str()
@@ -87,6 +94,11 @@ int main(int argc, char** argv) {
   app.add_flag("--list", list, "print the scene's triangles and animations, then exit");
   CLI11_PARSE(app, argc, argv);
   if (config.frames == 0 && config.seconds == 0) config.seconds = 5;
+  config.scene.structure = structure == "bvh" ? pathkd::Structure::kBvh : pathkd::Structure::kKd;
+  if (config.scene.refit && config.scene.structure != pathkd::Structure::kBvh) {
+    std::fprintf(stderr, "pathkd-replay: --refit needs --structure bvh\n");
+    return 2;
+  }
 
   pathkd::anim::Model model;
   std::string scene_name = "procedural";

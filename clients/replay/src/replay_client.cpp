@@ -55,7 +55,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
     const std::vector<Ray> rays = make_rays(animator, c, client_index);
     const TraceMode mode = c.any_hit ? TraceMode::kAny : TraceMode::kClosest;
     const auto created_at = Clock::now();
-    const uint64_t scene = conn.create_scene(meshes, 0).scene_id;
+    const uint64_t scene = conn.create_scene(meshes, 0, c.scene).scene_id;
     result.create_ms = ms_between(created_at, Clock::now());
 
     std::deque<InFlight> in_flight;

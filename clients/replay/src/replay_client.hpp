@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pathkd/anim/model.hpp"
+#include "pathkd/client/requests.hpp"
 
 namespace pathkd::replay {
 
@@ -26,6 +27,7 @@ struct ReplayConfig {
   double seconds = 0;                 ///< run time (0: no limit)
   uint32_t pipeline = 2;              ///< frames in flight when running as fast as possible
   bool any_hit = false;               ///< trace in any-hit mode instead of closest hit
+  client::SceneOptions scene;         ///< structure (kd or BVH) and refit of every scene
   std::optional<uint32_t> animation;  ///< clip; nullopt: the rest pose
 };
 

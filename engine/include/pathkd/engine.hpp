@@ -11,6 +11,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pathkd/types.hpp"
@@ -66,6 +67,10 @@ class Frame {
   ~Frame();
   /// Figures of this frame's build.
   const TreeStats& stats() const;
+  /// Milliseconds of each build stage, in order ("bounds", "morton", "sort", ...). Empty
+  /// unless the environment has PATHKD_PROFILE=1, which also makes every stage wait for the
+  /// device (slower builds, honest per-stage times).
+  const std::vector<std::pair<std::string, double>>& stage_ms() const;
   /// Traces rays; hits.size() must equal rays.size().
   void trace(std::span<const Ray> rays, TraceMode mode, std::span<Hit> hits) const;
   /// Traces rays and returns one hit per ray.

@@ -21,6 +21,9 @@ void keep_sorted_keys(Scene& scene, bool keep) { detail::Inspect::scene(scene).k
 
 HostTree download_tree(const Frame& frame) {
   const Frame::Impl& f = detail::Inspect::frame(frame);
+  if (f.structure != Structure::kKd) {
+    throw Error(ErrorCode::kInvalidArgument, "download_tree: the frame is a BVH");
+  }
   cl::CommandQueue& queue = f.engine->trace_queue;
   HostTree tree;
   const uint32_t n = f.stats.triangles;
@@ -93,6 +96,41 @@ HostTree download_tree(const Frame& frame) {
     detail::rethrow_cl_error(e, "downloading a frame");
   }
   return tree;
+}
+
+HostBvh download_bvh(const Frame& frame) {
+  const Frame::Impl& f = detail::Inspect::frame(frame);
+  if (f.structure != Structure::kBvh) {
+    throw Error(ErrorCode::kInvalidArgument, "download_bvh: the frame is a kd-tree");
+  }
+  cl::CommandQueue& queue = f.engine->trace_queue;
+  HostBvh bvh;
+  bvh.root = f.root;
+  const uint32_t n = f.stats.triangles;
+  if (n == 0) return bvh;
+  try {
+    static_assert(sizeof(HostBvh::Node) == sizeof(detail::DeviceBvh4Node));
+    bvh.nodes.resize(f.wide_count);
+    if (!bvh.nodes.empty()) {
+      queue.enqueueReadBuffer(f.wide_nodes, CL_TRUE, 0, bvh.nodes.size() * sizeof(HostBvh::Node),
+                              bvh.nodes.data());
+    }
+    bvh.leaf_first.resize(size_t(f.stats.leaves) + 1);
+    queue.enqueueReadBuffer(f.leaf_home, CL_TRUE, 0, bvh.leaf_first.size() * 4,
+                            bvh.leaf_first.data());
+    bvh.sorted_ids.resize(n);
+    queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, bvh.sorted_ids.data());
+    std::vector<float> sorted(size_t(n) * 9);
+    queue.enqueueReadBuffer(f.sorted_tris, CL_TRUE, 0, sorted.size() * 4, sorted.data());
+    bvh.triangles.resize(sorted.size());
+    for (uint32_t r = 0; r < n; ++r) {
+      const uint32_t id = bvh.sorted_ids[r];
+      if (id < n) std::memcpy(&bvh.triangles[size_t(id) * 9], &sorted[size_t(r) * 9], 36);
+    }
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "downloading a BVH frame");
+  }
+  return bvh;
 }
 
 }  // namespace pathkd

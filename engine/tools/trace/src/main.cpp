@@ -31,6 +31,9 @@ struct Options {
   std::string rays;
   std::string out;
   std::string mode = "closest";
+  std::string structure = "kd";
+  bool refit = false;
+  int leaf_size = 0;  // 0: the engine's default
   int rebuilds = 1;
   std::string stats;
   std::string device;
@@ -104,7 +107,11 @@ int run(const Options& options) {
 
   std::vector<MeshData> meshes;
   meshes.push_back(std::move(loaded.mesh));
-  Scene scene(engine, std::move(meshes));
+  BuildConfig config;
+  config.structure = options.structure == "bvh" ? Structure::kBvh : Structure::kKd;
+  config.refit = options.refit;
+  if (options.leaf_size > 0) config.max_leaf_size = uint32_t(options.leaf_size);
+  Scene scene(engine, meshes, config);
   std::shared_ptr<const Frame> frame;
   progress.say("building the tree (%d time%s)", options.rebuilds, options.rebuilds > 1 ? "s" : "");
   for (int i = 0; i < options.rebuilds; ++i) {
@@ -112,6 +119,8 @@ int run(const Options& options) {
     frame = scene.build();
     report.build_call_ms.push_back(ms_since(start));
     report.build_ms.push_back(frame->stats().build_ms);
+    report.refitted_frames += frame->stats().refitted ? 1 : 0;
+    for (const auto& [name, ms] : frame->stage_ms()) report.stage_ms[name].push_back(ms);
     if (options.rebuilds > 1) {
       progress.say("build %d/%d: %.2f ms", i + 1, options.rebuilds, frame->stats().build_ms);
     }
@@ -170,6 +179,15 @@ int main(int argc, char** argv) {
   app.add_option("--mode", options.mode, "closest hit, or any hit (occlusion)")
       ->check(CLI::IsMember({"closest", "any"}))
       ->capture_default_str();
+  app.add_option("--structure", options.structure, "kd-tree (the paper's) or 4-wide BVH")
+      ->check(CLI::IsMember({"kd", "bvh"}))
+      ->capture_default_str();
+  app.add_flag("--refit", options.refit,
+               "BVH: refit the previous frame's boxes instead of rebuilding (rebuild policy: "
+               "BuildConfig::refit_max_frames, refit_max_area_growth)");
+  app.add_option("--leaf-size", options.leaf_size,
+                 "largest subtree (triangles by centroid) collapsed into one leaf (default 8)")
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--rebuilds", options.rebuilds,
                  "build the tree N times from scratch (the per-frame path) before tracing")
       ->check(CLI::Range(1, 1000000))

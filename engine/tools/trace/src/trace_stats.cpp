@@ -26,6 +26,8 @@ nlohmann::ordered_json stats_json(const TraceRun& run) {
   j["device_platform"] = run.device.platform;
   j["device_is_gpu"] = run.device.is_gpu;
   j["mode"] = run.mode == TraceMode::kClosest ? "closest" : "any";
+  j["structure"] = structure_name(t.structure);
+  j["refitted_frames"] = run.refitted_frames;
   j["rebuilds"] = run.build_ms.size();
   j["build_ms_median"] = median(run.build_ms);
   j["build_ms_min"] =
@@ -50,6 +52,16 @@ nlohmann::ordered_json stats_json(const TraceRun& run) {
   j["triangle_bytes"] = t.triangle_bytes;
   j["peak_build_bytes"] = t.peak_build_bytes;
   j["peak_build_bytes_per_triangle"] = t.peak_build_bytes * per_triangle;
+  if (!run.stage_ms.entries().empty()) {
+    // Medians over the rebuilds after the first (which also compiles work-group functions),
+    // or of the one build there was.
+    nlohmann::ordered_json stages = nlohmann::ordered_json::object();
+    for (const auto& [name, times] : run.stage_ms.entries()) {
+      std::vector<double> later(times.size() > 1 ? times.begin() + 1 : times.begin(), times.end());
+      stages[name] = median(later);
+    }
+    j["stage_ms"] = stages;
+  }
   return j;
 }
 

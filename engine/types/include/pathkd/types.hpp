@@ -120,13 +120,34 @@ struct MeshView {
 };
 
 /// Knobs of the build pipeline. Defaults are what the README recommends.
+/// The acceleration structure a scene builds. Both come from the same Morton
+/// keys, sort and path-compressed radix tree (the paper's construction).
+enum class Structure : uint8_t {
+  kKd = 0,   ///< the paper's kd-tree: split planes, straddling triangles referenced
+  kBvh = 1,  ///< a 4-wide BVH: each triangle in one leaf, boxes bottom up
+};
+
+/// Name of a structure: "kd" or "bvh".
+constexpr const char* structure_name(Structure s) { return s == Structure::kBvh ? "bvh" : "kd"; }
+
 struct BuildConfig {
+  /// Which structure to build.
+  Structure structure = Structure::kKd;
+  /// BVH only: when a frame's topology is unchanged (always, in a Scene), recompute the
+  /// previous frame's boxes from the new positions instead of rebuilding. A full rebuild
+  /// still happens every refit_max_frames frames, or when the boxes' summed surface area has
+  /// grown by more than refit_max_area_growth times since the last rebuild.
+  bool refit = false;
+  /// Refits in a row before a full rebuild.
+  uint32_t refit_max_frames = 16;
+  /// Growth of the summed box surface area over the last rebuild's that forces a rebuild.
+  float refit_max_area_growth = 1.5f;
   /// Morton code bits at most; fewer are used when the triangle id needs them
   /// (codes and ids share a 64-bit key) or an axis is flat or float-limited.
   uint32_t max_code_bits = 63;
   /// A triangle whose surface overlaps more leaves than this is not copied into
   /// them but kept on a short list tested by every ray (bounds references).
-  uint32_t max_leaves_per_triangle = 16;
+  uint32_t max_leaves_per_triangle = 16;  // kd only
   /// A subtree holding at most this many triangles (by centroid) becomes one
   /// leaf. Runs of equal codes larger than this stay one leaf regardless.
   uint32_t max_leaf_size = 8;
@@ -137,16 +158,18 @@ struct BuildConfig {
 /// Figures of one built frame.
 struct TreeStats {
   uint32_t triangles = 0;
-  uint32_t nodes = 0;                 ///< internal (split) nodes in the tree
-  uint32_t leaves = 0;                ///< leaves in the tree
-  uint32_t max_depth = 0;             ///< internal nodes on the longest root-to-leaf path
-  uint64_t references = 0;            ///< leaf references, all leaves together
-  uint32_t oversized = 0;             ///< triangles on the always-tested list
-  uint32_t code_bits[3] = {0, 0, 0};  ///< Morton bits given to x, y, z
-  uint64_t tree_bytes = 0;            ///< nodes + leaf table + references
-  uint64_t triangle_bytes = 0;        ///< the Morton-ordered triangle copy traced against
-  uint64_t peak_build_bytes = 0;      ///< device memory held at the peak of a build
-  double build_ms = 0;                ///< wall time of the build, host-observed
+  uint32_t nodes = 0;                    ///< internal (split) nodes in the tree
+  uint32_t leaves = 0;                   ///< leaves in the tree
+  uint32_t max_depth = 0;                ///< internal nodes on the longest root-to-leaf path
+  uint64_t references = 0;               ///< leaf references, all leaves together
+  uint32_t oversized = 0;                ///< triangles on the always-tested list
+  uint32_t code_bits[3] = {0, 0, 0};     ///< Morton bits given to x, y, z
+  uint64_t tree_bytes = 0;               ///< nodes + leaf table + references
+  uint64_t triangle_bytes = 0;           ///< the Morton-ordered triangle copy traced against
+  uint64_t peak_build_bytes = 0;         ///< device memory held at the peak of a build
+  double build_ms = 0;                   ///< wall time of the build, host-observed
+  Structure structure = Structure::kKd;  ///< what was built
+  bool refitted = false;  ///< BVH: boxes refitted from the previous frame, not rebuilt
   double refs_per_triangle() const {
     return triangles ? double(references + oversized) / triangles : 0.0;
   }

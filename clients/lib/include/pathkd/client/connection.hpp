@@ -40,7 +40,8 @@ class Connection {
 
   // Blocking calls; each needs every earlier pipelined reply read first.
   Welcome hello(std::string_view client_name, std::string_view auth_token = {});
-  SceneCreated create_scene(std::span<const MeshData> meshes, uint64_t first_frame = 0);
+  SceneCreated create_scene(std::span<const MeshData> meshes, uint64_t first_frame = 0,
+                            const SceneOptions& options = {});
   FrameBuilt update_frame(uint64_t scene, uint64_t frame, const FrameUpdate& update);
   Hits trace(uint64_t scene, std::span<const Ray> rays, TraceMode mode = TraceMode::kClosest,
              uint64_t min_frame = 0);
@@ -49,7 +50,8 @@ class Connection {
 
   // Pipelined calls: each returns the request id its reply will carry.
   uint64_t send_hello(std::string_view client_name, std::string_view auth_token = {});
-  uint64_t send_create_scene(std::span<const MeshData> meshes, uint64_t first_frame = 0);
+  uint64_t send_create_scene(std::span<const MeshData> meshes, uint64_t first_frame = 0,
+                             const SceneOptions& options = {});
   uint64_t send_update_frame(uint64_t scene, uint64_t frame, const FrameUpdate& update);
   uint64_t send_trace(uint64_t scene, std::span<const Ray> rays,
                       TraceMode mode = TraceMode::kClosest, uint64_t min_frame = 0);

@@ -38,9 +38,15 @@ struct FrameUpdate {
 RequestBuffer encode_hello(uint64_t request_id, std::string_view client_name,
                            std::string_view auth_token = {},
                            uint32_t protocol_version = wire::kProtocolVersion);
+/// How a scene builds its frames (CreateScene.structure, CreateScene.refit).
+struct SceneOptions {
+  Structure structure = Structure::kKd;
+  bool refit = false;  ///< BVH only: refit the previous frame's boxes instead of rebuilding
+};
+
 /// CreateScene; a mesh's transform is sent unless it is the identity.
 RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
-                                  uint64_t first_frame = 0);
+                                  uint64_t first_frame = 0, const SceneOptions& options = {});
 /// UpdateFrame for frame number `frame`.
 RequestBuffer encode_update_frame(uint64_t request_id, uint64_t scene, uint64_t frame,
                                   const FrameUpdate& update);

@@ -56,8 +56,27 @@ struct HostTree {
   std::vector<float> leaf_boxes;
 };
 
-/// Copies frame's tree, grid and triangles back to the host.
+/// A built 4-wide BVH as plain arrays.
+struct HostBvh {
+  struct Node {
+    float lo[3][4];  ///< child boxes: lo[axis][child]
+    float hi[3][4];
+    uint32_t child[4];  ///< leaf << 1 | 1, node << 1, or 0xFFFFFFFF (empty slot)
+  };
+  std::vector<Node> nodes;
+  uint32_t root = 0;  ///< child reference of the root
+  /// Leaf k holds the sorted triangles leaf_first[k] .. leaf_first[k + 1].
+  std::vector<uint32_t> leaf_first;
+  std::vector<uint32_t> sorted_ids;  ///< global id of each sorted triangle
+  /// World-space positions of every triangle, by global id (9 floats each).
+  std::vector<float> triangles;
+};
+
+/// Copies frame's tree, grid and triangles back to the host (kd-tree frames).
 HostTree download_tree(const Frame& frame);
+
+/// Copies a BVH frame back to the host.
+HostBvh download_bvh(const Frame& frame);
 
 /// Makes later builds of `scene` keep their sorted Morton keys, so that
 /// download_tree returns them.

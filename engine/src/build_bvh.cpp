@@ -1,0 +1,164 @@
+// The BVH's own stages (bvh.cl): parents, boxes bottom up, depth parity top
+// down, 4-wide nodes; and the refit, which keeps the last rebuild's topology
+// (the sorted order, the binary tree, the wide nodes' children) and
+// recomputes every box from the frame's positions.
+#include <cstdio>
+#include <vector>
+
+#include "build_run.hpp"
+
+namespace pathkd {
+
+bool Scene::Impl::BvhState::can_refit(const BuildConfig& config) const {
+  return config.refit && valid && !rebuild_next && refits_since_rebuild < config.refit_max_frames;
+}
+
+namespace detail {
+
+namespace {
+
+/// Box buffers of the binary nodes and leaves, needed during a build or refit
+/// only: in the key scratch when they fit (the keys are dead by then), else
+/// buffers of their own.
+void box_buffers(BuildRun& run, uint32_t nodes, uint32_t leaves, cl::Buffer* node_boxes,
+                 cl::Buffer* leaf_boxes) {
+  Scene::Impl& s = run.scene;
+  const size_t node_bytes = std::max<size_t>(size_t(nodes) * 24, 4);
+  const size_t leaf_bytes = std::max<size_t>(size_t(leaves) * 24, 4);
+  const size_t leaf_offset = round_up(node_bytes, 4096);  // sub-buffers start aligned
+  if (leaf_offset + leaf_bytes <= s.key_storage_bytes) {
+    cl_buffer_region a{0, node_bytes}, b{leaf_offset, leaf_bytes};
+    *node_boxes =
+        s.key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &a);
+    *leaf_boxes =
+        s.key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &b);
+  } else {
+    *node_boxes = run.frame_buffer(node_bytes);
+    *leaf_boxes = run.frame_buffer(leaf_bytes);
+  }
+}
+
+/// Summed surface area of the binary nodes' boxes: a block kernel's partial
+/// sums added on the host in block order (deterministic).
+double summed_area(Scene::Impl& s, const cl::Buffer& node_boxes, uint32_t nodes) {
+  if (nodes == 0) return 0.0;
+  const uint32_t blocks = block_count(nodes), chunk = chunk_size(nodes, blocks);
+  set_args(s.k.bvh_area_partial, node_boxes, nodes, chunk, blocks, s.partials);
+  enqueue(s.queue, s.k.bvh_area_partial, blocks, 1);
+  std::vector<float> partial(blocks);
+  s.queue.enqueueReadBuffer(s.partials, CL_TRUE, 0, blocks * 4, partial.data());
+  double sum = 0.0;
+  for (float p : partial) sum += p;
+  return sum;
+}
+
+}  // namespace
+
+void BuildRun::bvh_boxes_and_wide_nodes() {
+  Scene::Impl& s = scene;
+  Frame::Impl& f = *frame;
+  cl::Buffer& split_leaf = s.leaf_count;  // written by compact_tree
+  Scene::Impl::BvhState& t = s.bvh;
+  t.node_parent = frame_buffer(size_t(node_total) * 4);
+  t.leaf_parent = frame_buffer(size_t(leaf_total) * 4);
+  t.visits = s.in_tree;  // the node ids are dead after compact_tree
+  box_buffers(*this, node_total, leaf_total, &t.node_boxes, &t.leaf_boxes);
+  t.wide_id = frame_buffer(size_t(node_total) * 4);
+  set_args(s.k.bvh_parents, f.nodes, s.header, t.node_parent, t.leaf_parent, t.visits);
+  enqueue(s.queue, s.k.bvh_parents, std::max(node_total, 1u));
+  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, t.node_parent, t.leaf_parent,
+           t.visits, t.leaf_boxes, t.node_boxes, s.header);
+  enqueue(s.queue, s.k.bvh_boxes, leaf_total);
+  stage("boxes");
+  const uint32_t depth_items = (leaf_total + kRegionBlock - 1) / kRegionBlock;
+  set_args(s.k.bvh_wide_flags, f.nodes, split_leaf, s.header, t.wide_id);
+  enqueue(s.queue, s.k.bvh_wide_flags, depth_items);
+  if (node_total > 0)
+    s.exclusive_scan(t.wide_id, t.wide_id, node_total, s.header, kHeaderWideNodes);
+  read_header();
+  const uint32_t wide_total = head[kHeaderWideNodes];
+  f.wide_nodes = frame_buffer(std::max<size_t>(wide_total, 1) * sizeof(DeviceBvh4Node));
+  f.wide_count = wide_total;
+  set_args(s.k.bvh_wide_nodes, f.nodes, t.wide_id, t.node_boxes, t.leaf_boxes, f.wide_nodes,
+           s.header);
+  enqueue(s.queue, s.k.bvh_wide_nodes, node_total);
+  set_args(s.k.bvh_wide_root, t.wide_id, s.header);
+  enqueue(s.queue, s.k.bvh_wide_root, 1, 1);
+  stage("wide nodes");
+
+  // The topology for refits.
+  read_header();
+  t.valid = true;
+  t.rebuild_next = false;
+  t.refits_since_rebuild = 0;
+  t.nodes = f.nodes;
+  t.leaf_home = f.leaf_home;
+  t.sorted_ids = f.sorted_ids;
+  t.node_total = node_total;
+  t.leaf_total = leaf_total;
+  t.wide_total = wide_total;
+  std::copy(std::begin(head), std::end(head), std::begin(t.head));
+  t.area_at_rebuild = s.config.refit ? summed_area(s, t.node_boxes, node_total) : 0.0;
+  s.queue.enqueueReadBuffer(f.grid_buffer, CL_TRUE, 0, sizeof(DeviceGrid), &t.grid);
+
+  TreeStats& stats = f.stats;
+  stats.nodes = wide_total;
+  stats.leaves = leaf_total;
+  stats.references = n;  // each triangle in exactly one leaf
+  stats.oversized = 0;
+  // The 4-wide nodes and the leaf table traversal reads; the binary tree and
+  // its boxes are kept for refits (counted in the build's peak, not here).
+  stats.tree_bytes = uint64_t(wide_total) * sizeof(DeviceBvh4Node) + (uint64_t(leaf_total) + 1) * 4;
+}
+
+void BuildRun::bvh_refit() {
+  Scene::Impl& s = scene;
+  Frame::Impl& f = *frame;
+  Scene::Impl::BvhState& t = s.bvh;
+  if (s.transforms_dirty) {
+    s.queue.enqueueWriteBuffer(s.transform_buffer, CL_FALSE, 0, s.transforms.size() * 4,
+                               s.transforms.data());
+    s.transforms_dirty = false;
+  }
+  // The last rebuild's order and tree; new triangle positions and boxes.
+  f.nodes = t.nodes;
+  f.leaf_home = t.leaf_home;
+  f.sorted_ids = t.sorted_ids;
+  f.node_slots = t.node_total;
+  f.sorted_tris = frame_buffer(size_t(n) * 36);
+  set_args(s.k.gather_sorted, f.sorted_ids, n, s.local_pos, s.tri_vertices, s.transform_buffer,
+           s.mesh_tri_first_buffer, s.mesh_count, f.sorted_tris);
+  enqueue(s.queue, s.k.gather_sorted, n);
+  s.queue.enqueueWriteBuffer(s.header, CL_FALSE, 0, sizeof(t.head), t.head);
+  s.queue.enqueueWriteBuffer(f.grid_buffer, CL_FALSE, 0, sizeof(DeviceGrid), &t.grid);
+  // Traces read only the wide nodes, so the binary boxes can be scratch.
+  box_buffers(*this, t.node_total, t.leaf_total, &t.node_boxes, &t.leaf_boxes);
+  const uint32_t zero = 0;
+  if (t.node_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(t.node_total) * 4);
+  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, t.node_parent, t.leaf_parent,
+           t.visits, t.leaf_boxes, t.node_boxes, s.header);
+  enqueue(s.queue, s.k.bvh_boxes, t.leaf_total);
+  f.wide_nodes = frame_buffer(std::max<size_t>(t.wide_total, 1) * sizeof(DeviceBvh4Node));
+  f.wide_count = t.wide_total;
+  set_args(s.k.bvh_wide_nodes, f.nodes, t.wide_id, t.node_boxes, t.leaf_boxes, f.wide_nodes,
+           s.header);
+  enqueue(s.queue, s.k.bvh_wide_nodes, t.node_total);
+  stage("refit");
+  // The policy: rebuild after refit_max_frames refits, or on the frame after
+  // the boxes' summed surface area has grown past refit_max_area_growth
+  // times the last rebuild's (a rebuilt tree would be tighter).
+  t.refits_since_rebuild += 1;
+  const double area = summed_area(s, t.node_boxes, t.node_total);
+  if (area > double(s.config.refit_max_area_growth) * t.area_at_rebuild) t.rebuild_next = true;
+
+  TreeStats& stats = f.stats;
+  stats.refitted = true;
+  stats.nodes = t.wide_total;
+  stats.leaves = t.leaf_total;
+  stats.references = n;
+  stats.tree_bytes =
+      uint64_t(t.wide_total) * sizeof(DeviceBvh4Node) + (uint64_t(t.leaf_total) + 1) * 4;
+}
+
+}  // namespace detail
+}  // namespace pathkd

@@ -1,0 +1,57 @@
+// One build of a scene's frame: the state its stages hand each other. The
+// stages are in build_pipeline.cpp (bounds, keys, sort, runs, the radix tree
+// by path compression), build_kd.cpp (regions, references) and build_bvh.cpp
+// (boxes, 4-wide nodes, refit).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+
+#include "scene_impl.hpp"
+
+namespace pathkd::detail {
+
+struct BuildRun {
+  Scene::Impl& scene;
+  std::unique_ptr<Frame::Impl> frame;
+  uint64_t frame_bytes = 0;  // device memory allocated for this build
+  std::chrono::steady_clock::time_point start, stage_start;
+
+  uint32_t n = 0;            // triangles
+  uint32_t id_bits = 0;      // low key bits holding the triangle id
+  uint32_t code_budget = 0;  // Morton code bits at most
+  uint32_t blocks = 0, chunk = 0;
+  uint32_t runs = 0;             // distinct codes
+  uint32_t node_total = 0;       // binary nodes in the tree
+  uint32_t leaf_total = 0;       // leaves
+  cl::Buffer* sorted = nullptr;  // sorted keys (then the binary tree's child words)
+  cl::Buffer* codes = nullptr;   // distinct codes
+  uint32_t head[kHeaderWords] = {};
+
+  explicit BuildRun(Scene::Impl& s);
+
+  /// A buffer counted in this build's memory.
+  cl::Buffer frame_buffer(size_t bytes) { return scene.buffer(bytes, &frame_bytes); }
+  /// With PATHKD_PROFILE=1: waits for the queue and prints the stage's time.
+  void stage(const char* name);
+  /// Reads the build's header words back (blocking).
+  void read_header();
+
+  // Shared stages (build_pipeline.cpp).
+  void bounds_and_keys();
+  void sort_keys();
+  void runs_and_triangles();
+  void radix_tree();
+  void finish_stats();
+
+  // kd-tree (build_kd.cpp): regions, foreign references, leaf content boxes.
+  void kd_references();
+
+  // BVH (build_bvh.cpp): boxes bottom up and 4-wide nodes; a refit of the
+  // previous frame's topology.
+  void bvh_boxes_and_wide_nodes();
+  void bvh_refit();
+};
+
+}  // namespace pathkd::detail

@@ -1,0 +1,219 @@
+// The BVH from the same construction (the paper's closing remark): the
+// binary radix tree of the kd build (Morton keys, sort, path compression,
+// collapsed small subtrees), with each leaf holding exactly its own runs of
+// triangles and each node the box of everything below it. No triangle
+// straddles anything, so there are no references to place.
+//
+// Boxes go bottom up in one pass (Karras 2012, Apetrei 2014): a work-item per
+// leaf climbs; at each node the first child to arrive stops, the second, which
+// then knows both children are done, writes the node's box and climbs on.
+// The binary tree is then collapsed into 4-wide nodes whose children's boxes
+// sit side by side (structure of arrays), so a ray tests four at once.
+
+#define kEmptyChild 0xFFFFFFFFu
+
+// Parent of every node (node_parent) and leaf (leaf_parent), from the
+// compact tree: one work-item per node writes its children's entries.
+__kernel void bvh_parents(__global const KdNode* nodes, __global const uint* header,
+                          __global uint* node_parent, __global uint* leaf_parent,
+                          __global uint* visits) {
+  uint k = get_global_id(0);
+  uint node_count = header[kHeaderNodes];
+  if (k == 0) {
+    uint root = header[kHeaderRoot];
+    if (ref_is_leaf(root)) {
+      leaf_parent[ref_index(root)] = kNoParent;
+    } else {
+      node_parent[ref_index(root)] = kNoParent;
+    }
+  }
+  if (k >= node_count) return;
+  KdNode node = nodes[k];
+  uint c[2] = {node_left(node), node.right};
+  for (uint i = 0; i < 2; ++i) {
+    if (ref_is_leaf(c[i])) {
+      leaf_parent[ref_index(c[i])] = k;
+    } else {
+      node_parent[ref_index(c[i])] = k;
+    }
+  }
+  visits[k] = 0u;
+}
+
+inline void store_box(__global float* boxes, uint i, float3 lo, float3 hi) {
+  vstore3(lo, 2 * i, boxes);
+  vstore3(hi, 2 * i + 1, boxes);
+}
+
+// One work-item per leaf: the box of its triangles, then up the tree.
+__kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_home,
+                        __global const KdNode* nodes, __global const uint* node_parent,
+                        __global const uint* leaf_parent, __global uint* visits,
+                        __global float* leaf_boxes, __global float* node_boxes,
+                        __global const uint* header) {
+  uint leaf = get_global_id(0);
+  if (leaf >= header[kHeaderLeafCount]) return;
+  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+  uint end = leaf_home[leaf + 1];
+  for (uint r = leaf_home[leaf]; r < end; ++r) {
+    float3 a, b, c;
+    load_triangle(tris, r, &a, &b, &c);
+    lo = fmin(lo, fmin(fmin(a, b), c));
+    hi = fmax(hi, fmax(fmax(a, b), c));
+  }
+  store_box(leaf_boxes, leaf, lo, hi);
+  uint node = leaf_parent[leaf];
+  while (node != kNoParent) {
+    // The box stores above reach memory before the sibling can see this
+    // count, and its stores before ours (x86 atomics are fences; GPUs need
+    // the fences).
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (atomic_inc(&visits[node]) == 0u) return;
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    KdNode n = nodes[node];
+    uint c[2] = {node_left(n), n.right};
+    lo = (float3)(INFINITY);
+    hi = (float3)(-INFINITY);
+    for (uint i = 0; i < 2; ++i) {
+      __global const float* src = ref_is_leaf(c[i]) ? leaf_boxes : node_boxes;
+      uint j = ref_index(c[i]);
+      lo = fmin(lo, vload3(2 * j, src));
+      hi = fmax(hi, vload3(2 * j + 1, src));
+    }
+    store_box(node_boxes, node, lo, hi);
+    node = node_parent[node];
+  }
+}
+
+// Depth parity of every node, top down: a work-item per block of
+// kRegionBlock leaves walks the part of the tree above its leaves (as in
+// tree_regions) and flags the nodes it owns at even depth. Those become the
+// 4-wide nodes; each takes its binary children or, where a child is a node,
+// that child's two children.
+
+typedef struct {
+  uint ref;
+  uint depth;
+} DepthEntry;
+
+__kernel void bvh_wide_flags(__global const KdNode* nodes, __global const uint* split_leaf,
+                             __global uint* header, __global uint* wide_flag) {
+  uint g = get_global_id(0);
+  uint leaf_count = header[kHeaderLeafCount];
+  uint b0 = g * kRegionBlock;
+  if (b0 >= leaf_count) return;
+  uint b1 = min(leaf_count, b0 + kRegionBlock);
+  DepthEntry stack[kStackSize + 1];
+  uint top = 1;
+  stack[0].ref = header[kHeaderRoot];
+  stack[0].depth = 0;
+  uint max_depth = 0;
+  while (top > 0) {
+    DepthEntry e = stack[--top];
+    if (ref_is_leaf(e.ref)) {
+      max_depth = max(max_depth, e.depth);
+      continue;
+    }
+    uint index = ref_index(e.ref);
+    KdNode node = nodes[index];
+    uint s = split_leaf[index];
+    if (s >= b0 && s < b1) wide_flag[index] = (e.depth % 2u == 0u) ? 1u : 0u;
+    DepthEntry child;
+    child.depth = e.depth + 1;
+    if (b1 > s) {
+      child.ref = node.right;
+      stack[top++] = child;
+    }
+    if (b0 < s) {
+      child.ref = node_left(node);
+      stack[top++] = child;
+    }
+  }
+  // Binary depth; the wide tree is about half as deep.
+  atomic_max(&header[kHeaderMaxDepth], max_depth);
+}
+
+inline uint wide_ref(uint ref, __global const uint* wide_id) {
+  return ref_is_leaf(ref) ? ref : (wide_id[ref_index(ref)] << 1);
+}
+
+// One work-item per binary node: a flagged one writes its 4-wide node at
+// wide_id (the exclusive scan of the flags, done in place; the flag is read
+// back as the difference of consecutive ids).
+__kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* wide_id,
+                             __global const float* node_boxes, __global const float* leaf_boxes,
+                             __global Bvh4Node* wide, __global uint* header) {
+  uint k = get_global_id(0);
+  uint node_count = header[kHeaderNodes];
+  if (k >= node_count) return;
+  uint wide_total = header[kHeaderWideNodes];
+  uint next = k + 1 < node_count ? wide_id[k + 1] : wide_total;
+  if (next == wide_id[k]) return;
+  KdNode n = nodes[k];
+  uint refs[4];
+  uint count = 0;
+  uint c[2] = {node_left(n), n.right};
+  for (uint i = 0; i < 2; ++i) {
+    if (ref_is_leaf(c[i])) {
+      refs[count++] = c[i];
+    } else {
+      KdNode g = nodes[ref_index(c[i])];
+      refs[count++] = node_left(g);
+      refs[count++] = g.right;
+    }
+  }
+  float lo[3][4], hi[3][4];
+  uint child[4];
+  for (uint i = 0; i < 4; ++i) {
+    if (i < count) {
+      __global const float* src = ref_is_leaf(refs[i]) ? leaf_boxes : node_boxes;
+      uint j = ref_index(refs[i]);
+      float3 l = vload3(2 * j, src), h = vload3(2 * j + 1, src);
+      lo[0][i] = l.x;
+      lo[1][i] = l.y;
+      lo[2][i] = l.z;
+      hi[0][i] = h.x;
+      hi[1][i] = h.y;
+      hi[2][i] = h.z;
+      child[i] = wide_ref(refs[i], wide_id);
+    } else {
+      // An empty slot: a box no ray enters.
+      for (uint a = 0; a < 3; ++a) {
+        lo[a][i] = INFINITY;
+        hi[a][i] = -INFINITY;
+      }
+      child[i] = kEmptyChild;
+    }
+  }
+  Bvh4Node w;
+  w.lo_x = (float4)(lo[0][0], lo[0][1], lo[0][2], lo[0][3]);
+  w.lo_y = (float4)(lo[1][0], lo[1][1], lo[1][2], lo[1][3]);
+  w.lo_z = (float4)(lo[2][0], lo[2][1], lo[2][2], lo[2][3]);
+  w.hi_x = (float4)(hi[0][0], hi[0][1], hi[0][2], hi[0][3]);
+  w.hi_y = (float4)(hi[1][0], hi[1][1], hi[1][2], hi[1][3]);
+  w.hi_z = (float4)(hi[2][0], hi[2][1], hi[2][2], hi[2][3]);
+  w.child = (uint4)(child[0], child[1], child[2], child[3]);
+  wide[wide_id[k]] = w;
+}
+
+// The root's reference in the wide tree (one work-item, after bvh_wide_nodes):
+// the binary root is at depth 0, so it is flagged.
+__kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header) {
+  uint root = header[kHeaderRoot];
+  header[kHeaderRoot] = wide_ref(root, wide_id);
+}
+
+// Per block of binary nodes, the sum of their boxes' surface areas (the
+// refit policy compares it with the last rebuild's). partials[g].
+__kernel void bvh_area_partial(__global const float* node_boxes, uint count, uint chunk,
+                               uint blocks, __global float* partials) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(count, begin + chunk);
+  float sum = 0.0f;
+  for (uint i = begin; i < end; ++i) {
+    float3 e = vload3(2 * i + 1, node_boxes) - vload3(2 * i, node_boxes);
+    sum += 2.0f * (e.x * e.y + e.y * e.z + e.z * e.x);
+  }
+  partials[g] = sum;
+}

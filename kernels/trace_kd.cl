@@ -1,0 +1,164 @@
+// Closest-hit and any-hit traversal of the kd-tree.
+//
+// Front-to-back kd traversal with a t-interval per node. A plane is crossed
+// at t_p = (plane - o) / d; the side the ray is on before t_p is the left one
+// when d > 0. Every crossing is widened by a bound on its rounding error, so a
+// ray near a plane visits both sides: together with references kept for every
+// leaf a triangle's closed region touches, no hit is lost at a plane. Hits
+// are accepted anywhere in [tmin, best] (not only inside the leaf's interval),
+// and a popped node is skipped only when its interval starts beyond the best
+// hit, which is exact for conservative intervals. Rays parallel to a plane
+// (d == 0) go to the side holding their origin, or both when on the plane.
+//
+
+// Bound on the rounding error of t = (p - o) * inv_d, with a 4x margin.
+inline float crossing_slack(float p, float o, float inv_d, float t) {
+  return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
+}
+
+typedef struct {
+  uint ref;
+  float t0;
+  float t1;
+} TraceEntry;
+
+// rays: 8 floats each (org, tmin, dir, tmax). any_hit != 0 stops at the first
+// hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
+// one byte per ray (1 hit, 0 miss).
+__kernel void trace_kd(__global const float* rays, uint ray_count, __global const KdNode* nodes,
+                       __global const uint* leaf_home, __global const uint* leaf_first,
+                       __global const float* leaf_lo, __global const float* leaf_hi,
+                       __global const uint* refs, __global const float* tris,
+                       __global const uint* sorted_ids, __global const uint* oversized,
+                       uint oversized_count, uint root, __global const Grid* grid,
+                       __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
+                       uint any_hit, uint bytes, __global uint* out_words) {
+  uint ray = get_global_id(0);
+  if (ray >= ray_count) return;
+  float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
+  float3 o = r0.xyz, d = r1.xyz;
+  float tmin = r0.w, tmax = r1.w;
+  float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
+  uint best = kNoChild;
+  bool done = tri_count == 0 || !(tmin <= tmax);
+  RayFrame frame = make_ray_frame(o, d, tmin, tmax);
+  float3 inv_d = 1.0f / d;
+  float t_best = tmax;
+
+  // The always-tested list first: it lowers t_best for the traversal.
+  for (uint i = 0; i < oversized_count && !done; ++i) {
+    if (consider_triangle(&frame, tris, sorted_ids, oversized[i], &t_best, &best_t, &best_u,
+                          &best_v, &best) &&
+        any_hit) {
+      done = true;
+    }
+  }
+
+  // Clip to the root region.
+  float t0 = tmin, t1 = t_best;
+  for (uint a = 0; a < 3 && !done; ++a) {
+    float oa = get_axis(o, a), da = get_axis(d, a);
+    float lo = grid->bounds_lo[a], hi = grid->bounds_hi[a];
+    if (da == 0.0f) {
+      if (oa < lo || oa > hi) done = true;
+      continue;
+    }
+    float ia = get_axis(inv_d, a);
+    float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
+    float tn = fmin(ta, tb), tf = fmax(ta, tb);
+    t0 = fmax(t0, tn - crossing_slack(lo, oa, ia, tn));
+    t1 = fmin(t1, tf + crossing_slack(hi, oa, ia, tf));
+  }
+  if (!(t0 <= t1)) done = true;
+
+  TraceEntry stack[kStackSize];
+  uint top = 0;
+  if (!done) {
+    stack[0].ref = root;
+    stack[0].t0 = t0;
+    stack[0].t1 = t1;
+    top = 1;
+  }
+  while (top > 0 && !done) {
+    --top;
+    uint ref = stack[top].ref;
+    t0 = stack[top].t0;
+    t1 = fmin(stack[top].t1, t_best);
+    if (t0 > t1) continue;
+    while (!ref_is_leaf(ref)) {
+      KdNode node = nodes[ref_index(ref)];
+      uint axis = node_axis(node);
+      float p = node.plane;
+      float oa = get_axis(o, axis), da = get_axis(d, axis);
+      uint left = node_left(node), right = node.right;
+      if (da == 0.0f) {
+        if (oa < p) {
+          ref = left;
+        } else if (oa > p) {
+          ref = right;
+        } else {
+          stack[top].ref = right;
+          stack[top].t0 = t0;
+          stack[top].t1 = t1;
+          ++top;
+          ref = left;
+        }
+        continue;
+      }
+      float ia = get_axis(inv_d, axis);
+      float tp = (p - oa) * ia;
+      float slack = crossing_slack(p, oa, ia, tp);
+      uint first = da > 0.0f ? left : right;
+      uint second = da > 0.0f ? right : left;
+      if (tp - slack > t1) {
+        ref = first;
+      } else if (tp + slack < t0) {
+        ref = second;
+      } else {
+        stack[top].ref = second;
+        stack[top].t0 = fmax(t0, tp - slack);
+        stack[top].t1 = t1;
+        ++top;
+        ref = first;
+        t1 = fmin(t1, tp + slack);
+      }
+    }
+    uint leaf = ref_index(ref);
+    // Path compression leaves much empty space in a leaf's region: skip the
+    // leaf when the ray's interval misses the box of its contents.
+    bool misses_box = false;
+    float b0 = t0, b1 = fmin(t1, t_best);
+    for (uint a = 0; a < 3; ++a) {
+      float oa = get_axis(o, a), da = get_axis(d, a);
+      float lo = leaf_lo[3 * leaf + a], hi = leaf_hi[3 * leaf + a];
+      if (da == 0.0f) {
+        misses_box |= oa < lo || oa > hi;
+        continue;
+      }
+      float ia = get_axis(inv_d, a);
+      float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
+      float tn = fmin(ta, tb), tf = fmax(ta, tb);
+      b0 = fmax(b0, tn - crossing_slack(lo, oa, ia, tn));
+      b1 = fmin(b1, tf + crossing_slack(hi, oa, ia, tf));
+    }
+    misses_box |= b0 > b1;
+    if (misses_box) continue;
+    // The leaf's own triangles (contiguous in Morton order), then the
+    // foreign ones that straddle into it.
+    uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
+    uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+    for (uint i = 0; i < total; ++i) {
+      uint home_i = leaf_home[leaf] + i;
+      uint r = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
+      if (consider_triangle(&frame, tris, sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
+                            &best) &&
+          any_hit) {
+        done = true;
+        break;
+      }
+    }
+  }
+
+  write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,
+            out_words);
+}

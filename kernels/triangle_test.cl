@@ -1,0 +1,158 @@
+// The ray/triangle test shared by both traversals (trace_kd.cl, trace_bvh.cl):
+// a watertight test (Woop, Benthin, Wald, JCGT 2013): edge functions in a
+// ray-aligned sheared space, so a ray through a shared edge or vertex hits at
+// least one of the triangles that meet there; the closest-hit bookkeeping with
+// its tie-break; and the output record.
+
+// Watertightness rests on each edge function being evaluated the same way for
+// both triangles sharing the edge: fusing a*b - c*d into an FMA rounds the two
+// products differently and lets a ray slip through the edge.
+#pragma OPENCL FP_CONTRACT OFF
+
+#ifdef cl_khr_fp64
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#define PATHKD_HAS_FP64 1
+#endif
+
+typedef struct {
+  float3 org;
+  float tmin;
+  float tmax;
+  uint kx, ky, kz;
+  float sx, sy, sz;
+#ifdef PATHKD_HAS_FP64
+  double3 dir_d;  // the direction, for t in double
+#endif
+} RayFrame;
+
+inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
+  RayFrame f;
+  f.org = o;
+#ifdef PATHKD_HAS_FP64
+  f.dir_d = convert_double3(d);
+#endif
+  f.tmin = tmin;
+  f.tmax = tmax;
+  float3 ad = fabs(d);
+  uint kz = (ad.x > ad.y) ? ((ad.x > ad.z) ? 0u : 2u) : ((ad.y > ad.z) ? 1u : 2u);
+  uint kx = kz == 2u ? 0u : kz + 1u;
+  uint ky = kx == 2u ? 0u : kx + 1u;
+  if (get_axis(d, kz) < 0.0f) {
+    uint t = kx;
+    kx = ky;
+    ky = t;
+  }
+  f.kx = kx;
+  f.ky = ky;
+  f.kz = kz;
+  float dz = get_axis(d, kz);
+  f.sx = get_axis(d, kx) / dz;
+  f.sy = get_axis(d, ky) / dz;
+  f.sz = 1.0f / dz;
+  return f;
+}
+
+// Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
+inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
+                               float* t_out, float* u_out, float* v_out) {
+  float3 A = v0 - f->org, B = v1 - f->org, C = v2 - f->org;
+  float Az = get_axis(A, f->kz), Bz = get_axis(B, f->kz), Cz = get_axis(C, f->kz);
+  float Ax = get_axis(A, f->kx) - f->sx * Az, Ay = get_axis(A, f->ky) - f->sy * Az;
+  float Bx = get_axis(B, f->kx) - f->sx * Bz, By = get_axis(B, f->ky) - f->sy * Bz;
+  float Cx = get_axis(C, f->kx) - f->sx * Cz, Cy = get_axis(C, f->ky) - f->sy * Cz;
+  float U = Cx * By - Cy * Bx;
+  float V = Ax * Cy - Ay * Cx;
+  float W = Bx * Ay - By * Ax;
+#ifdef PATHKD_HAS_FP64
+  // Exactly zero edge functions are re-evaluated in double, as the paper advises.
+  if (U == 0.0f || V == 0.0f || W == 0.0f) {
+    U = (float)((double)Cx * (double)By - (double)Cy * (double)Bx);
+    V = (float)((double)Ax * (double)Cy - (double)Ay * (double)Cx);
+    W = (float)((double)Bx * (double)Ay - (double)By * (double)Ax);
+  }
+#endif
+  if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
+  float det = U + V + W;
+  if (det == 0.0f) return false;
+  float rcp = 1.0f / det;
+  float u = U * rcp, v = V * rcp, w = W * rcp;
+#ifdef PATHKD_HAS_FP64
+  // t from the plane through the three vertices, in double. Differences of
+  // float coordinates are exact in double, so the normal errs only by the
+  // rounding of its products (relative 2^-52 of |e1||e2|, against a normal of
+  // |e1||e2| times the sliver's aspect), and t by that over the ray's cosine.
+  // Any float formula relative to the ray origin (interpolating the vertices'
+  // distances by barycentrics, or a float normal) errs on a sliver by the
+  // coordinates' ulp over its width, about 1e-2 of the vertex distances, and
+  // lets a ray leaving the surface hit its own triangle. A t within the error
+  // bound below tmin (an origin on the triangle with tmin = 0) counts as tmin.
+  double3 o = convert_double3(f->org);
+  double3 p0 = convert_double3(v0);
+  double3 e1 = convert_double3(v1) - p0, e2 = convert_double3(v2) - p0;
+  double3 n = cross(e1, e2);
+  double3 a = p0 - o;
+  double num = dot(n, a), den = dot(n, f->dir_d);
+  if (den == 0.0) return false;  // the ray lies in the plane
+  double td = num / den;
+  double3 ae1 = fabs(e1), ae2 = fabs(e2), aa = fabs(a);
+  double err = (ae1.x + ae1.y + ae1.z) * (ae2.x + ae2.y + ae2.z) * (aa.x + aa.y + aa.z) /
+               fabs(den) * 0x1.0p-48;
+  if (!(td >= (double)f->tmin - err && td <= (double)t_best)) return false;
+  float t = (float)fmax(td, (double)f->tmin);
+  if (!(t <= t_best)) return false;
+#else
+  // Without fp64: the normalized barycentrics interpolate the vertices'
+  // distances along the ray (no overflow up to 1e13, no underflow to 1e-12),
+  // exact to float rounding except on slivers (see above).
+  float t = (u * Az + v * Bz + w * Cz) * f->sz;
+  if (!(t >= f->tmin && t <= t_best)) return false;
+#endif
+  *t_out = t;
+  *u_out = v;
+  *v_out = w;
+  return true;
+}
+
+// Tests sorted triangle r and keeps it if it is closer than the best so far.
+// Equal distances resolve to the smaller id, so results do not depend on the
+// order references were written in. Returns whether r became the best.
+inline bool consider_triangle(const RayFrame* f, __global const float* tris,
+                              __global const uint* sorted_ids, uint r, float* t_best, float* best_t,
+                              float* best_u, float* best_v, uint* best) {
+  float3 a, b, c;
+  load_triangle(tris, r, &a, &b, &c);
+  float t, u, v;
+  if (!intersect_triangle(f, a, b, c, *t_best, &t, &u, &v)) return false;
+  if (!(*best == kNoChild || t < *best_t || sorted_ids[r] < sorted_ids[*best])) return false;
+  *best_t = *t_best = t;
+  *best_u = u;
+  *best_v = v;
+  *best = r;
+  return true;
+}
+
+// Writes ray `ray`'s result: 5 words (t, prim, u, v, mesh) or, with bytes,
+// one byte (1 hit, 0 miss).
+inline void write_hit(uint ray, uint best, float best_t, float best_u, float best_v,
+                      __global const uint* sorted_ids, __global const uint* mesh_tri_first,
+                      uint mesh_count, uint bytes, __global uint* out_words) {
+  if (bytes) {
+    ((__global uchar*)out_words)[ray] = best == kNoChild ? 0 : 1;
+    return;
+  }
+  __global uint* out = out_words + 5 * ray;
+  if (best == kNoChild) {
+    out[0] = as_uint(INFINITY);
+    out[1] = kNoChild;
+    out[2] = as_uint(0.0f);
+    out[3] = as_uint(0.0f);
+    out[4] = kNoChild;
+  } else {
+    uint2 mp = mesh_of_triangle(mesh_tri_first, mesh_count, sorted_ids[best]);
+    out[0] = as_uint(best_t);
+    out[1] = mp.y;
+    out[2] = as_uint(best_u);
+    out[3] = as_uint(best_v);
+    out[4] = mp.x;
+  }
+}

@@ -1,0 +1,135 @@
+// The BVH built from the same construction: refits against fresh rebuilds on deformed meshes,
+// the rebuild policy, and configuration refusals. (The oracle scenes, adversarial scenes and
+// watertightness tests run for the BVH as engine.*.bvh.)
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "test_util.hpp"
+
+namespace pathkd::test {
+namespace {
+
+/// The mesh's positions moved by a smooth wave (a skinned character's kind of motion).
+std::vector<float> wave(const std::vector<float>& p, float phase, float amplitude) {
+  std::vector<float> out(p);
+  for (size_t i = 0; i + 2 < p.size(); i += 3) {
+    out[i + 1] += amplitude * std::sin(4.0f * p[i] + phase);
+    out[i + 2] += amplitude * std::cos(3.0f * p[i + 1] + phase);
+  }
+  return out;
+}
+
+/// Closest hits equal bit for bit; any-hit agrees on hit or miss (which triangle is free).
+void expect_same_answers(const Frame& a, const Frame& b, std::span<const Ray> rays,
+                         const std::string& what) {
+  const std::vector<Hit> ca = a.trace(rays, TraceMode::kClosest);
+  const std::vector<Hit> cb = b.trace(rays, TraceMode::kClosest);
+  size_t differ = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const bool same = std::memcmp(&ca[i], &cb[i], sizeof(Hit)) == 0;
+    if (!same && ++differ <= 3) {
+      ADD_FAILURE() << what << ": ray " << i << " closest " << describe_hit(ca[i]) << " vs "
+                    << describe_hit(cb[i]);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << what;
+  std::vector<uint8_t> oa(rays.size()), ob(rays.size());
+  a.occluded(rays, oa);
+  b.occluded(rays, ob);
+  EXPECT_TRUE(oa == ob) << what << ": occlusion differs";
+}
+
+TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
+  const TestScene base = icosphere(5, 1.0f);  // 20,480 triangles, shared vertices
+  BuildConfig refit_cfg;
+  refit_cfg.structure = Structure::kBvh;
+  refit_cfg.refit = true;
+  refit_cfg.refit_max_frames = 100;
+  refit_cfg.refit_max_area_growth = 100.0f;  // refit every frame here
+  BuildConfig fresh_cfg;
+  fresh_cfg.structure = Structure::kBvh;
+  Scene refitted(engine(), base.meshes, refit_cfg);
+  ASSERT_FALSE(refitted.build()->stats().refitted) << "the first frame is always a build";
+  for (int frame = 1; frame <= 4; ++frame) {
+    const std::vector<float> p = wave(base.meshes[0].positions, 0.7f * frame, 0.05f * frame);
+    refitted.set_positions(0, p);
+    std::shared_ptr<const Frame> r = refitted.build();
+    EXPECT_TRUE(r->stats().refitted) << "frame " << frame;
+    std::vector<MeshData> now = base.meshes;
+    now[0].positions = p;
+    Scene fresh(engine(), now, fresh_cfg);
+    std::shared_ptr<const Frame> f = fresh.build();
+    EXPECT_FALSE(f->stats().refitted);
+    const TestScene moved{base.name + " frame " + std::to_string(frame), now};
+    const OracleScene os = make_oracle_scene(now);
+    const TreeReport report = check_frame(*r, os, {});
+    EXPECT_TRUE(report.ok()) << moved.name << ": " << report.text();
+    const std::vector<Ray> rays = mixed_rays(40 + frame, 300, moved);
+    expect_same_answers(*r, *f, rays, moved.name + ": refit against rebuild");
+    expect_hits_match_both(*r, Oracle(os), rays, moved.name + " (refitted)");
+  }
+}
+
+TEST(Bvh, RebuildPolicy) {
+  const TestScene base = icosphere(4, 1.0f);
+  BuildConfig cfg;
+  cfg.structure = Structure::kBvh;
+  cfg.refit = true;
+  cfg.refit_max_frames = 3;
+  cfg.refit_max_area_growth = 1.5f;
+  Scene scene(engine(), base.meshes, cfg);
+  std::vector<bool> refitted;
+  for (int frame = 0; frame < 9; ++frame) {
+    scene.set_positions(0, wave(base.meshes[0].positions, 0.1f * frame, 0.01f));
+    refitted.push_back(scene.build()->stats().refitted);
+  }
+  // Build, three refits, a rebuild, three refits, a rebuild.
+  const std::vector<bool> expected = {false, true, true, true, false, true, true, true, false};
+  EXPECT_EQ(refitted, expected);
+  // Grow the boxes' area past 1.5 times the last rebuild's: that frame still refits, the next
+  // one rebuilds.
+  std::vector<float> big = base.meshes[0].positions;
+  for (float& x : big) x *= 1.5f;  // area x 2.25
+  scene.set_positions(0, big);
+  EXPECT_TRUE(scene.build()->stats().refitted);
+  EXPECT_FALSE(scene.build()->stats().refitted);
+}
+
+TEST(Bvh, SameHitsAsTheKdTree) {
+  // Both structures answer the same contract: the same closest triangle and t on every ray.
+  for (uint64_t seed : {61u, 62u, 63u}) {
+    const TestScene s = random_soup(seed, 4000);
+    Built kd = build_kd(s);
+    BuildConfig c;
+    c.structure = Structure::kBvh;
+    Scene bvh(engine(), s.meshes, c);
+    const std::vector<Ray> rays = mixed_rays(seed, 400, s);
+    expect_same_answers(*kd.frame, *bvh.build(), rays, s.name + ": BVH against kd");
+  }
+}
+
+TEST(Bvh, ConfigurationsRefused) {
+  const TestScene s = random_soup(70, 100);
+  BuildConfig refit_kd;
+  refit_kd.refit = true;  // structure kd
+  try {
+    Scene scene(engine(), s.meshes, refit_kd);
+    FAIL() << "refit with the kd-tree was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+    EXPECT_NE(std::string(e.what()).find("refit"), std::string::npos) << e.what();
+  }
+  BuildConfig growth;
+  growth.structure = Structure::kBvh;
+  growth.refit = true;
+  growth.refit_max_area_growth = 0.5f;
+  EXPECT_THROW(Scene(engine(), s.meshes, growth), Error);
+  BuildConfig unknown;
+  unknown.structure = Structure(7);
+  EXPECT_THROW(Scene(engine(), s.meshes, unknown), Error);
+}
+
+}  // namespace
+}  // namespace pathkd::test
