@@ -114,9 +114,19 @@ nlohmann::json examples_json(const MismatchCount& m, const RayHits& hits,
   return out;
 }
 
-/// The pathkd configurations: the default, then one knob at a time.
+/// The BVH at its defaults, rebuilt every frame, or refitted.
+BuildConfig bvh_config(bool refit) {
+  BuildConfig c;
+  c.structure = Structure::kBvh;
+  c.refit = refit;
+  return c;
+}
+
+/// The pathkd configurations: the kd default (the recommended row), the BVH rebuilt and
+/// refitted (rows every scene gets), then the kd sweep, one knob at a time.
+constexpr size_t kRequiredPathkdRows = 3;
 std::vector<BuildConfig> pathkd_configs(bool sweep) {
-  std::vector<BuildConfig> out{BuildConfig{}};
+  std::vector<BuildConfig> out{BuildConfig{}, bvh_config(false), bvh_config(true)};
   if (!sweep) return out;
   for (uint32_t bits : {30u, 45u}) {
     BuildConfig c;
@@ -352,7 +362,7 @@ int run(const Options& opt, const std::string& command_line) {
     };
     auto run_pathkd = [&](size_t c) {
       PathkdRunner runner(*engine, mesh, configs[c]);
-      if (c > 0 && schedule.scene_over_share()) {
+      if (c >= kRequiredPathkdRows && schedule.scene_over_share()) {
         // Sweep points are optional; the run's time limit is not.
         log(spec->name + ": pathkd " + runner.config() + ": skipped, scene's time share used");
         skipped.push_back({{"scene", spec->name},
@@ -362,16 +372,17 @@ int run(const Options& opt, const std::string& command_line) {
         for (int b = 0; b < 4; ++b) schedule.batch_done();
         return;
       }
-      run_one(runner, {.recommended = c == 0}, c == 0 ? protocol : sweep_protocol);
+      run_one(runner, {.recommended = c == 0}, c < kRequiredPathkdRows ? protocol : sweep_protocol);
     };
     // Required rows first (the reference, the yardstick, pathkd's default),
     // then the other Embree rows, then pathkd's sweep, which may be cut short.
     run_embree(plans[0]);
     run_embree(plans[1]);
-    if (engine) run_pathkd(0);
+    if (engine)
+      for (size_t c = 0; c < kRequiredPathkdRows; ++c) run_pathkd(c);
     for (size_t p = 2; p < plans.size(); ++p) run_embree(plans[p]);
     if (engine)
-      for (size_t c = 1; c < configs.size(); ++c) run_pathkd(c);
+      for (size_t c = kRequiredPathkdRows; c < configs.size(); ++c) run_pathkd(c);
     meta["scene_seconds"][spec->name] = seconds_since(scene_start);
     print_scene_table(std::cout, scene_records, spec->name);
     records.insert(records.end(), scene_records.begin(), scene_records.end());
@@ -382,7 +393,9 @@ int run(const Options& opt, const std::string& command_line) {
 
   meta["elapsed_s"] = seconds_since(started);
   write_results_json(opt.out, meta, records, skipped);
-  std::string summary = summary_markdown(records);
+  std::string summary = summary_markdown(records, config_name(BuildConfig{})) + "\n" +
+                        summary_markdown(records, config_name(bvh_config(false))) + "\n" +
+                        summary_markdown(records, config_name(bvh_config(true)));
   {
     std::ofstream md(std::filesystem::path(opt.out) / "results.md");
     md << "pathkd-bench, " << meta["date"].get<std::string>() << ", "
@@ -391,8 +404,8 @@ int run(const Options& opt, const std::string& command_line) {
        << summary << "\n### All configurations\n"
        << records_markdown(records);
   }
-  std::cout << "\n== Summary: pathkd " << config_name(BuildConfig{})
-            << " against Embree LOW+DYNAMIC (time ratios, below 1 = pathkd faster)\n"
+  std::cout << "\n== Summary: pathkd (kd, BVH, BVH refitted) against Embree LOW+DYNAMIC (time "
+               "ratios, below 1 = pathkd faster)\n"
             << summary;
   for (const auto& s : skipped) std::cout << "skipped: " << s.dump() << "\n";
   std::cout.flush();

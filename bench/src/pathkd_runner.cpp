@@ -3,9 +3,13 @@
 namespace pathkd::bench {
 
 std::string config_name(const BuildConfig& config) {
-  return "bits" + std::to_string(config.max_code_bits) + "-lpt" +
-         std::to_string(config.max_leaves_per_triangle) + "-leaf" +
-         std::to_string(config.max_leaf_size) + "-radix" + std::to_string(config.radix_bits);
+  const std::string bits = "bits" + std::to_string(config.max_code_bits);
+  const std::string tail =
+      "-leaf" + std::to_string(config.max_leaf_size) + "-radix" + std::to_string(config.radix_bits);
+  if (config.structure == Structure::kBvh) {
+    return std::string("bvh") + (config.refit ? "-refit-" : "-") + bits + tail;
+  }
+  return "kd-" + bits + "-lpt" + std::to_string(config.max_leaves_per_triangle) + tail;
 }
 
 PathkdRunner::PathkdRunner(Engine& engine, const TriangleMesh& mesh, BuildConfig config)

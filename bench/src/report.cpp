@@ -164,8 +164,10 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
   out.flush();
 }
 
-std::string summary_markdown(const std::vector<nlohmann::json>& records) {
+std::string summary_markdown(const std::vector<nlohmann::json>& records,
+                             const std::string& pathkd_config) {
   std::ostringstream md;
+  md << "pathkd " << pathkd_config << ":\n\n";
   md << "| scene | triangles | build ms pathkd / Embree LOW (ratio) | primary ms pathkd / Embree "
         "LOW "
         "(ratio) | incoherent ms pathkd / Embree LOW (ratio) | pathkd Mrays/s primary, incoherent "
@@ -176,7 +178,7 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records) {
     const nlohmann::json* e = nullptr;
     for (const auto& r : records) {
       if (r["scene"] != scene) continue;
-      if (r["recommended"].get<bool>()) p = &r;
+      if (r["system"] == "pathkd" && r["config"] == pathkd_config) p = &r;
       if (r["yardstick"].get<bool>()) e = &r;
     }
     if (!p || !e) continue;

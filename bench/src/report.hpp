@@ -40,9 +40,10 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
 void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& records,
                        const std::string& scene);
 
-/// Markdown: per scene, the recommended pathkd configuration against Embree
+/// Markdown: per scene, one pathkd configuration (by its config name) against Embree
 /// LOW+DYNAMIC, with time ratios (pathkd / Embree; below 1 means pathkd is faster).
-std::string summary_markdown(const std::vector<nlohmann::json>& records);
+std::string summary_markdown(const std::vector<nlohmann::json>& records,
+                             const std::string& pathkd_config);
 
 /// Markdown: every record, one table per scene.
 std::string records_markdown(const std::vector<nlohmann::json>& records);

@@ -33,7 +33,9 @@ struct Options {
   std::string mode = "closest";
   std::string structure = "kd";
   bool refit = false;
-  int leaf_size = 0;  // 0: the engine's default
+  int leaf_size = 0;   // 0: the engine's default
+  int code_bits = 0;   // 0: the engine's default
+  int radix_bits = 0;  // 0: the engine's default
   int rebuilds = 1;
   std::string stats;
   std::string device;
@@ -111,6 +113,8 @@ int run(const Options& options) {
   config.structure = options.structure == "bvh" ? Structure::kBvh : Structure::kKd;
   config.refit = options.refit;
   if (options.leaf_size > 0) config.max_leaf_size = uint32_t(options.leaf_size);
+  if (options.code_bits > 0) config.max_code_bits = uint32_t(options.code_bits);
+  if (options.radix_bits > 0) config.radix_bits = uint32_t(options.radix_bits);
   Scene scene(engine, meshes, config);
   std::shared_ptr<const Frame> frame;
   progress.say("building the tree (%d time%s)", options.rebuilds, options.rebuilds > 1 ? "s" : "");
@@ -188,6 +192,10 @@ int main(int argc, char** argv) {
   app.add_option("--leaf-size", options.leaf_size,
                  "largest subtree (triangles by centroid) collapsed into one leaf (default 8)")
       ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--code-bits", options.code_bits, "Morton code bits at most (default 63)")
+      ->check(CLI::Range(1, 63));
+  app.add_option("--radix-bits", options.radix_bits, "radix sort digit bits (default 8)")
+      ->check(CLI::Range(1, 12));
   app.add_option("--rebuilds", options.rebuilds,
                  "build the tree N times from scratch (the per-frame path) before tracing")
       ->check(CLI::Range(1, 1000000))
