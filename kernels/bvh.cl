@@ -177,10 +177,10 @@ __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* 
       hi[2][i] = h.z;
       child[i] = wide_ref(refs[i], wide_id);
     } else {
-      // An empty slot: a box no ray enters.
+      // An empty slot: a box no ray enters (+inf on every side).
       for (uint a = 0; a < 3; ++a) {
         lo[a][i] = INFINITY;
-        hi[a][i] = -INFINITY;
+        hi[a][i] = INFINITY;
       }
       child[i] = kEmptyChild;
     }

@@ -50,7 +50,8 @@ typedef struct {
 
 // A 4-wide BVH node (bvh.cl): its children's boxes side by side, so that a
 // ray tests all four as float4 slabs, and their references (leaf << 1 | 1,
-// node << 1, or 0xFFFFFFFF for an empty slot, whose box no ray enters).
+// node << 1, or 0xFFFFFFFF for an empty slot, whose box is +inf on every side,
+// so that no ray enters it).
 typedef struct {
   float4 lo_x, lo_y, lo_z;
   float4 hi_x, hi_y, hi_z;

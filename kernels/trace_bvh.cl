@@ -24,22 +24,41 @@ inline float safe_reciprocal(float d) {
   return fabs(d) < 0x1.0p-100f ? copysign(0x1.0p100f, d) : 1.0f / d;
 }
 
+// Minimum and maximum by comparison: no NaN reaches them (finite reciprocals,
+// finite or infinite bounds), and a compare and select is cheaper than
+// fmin/fmax's NaN rules.
+inline float4 min4(float4 a, float4 b) { return a < b ? a : b; }
+inline float4 max4(float4 a, float4 b) { return a > b ? a : b; }
+
 // Where the ray enters each of the four boxes (+inf when it misses, or enters
-// beyond t_far).
+// beyond t_far). An empty slot's box is +inf on every side: every slab then
+// lies at +inf or -inf, so the ray never enters it.
 inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 inv, float t_near,
                           float t_far) {
   float4 tx0 = (node->lo_x - o.x) * inv.x, tx1 = (node->hi_x - o.x) * inv.x;
   float4 ty0 = (node->lo_y - o.y) * inv.y, ty1 = (node->hi_y - o.y) * inv.y;
   float4 tz0 = (node->lo_z - o.z) * inv.z, tz1 = (node->hi_z - o.z) * inv.z;
-  // fmin/fmax: OpenCL leaves min/max undefined for infinities.
-  float4 enter = fmax(fmax(fmin(tx0, tx1), fmin(ty0, ty1)), fmax(fmin(tz0, tz1), (float4)(t_near)));
-  float4 leave = fmin(fmin(fmax(tx0, tx1), fmax(ty0, ty1)), fmin(fmax(tz0, tz1), (float4)(t_far)));
+  float4 enter = max4(max4(min4(tx0, tx1), min4(ty0, ty1)), max4(min4(tz0, tz1), (float4)(t_near)));
+  float4 leave = min4(min4(max4(tx0, tx1), max4(ty0, ty1)), min4(max4(tz0, tz1), (float4)(t_far)));
   // Widened by magnitude on both ends: windows may lie at negative t.
   leave += fabs(leave) * kWidening;
   enter -= fabs(enter) * kWidening;
-  // Empty slots have lo = +inf, hi = -inf: enter = +inf > leave.
-  return select((float4)(INFINITY), enter, isless(enter, leave) | isequal(enter, leave));
+  return enter <= leave ? enter : (float4)(INFINITY);
 }
+
+// Orders (t_a, c_a), (t_b, c_b) so that t_a <= t_b, without branches.
+#define kCompareSwap(a, b)         \
+  do {                             \
+    bool swap = t##b < t##a;       \
+    float tl = swap ? t##b : t##a; \
+    float th = swap ? t##a : t##b; \
+    uint cl = swap ? c##b : c##a;  \
+    uint ch = swap ? c##a : c##b;  \
+    t##a = tl;                     \
+    t##b = th;                     \
+    c##a = cl;                     \
+    c##b = ch;                     \
+  } while (0)
 
 __kernel void trace_bvh(__global const float* rays, uint ray_count, __global const Bvh4Node* nodes,
                         __global const uint* leaf_home, __global const float* tris,
@@ -83,24 +102,30 @@ __kernel void trace_bvh(__global const float* rays, uint ray_count, __global con
     __global const Bvh4Node* node = nodes + ref_index(e.ref);
     float4 enter = enter_boxes(node, o, inv, tmin, t_best);
     uint4 child = node->child;
-    // Push the hit children far to near: a small sort of four.
-    float t[4] = {enter.x, enter.y, enter.z, enter.w};
-    uint c[4] = {child.x, child.y, child.z, child.w};
-    for (uint i = 1; i < 4; ++i) {
-      for (uint j = i; j > 0 && t[j] > t[j - 1]; --j) {
-        float tt = t[j];
-        t[j] = t[j - 1];
-        t[j - 1] = tt;
-        uint cc = c[j];
-        c[j] = c[j - 1];
-        c[j - 1] = cc;
-      }
+    // Sort the four by entry distance (a sorting network), then push the
+    // hit ones far to near, so that the nearest is taken next.
+    float t0 = enter.x, t1 = enter.y, t2 = enter.z, t3 = enter.w;
+    uint c0 = child.x, c1 = child.y, c2 = child.z, c3 = child.w;
+    kCompareSwap(0, 1);
+    kCompareSwap(2, 3);
+    kCompareSwap(0, 2);
+    kCompareSwap(1, 3);
+    kCompareSwap(1, 2);
+    if (t3 != INFINITY) {
+      stack[top].ref = c3;
+      stack[top++].t = t3;
     }
-    for (uint i = 0; i < 4; ++i) {
-      if (t[i] == INFINITY || c[i] == kEmptyChild) continue;
-      stack[top].ref = c[i];
-      stack[top].t = t[i];
-      ++top;
+    if (t2 != INFINITY) {
+      stack[top].ref = c2;
+      stack[top++].t = t2;
+    }
+    if (t1 != INFINITY) {
+      stack[top].ref = c1;
+      stack[top++].t = t1;
+    }
+    if (t0 != INFINITY) {
+      stack[top].ref = c0;
+      stack[top++].t = t0;
     }
   }
   write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,

@@ -104,7 +104,7 @@ TreeReport check_bvh(const HostBvh& bvh, const TreeStats& stats, const OracleSce
     for (int i = 0; i < 4; ++i) {
       const uint32_t c = node.child[i];
       if (c == kEmpty) {
-        if (!(node.lo[0][i] > node.hi[0][i])) {
+        if (!(node.lo[0][i] == INFINITY && node.hi[0][i] == INFINITY)) {
           report.error("node " + std::to_string(idx) + " slot " + std::to_string(i) +
                        " is empty but its box is not");
         }

@@ -37,6 +37,7 @@ struct Options {
   int code_bits = 0;   // 0: the engine's default
   int radix_bits = 0;  // 0: the engine's default
   int rebuilds = 1;
+  int trace_reps = 1;
   std::string stats;
   std::string device;
   bool quiet = false;
@@ -141,9 +142,15 @@ int run(const Options& options) {
   Clock::time_point last_progress = Clock::now();
   while (rays.read(batch, kRaysPerBatch)) {
     hits.resize(batch.size());
-    const Clock::time_point start = Clock::now();
-    frame->trace(batch, report.mode, hits);
-    report.trace_ms += ms_since(start);
+    // Each repetition traces the same rays into the same hits (a build is
+    // deterministic); the median repetition counts.
+    std::vector<double> rep_ms;
+    for (int rep = 0; rep < options.trace_reps; ++rep) {
+      const Clock::time_point start = Clock::now();
+      frame->trace(batch, report.mode, hits);
+      rep_ms.push_back(ms_since(start));
+    }
+    report.trace_ms += pathkd::median(rep_ms);
     report.rays += batch.size();
     report.hits +=
         std::count_if(hits.begin(), hits.end(), [](const Hit& h) { return h.prim != kInvalidId; });
@@ -196,6 +203,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 63));
   app.add_option("--radix-bits", options.radix_bits, "radix sort digit bits (default 8)")
       ->check(CLI::Range(1, 12));
+  app.add_option("--trace-reps", options.trace_reps,
+                 "trace every batch of rays N times; trace_ms and Mrays/s are the medians")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   app.add_option("--rebuilds", options.rebuilds,
                  "build the tree N times from scratch (the per-frame path) before tracing")
       ->check(CLI::Range(1, 1000000))
