@@ -9,7 +9,7 @@ Engine::Impl::Impl(const EngineOptions& options) {
     device = chosen.device;
     info = chosen.info;
     context = cl::Context(device);
-    trace_queue = cl::CommandQueue(context, device);
+    queue = cl::CommandQueue(context, device);
     programs = std::make_unique<detail::ProgramCache>(context, device);
     trace_buffers = std::make_unique<detail::TraceBufferPool>(context);
   } catch (const cl::Error& e) {

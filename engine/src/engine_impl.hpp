@@ -47,9 +47,13 @@ struct Engine::Impl {
   cl::Context context;
   cl::Device device;
   DeviceInfo info;
-  /// Traces go through their own queue so that they never wait behind a
-  /// scene's build (OpenCL 1.2 queues are safe to use from several threads).
-  cl::CommandQueue trace_queue;
+  /// Every scene's builds and every trace go through this one in-order queue
+  /// (OpenCL 1.2 queues are safe to use from several threads). On a CPU
+  /// device each kernel already uses every core: kernels from two queues run
+  /// at once and fight over the cores and caches, so a build overlapping a
+  /// trace cost more than the two back to back (a service frame's build took
+  /// four times its in-process time). Serialized, it never does.
+  cl::CommandQueue queue;
   std::unique_ptr<detail::ProgramCache> programs;
   cl::Program trace_program;
   std::unique_ptr<detail::TraceBufferPool> trace_buffers;

@@ -64,7 +64,7 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     // shared one, and creating one from a built program is cheap.
     const uint32_t count = uint32_t(rays.size());
     detail::TraceBuffers buffers = engine.trace_buffers->acquire(rays.size());
-    cl::CommandQueue& queue = engine.trace_queue;
+    cl::CommandQueue& queue = engine.queue;
     queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
     cl::Kernel kernel;

@@ -86,7 +86,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
   }
 
   try {
-    queue = cl::CommandQueue(engine.context, engine.device);
+    queue = engine.queue;
     const uint32_t n = tri_count;
     local_pos = buffer(size_t(vertex_count) * 12, &persistent_bytes);
     tri_vertices = buffer(size_t(tri_count) * 12, &persistent_bytes);

@@ -13,7 +13,7 @@ namespace pathkd {
 struct Scene::Impl {
   Engine::Impl& engine;
   BuildConfig config;
-  cl::CommandQueue queue;  // this scene's builds, in order
+  cl::CommandQueue queue;  // the engine's one queue (engine_impl.hpp)
 
   uint32_t mesh_count = 0;
   uint32_t tri_count = 0;

@@ -24,7 +24,7 @@ HostTree download_tree(const Frame& frame) {
   if (f.structure != Structure::kKd) {
     throw Error(ErrorCode::kInvalidArgument, "download_tree: the frame is a BVH");
   }
-  cl::CommandQueue& queue = f.engine->trace_queue;
+  cl::CommandQueue& queue = f.engine->queue;
   HostTree tree;
   const uint32_t n = f.stats.triangles;
   try {
@@ -103,7 +103,7 @@ HostBvh download_bvh(const Frame& frame) {
   if (f.structure != Structure::kBvh) {
     throw Error(ErrorCode::kInvalidArgument, "download_bvh: the frame is a kd-tree");
   }
-  cl::CommandQueue& queue = f.engine->trace_queue;
+  cl::CommandQueue& queue = f.engine->queue;
   HostBvh bvh;
   bvh.root = f.root;
   const uint32_t n = f.stats.triangles;
