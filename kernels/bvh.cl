@@ -29,7 +29,7 @@ __kernel void bvh_parents(__global const KdNode* nodes, __global const uint* hea
   }
   if (k >= node_count) return;
   KdNode node = nodes[k];
-  uint c[2] = {node_left(node), node.right};
+  uint c[2] = {node_left(node), node_right(node)};
   for (uint i = 0; i < 2; ++i) {
     if (ref_is_leaf(c[i])) {
       leaf_parent[ref_index(c[i])] = k;
@@ -71,7 +71,7 @@ __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_ho
     if (atomic_inc(&visits[node]) == 0u) return;
     mem_fence(CLK_GLOBAL_MEM_FENCE);
     KdNode n = nodes[node];
-    uint c[2] = {node_left(n), n.right};
+    uint c[2] = {node_left(n), node_right(n)};
     lo = (float3)(INFINITY);
     hi = (float3)(-INFINITY);
     for (uint i = 0; i < 2; ++i) {
@@ -121,7 +121,7 @@ __kernel void bvh_wide_flags(__global const KdNode* nodes, __global const uint* 
     DepthEntry child;
     child.depth = e.depth + 1;
     if (b1 > s) {
-      child.ref = node.right;
+      child.ref = node_right(node);
       stack[top++] = child;
     }
     if (b0 < s) {
@@ -152,14 +152,14 @@ __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* 
   KdNode n = nodes[k];
   uint refs[4];
   uint count = 0;
-  uint c[2] = {node_left(n), n.right};
+  uint c[2] = {node_left(n), node_right(n)};
   for (uint i = 0; i < 2; ++i) {
     if (ref_is_leaf(c[i])) {
       refs[count++] = c[i];
     } else {
       KdNode g = nodes[ref_index(c[i])];
       refs[count++] = node_left(g);
-      refs[count++] = g.right;
+      refs[count++] = node_right(g);
     }
   }
   float lo[3][4], hi[3][4];

@@ -59,6 +59,11 @@ typedef struct {
 } Bvh4Node;
 
 inline uint node_axis(KdNode n) { return n.axis_left >> 30; }
+// The right word's top bit: the node holds a list of triangles, tested when a
+// ray enters it (references.cl). Child references stay below 2^31.
+#define kNodeHasList 0x80000000u
+inline uint node_right(KdNode n) { return n.right & ~kNodeHasList; }
+inline bool node_has_list(KdNode n) { return (n.right & kNodeHasList) != 0; }
 inline uint node_left(KdNode n) { return n.axis_left & 0x3FFFFFFFu; }
 inline bool ref_is_leaf(uint ref) { return (ref & 1u) != 0; }
 inline uint ref_index(uint ref) { return ref >> 1; }

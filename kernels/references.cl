@@ -14,14 +14,17 @@
 // the surface does not. Every leaf it touches besides its home gets a foreign
 // reference.
 //
-// A triangle touching more than max_leaves leaves goes on a separate list
-// that every ray tests, which bounds the references by max_leaves per triangle
-// whatever the scene (a huge triangle across a stadium).
+// A triangle touching more than max_leaves leaves (a huge triangle across a
+// stadium, a long sliver) is not copied into all of them: it is stored at
+// internal nodes whose regions cover its surface, found breadth first from
+// its descent's start node and stopping before the pieces exceed max_leaves
+// (frontier). A ray tests a node's list when it enters the node, so it pays
+// only for the lists on its path, and the copies per triangle stay bounded.
 //
-// The reference order is a function of the input alone: foreign references
-// are placed with atomic counters, then each leaf's are sorted by triangle
-// position (sort_leaf_references), and the always-tested list is placed by a
-// scan, so two builds of one scene give the same bytes.
+// The reference order is a function of the input alone: leaf and node
+// references are placed with atomic counters, then each list is sorted by
+// triangle position (sort_lists), so two builds of one scene give the same
+// bytes.
 
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
@@ -161,7 +164,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
         }
       }
       if (go_left && go_right) {
-        stack[top].ref = node.right;
+        stack[top].ref = node_right(node);
         stack[top].box = box;
         stack[top].box.lo[axis] = p;
         ++top;
@@ -171,7 +174,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
         ref = node_left(node);
         box.hi[axis] = p;
       } else if (go_right) {
-        ref = node.right;
+        ref = node_right(node);
         box.lo[axis] = p;
       } else {
         reached = false;  // the exact test found neither side (rounding at a degenerate box)
@@ -201,6 +204,64 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
   }
 }
 
+// Pieces of a frontier: a node or leaf reference and its region.
+#define kFrontierCapacity 32u
+
+// Covers the triangle, below the start node, with at most max(1, cap)
+// pieces: breadth first, each step replaces every node of the frontier by
+// those of its children the triangle's surface touches (the exact test), and
+// the step that would make more than `cap` pieces is not taken. What remains
+// are the leaves it touches and the nodes holding the rest of its surface.
+inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box,
+                     __global const KdNode* nodes, uint cap, DescentEntry* out) {
+  cap = min(cap, kFrontierCapacity);
+  uint count = 1;
+  out[0].ref = start_ref;
+  out[0].box = start_box;
+  for (uint step = 0; step < kStackSize; ++step) {
+    DescentEntry next[kFrontierCapacity];
+    uint next_count = 0;
+    bool expanded = false, over = false;
+    for (uint i = 0; i < count && !over; ++i) {
+      DescentEntry e = out[i];
+      if (ref_is_leaf(e.ref)) {
+        if (next_count == cap) {
+          over = true;
+        } else {
+          next[next_count++] = e;
+        }
+        continue;
+      }
+      expanded = true;
+      KdNode node = nodes[ref_index(e.ref)];
+      uint axis = node_axis(node);
+      DescentEntry left = e, right = e;
+      left.ref = node_left(node);
+      left.box.hi[axis] = node.plane;
+      right.ref = node_right(node);
+      right.box.lo[axis] = node.plane;
+      if (triangle_touches_box(a, b, c, left.box)) {
+        if (next_count == cap) {
+          over = true;
+        } else {
+          next[next_count++] = left;
+        }
+      }
+      if (!over && triangle_touches_box(a, b, c, right.box)) {
+        if (next_count == cap) {
+          over = true;
+        } else {
+          next[next_count++] = right;
+        }
+      }
+    }
+    if (over || !expanded) break;
+    for (uint i = 0; i < next_count; ++i) out[i] = next[i];
+    count = next_count;
+  }
+  return count;
+}
+
 // The start of triangle r's descent: node reference and clamped region.
 inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* leaf_parent,
                           __global const uint* node_parent, __global const Box* node_region,
@@ -217,15 +278,16 @@ inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* 
 }
 
 // Counts each triangle's foreign leaves: tri_foreign[r] = their number, or
-// kOversized when the triangle goes on the always-tested list (then
-// oversized_flag[r] = 1). The first kInlineLeaves go to
+// kOversized when the triangle touches more than max_leaves leaves and is
+// covered by a frontier instead (its leaves counted in leaf_count, its nodes
+// in node_count). The first kInlineLeaves go to
 // inline_leaves[kInlineLeaves r ...]; leaf_count[leaf] counts them per leaf.
 __kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, __global const uint* tri_leaf,
                                __global const uint* leaf_parent, __global const Box* node_region,
                                __global const uint* node_parent, uint max_leaves,
                                __global uint* leaf_count, __global uint* tri_foreign,
-                               __global uint* inline_leaves, __global uint* oversized_flag,
+                               __global uint* inline_leaves, __global uint* node_count,
                                __global const uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
@@ -233,7 +295,6 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   load_triangle(tris, r, &a, &b, &c);
   float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
   uint home = tri_leaf[r];
-  oversized_flag[r] = 0u;
   if (strictly_inside(lo, hi, leaf_region_of(home, leaf_parent, node_region, nodes))) {
     tri_foreign[r] = 0u;  // most triangles: the home reference only
     return;
@@ -247,7 +308,17 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
                        first, leaf_count, leaf_count, leaf_count);
   if (count == kAborted) {
     tri_foreign[r] = kOversized;
-    oversized_flag[r] = 1u;
+    // Leaf pieces plus the home reference stay within max_leaves.
+    DescentEntry pieces[kFrontierCapacity];
+    uint m = frontier(a, b, c, start_ref, start_box, nodes, max_leaves - 1u, pieces);
+    for (uint i = 0; i < m; ++i) {
+      uint j = ref_index(pieces[i].ref);
+      if (!ref_is_leaf(pieces[i].ref)) {
+        atomic_inc(&node_count[j]);
+      } else if (j != home) {
+        atomic_inc(&leaf_count[j]);
+      }
+    }
     return;
   }
   tri_foreign[r] = count;
@@ -264,22 +335,39 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
 
 // Writes each triangle's foreign references into the leaves' ranges
 // (leaf_first, from a scan of leaf_count, which this pass counts back down to
-// zero) and the always-tested triangles into their list at the positions a
-// scan of oversized_flag gave them (oversized_pos).
+// zero) and a frontier's node pieces into the nodes' lists (node_first, from a
+// scan of node_count, counted down the same way).
 __kernel void write_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, __global const uint* tri_leaf,
                                __global const uint* leaf_parent, __global const Box* node_region,
                                __global const uint* node_parent, __global const uint* tri_foreign,
                                __global const uint* inline_leaves, __global uint* leaf_count,
                                __global const uint* leaf_first, __global uint* refs,
-                               __global const uint* oversized_pos, __global uint* oversized,
+                               uint frontier_pieces, __global uint* node_count,
+                               __global const uint* node_first, __global uint* node_refs,
                                __global const uint* header) {
   uint r = get_global_id(0);
   if (r >= n) return;
   uint count = tri_foreign[r];
   if (count == 0u) return;
   if (count == kOversized) {
-    oversized[oversized_pos[r]] = r;
+    float3 a, b, c;
+    load_triangle(tris, r, &a, &b, &c);
+    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+    uint home = tri_leaf[r];
+    Box box;
+    uint start_ref =
+        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
+    DescentEntry pieces[kFrontierCapacity];
+    uint m = frontier(a, b, c, start_ref, box, nodes, frontier_pieces, pieces);
+    for (uint i = 0; i < m; ++i) {
+      uint j = ref_index(pieces[i].ref);
+      if (!ref_is_leaf(pieces[i].ref)) {
+        node_refs[node_first[j] + atomic_dec(&node_count[j]) - 1u] = r;
+      } else if (j != home) {
+        refs[leaf_first[j] + atomic_dec(&leaf_count[j]) - 1u] = r;
+      }
+    }
   } else if (count <= kInlineLeaves) {
     for (uint i = 0; i < count; ++i) {
       uint leaf = inline_leaves[kInlineLeaves * r + i];
@@ -299,14 +387,14 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   }
 }
 
-// Sorts each leaf's foreign references by triangle position: the atomic
-// slots above are handed out in whatever order the work-groups ran.
-// Insertion sort for the usual handful, heapsort (no worst case) beyond.
-__kernel void sort_leaf_references(__global const uint* leaf_first, uint leaf_count,
-                                   __global uint* refs) {
-  uint leaf = get_global_id(0);
-  if (leaf >= leaf_count) return;
-  uint begin = leaf_first[leaf], end = leaf_first[leaf + 1];
+// Sorts each list (a leaf's foreign references, a node's triangles) by
+// triangle position: the atomic slots above are handed out in whatever order
+// the work-groups ran. Insertion sort for the usual handful, heapsort (no
+// worst case) beyond.
+__kernel void sort_lists(__global const uint* first, uint lists, __global uint* refs) {
+  uint list = get_global_id(0);
+  if (list >= lists) return;
+  uint begin = first[list], end = first[list + 1];
   uint size = end - begin;
   __global uint* v = refs + begin;
   if (size <= 32u) {
@@ -380,4 +468,13 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
   }
   vstore3(lo, leaf, leaf_lo);
   vstore3(hi, leaf, leaf_hi);
+}
+
+// Flags the nodes that hold a list (kNodeHasList in the right word), so that
+// traversal reads node_first only for them.
+__kernel void mark_node_lists(__global const uint* node_first, uint node_count,
+                              __global KdNode* nodes) {
+  uint k = get_global_id(0);
+  if (k >= node_count) return;
+  if (node_first[k + 1] != node_first[k]) nodes[k].right |= kNodeHasList;
 }

@@ -67,8 +67,8 @@ __kernel void tree_regions(__global const KdNode* nodes, __global const uint* sp
     if (b1 > s) {
       // A leaf's parent word carries the side: leaf regions are derived from
       // their parent's (leaf_region_of), not stored.
-      child.parent = ref_is_leaf(node.right) ? ((index << 1) | 1u) : index;
-      child.ref = node.right;
+      child.parent = ref_is_leaf(node_right(node)) ? ((index << 1) | 1u) : index;
+      child.ref = node_right(node);
       child.region = e.region;
       child.region.lo[axis] = node.plane;
       stack[top++] = child;

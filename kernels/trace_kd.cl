@@ -29,8 +29,8 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
                        __global const uint* leaf_home, __global const uint* leaf_first,
                        __global const float* leaf_lo, __global const float* leaf_hi,
                        __global const uint* refs, __global const float* tris,
-                       __global const uint* sorted_ids, __global const uint* oversized,
-                       uint oversized_count, uint root, __global const Grid* grid,
+                       __global const uint* sorted_ids, __global const uint* node_first,
+                       __global const uint* node_refs, uint root, __global const Grid* grid,
                        __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
                        uint any_hit, uint bytes, __global uint* out_words) {
   uint ray = get_global_id(0);
@@ -44,15 +44,6 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
   RayFrame frame = make_ray_frame(o, d, tmin, tmax);
   float3 inv_d = 1.0f / d;
   float t_best = tmax;
-
-  // The always-tested list first: it lowers t_best for the traversal.
-  for (uint i = 0; i < oversized_count && !done; ++i) {
-    if (consider_triangle(&frame, tris, sorted_ids, oversized[i], &t_best, &best_t, &best_u,
-                          &best_v, &best) &&
-        any_hit) {
-      done = true;
-    }
-  }
 
   // Clip to the root region.
   float t0 = tmin, t1 = t_best;
@@ -87,10 +78,22 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
     if (t0 > t1) continue;
     while (!ref_is_leaf(ref)) {
       KdNode node = nodes[ref_index(ref)];
+      if (node_has_list(node)) {
+        // Triangles too big for the leaves, stored at this node: a ray that
+        // hits one enters the node's region first.
+        uint end = node_first[ref_index(ref) + 1];
+        for (uint k = node_first[ref_index(ref)]; k < end && !done; ++k) {
+          done = consider_triangle(&frame, tris, sorted_ids, node_refs[k], &t_best, &best_t,
+                                   &best_u, &best_v, &best) &&
+                 any_hit;
+        }
+        if (done) break;
+        t1 = fmin(t1, t_best);
+      }
       uint axis = node_axis(node);
       float p = node.plane;
       float oa = get_axis(o, axis), da = get_axis(d, axis);
-      uint left = node_left(node), right = node.right;
+      uint left = node_left(node), right = node_right(node);
       if (da == 0.0f) {
         if (oa < p) {
           ref = left;
@@ -123,6 +126,7 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
         t1 = fmin(t1, tp + slack);
       }
     }
+    if (done) break;
     uint leaf = ref_index(ref);
     // Path compression leaves much empty space in a leaf's region: skip the
     // leaf when the ray's interval misses the box of its contents.

@@ -80,7 +80,8 @@ struct Frame::Impl {
   cl::Buffer leaf_lo;         // float[3 * leaves], box of each leaf's contents
   cl::Buffer leaf_hi;         // float[3 * leaves]
   cl::Buffer refs;            // uint[references], sorted triangle positions
-  cl::Buffer oversized;       // uint[oversized], sorted triangle positions
+  cl::Buffer node_first;      // uint[nodes + 1]: node k's list is node_refs[node_first[k]..)
+  cl::Buffer node_refs;       // uint[stats.oversized], sorted triangle positions
   cl::Buffer sorted_tris;     // float[9 * triangles], Morton order
   cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
   cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]

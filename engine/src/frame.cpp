@@ -76,9 +76,9 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     } else {
       kernel = cl::Kernel(engine.trace_program, "trace_kd");
       detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
-                       f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.oversized,
-                       f.stats.oversized, f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count,
-                       f.stats.triangles, any, bytes ? 1u : 0u, buffers.results);
+                       f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.node_first, f.node_refs,
+                       f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles,
+                       any, bytes ? 1u : 0u, buffers.results);
     }
     detail::enqueue(queue, kernel, count);
     queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, out_bytes, out);

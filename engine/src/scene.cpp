@@ -161,7 +161,9 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.compact_tree = cl::Kernel(tree, "compact_tree");
     k.compact_root = cl::Kernel(tree, "compact_root");
     k.tree_regions = cl::Kernel(regions, "tree_regions");
-    k.sort_leaf_references = cl::Kernel(refs, "sort_leaf_references");
+    k.sort_lists = cl::Kernel(refs, "sort_lists");
+    k.sort_node_lists = cl::Kernel(refs, "sort_lists");
+    k.mark_node_lists = cl::Kernel(refs, "mark_node_lists");
     k.leaf_content_boxes = cl::Kernel(refs, "leaf_content_boxes");
     k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");

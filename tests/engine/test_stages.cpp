@@ -107,7 +107,8 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
 }
 
 TEST(Stages, ReferenceBoundIsHonoured) {
-  // With at most 1 leaf per triangle, every straddling triangle goes to the oversized list.
+  // With at most 1 leaf per triangle, every straddling triangle keeps its home leaf only and goes
+  // on a node list.
   const TestScene s = random_soup(8, 1500, {1.0f, 0.01f, 0.3f});
   BuildConfig cfg;
   cfg.max_leaves_per_triangle = 1;
@@ -195,7 +196,7 @@ TEST(Stages, StatsAreConsistent) {
   EXPECT_EQ(st.nodes, nodes);
   EXPECT_EQ(st.leaves, leaves);
   EXPECT_EQ(st.references, tree.refs.size());
-  EXPECT_EQ(st.oversized, tree.oversized.size());
+  EXPECT_EQ(st.oversized, tree.node_lists.size());
   EXPECT_DOUBLE_EQ(st.refs_per_triangle(), double(st.references + st.oversized) / 3000.0);
   EXPECT_GE(st.refs_per_triangle(), 1.0);
   EXPECT_GT(st.tree_bytes, 0u);

@@ -96,7 +96,8 @@ std::string frame_bytes(const Frame& frame) {
   append_bytes(out, t.nodes);
   append_bytes(out, t.leaf_first);
   append_bytes(out, t.refs);
-  append_bytes(out, t.oversized);
+  append_bytes(out, t.node_list_first);
+  append_bytes(out, t.node_lists);
   append_bytes(out, t.sorted_keys);
   append_bytes(out, t.triangles);
   append_bytes(out, t.leaf_boxes);

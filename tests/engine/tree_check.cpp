@@ -334,12 +334,12 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
     report.error("stats.references " + std::to_string(stats.references) + " != refs.size() " +
                  std::to_string(tree.refs.size()));
   }
-  if (stats.oversized != tree.oversized.size()) {
-    report.error("stats.oversized " + std::to_string(stats.oversized) + " != oversized.size() " +
-                 std::to_string(tree.oversized.size()));
+  if (stats.oversized != tree.node_lists.size()) {
+    report.error("stats.oversized " + std::to_string(stats.oversized) +
+                 " != node-list references " + std::to_string(tree.node_lists.size()));
   }
   if (n == 0) {
-    if (!tree.refs.empty() || !tree.oversized.empty()) report.error("empty scene with references");
+    if (!tree.refs.empty() || !tree.node_lists.empty()) report.error("empty scene with references");
     return;
   }
   // Node and leaf slots may outnumber the tree reached from the root (collapsed subtrees).
@@ -456,22 +456,36 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
       ++per_tri[ids[i]];
     }
   }
-  std::vector<uint8_t> is_oversized(n, 0);
-  for (uint32_t id : tree.oversized) {
-    if (id >= n) {
-      report.error("oversized id " + std::to_string(id) + " out of range");
-      continue;
+  // Node lists: one per node, ids in range, no duplicates in a list; a triangle's pieces (its
+  // leaves and list nodes) bounded.
+  std::vector<uint32_t> per_tri_nodes(n, 0);
+  if (tree.node_list_first.size() != tree.nodes.size() + 1 ||
+      tree.node_list_first.back() != tree.node_lists.size()) {
+    report.error("node list table does not span the node lists");
+  } else {
+    for (size_t k = 0; k < tree.nodes.size(); ++k) {
+      std::vector<uint32_t> ids(tree.node_lists.begin() + tree.node_list_first[k],
+                                tree.node_lists.begin() + tree.node_list_first[k + 1]);
+      std::sort(ids.begin(), ids.end());
+      for (size_t i = 0; i < ids.size(); ++i) {
+        if (ids[i] >= n || (i > 0 && ids[i] == ids[i - 1])) {
+          report.error("node " + std::to_string(k) + " lists triangle " + std::to_string(ids[i]) +
+                       " out of range or twice");
+          continue;
+        }
+        ++per_tri_nodes[ids[i]];
+      }
     }
-    if (is_oversized[id]++) report.error("oversized id " + std::to_string(id) + " listed twice");
   }
   for (uint32_t t = 0; t < n; ++t) {
-    // An oversized triangle stays in its home leaf (the leaf of its own code), and only there.
-    if (is_oversized[t] && per_tri[t] != 1) {
-      report.error("oversized triangle " + std::to_string(t) + " is referenced by " +
-                   std::to_string(per_tri[t]) + " leaves, not by its home leaf alone");
+    // Every triangle stays in its home leaf (the leaf of its own code).
+    if (per_tri[t] == 0) {
+      report.error("triangle " + std::to_string(t) + " is referenced by no leaf");
     }
-    if (!is_oversized[t] && per_tri[t] == 0) {
-      report.error("triangle " + std::to_string(t) + " is referenced by no leaf and not oversized");
+    if (per_tri_nodes[t] > 0 &&
+        per_tri[t] + per_tri_nodes[t] > options.config.max_leaves_per_triangle + 1) {
+      report.error("triangle " + std::to_string(t) + " is stored " +
+                   std::to_string(per_tri[t] + per_tri_nodes[t]) + " times (leaves and nodes)");
     }
     if (per_tri[t] > options.config.max_leaves_per_triangle) {
       report.error("triangle " + std::to_string(t) + " is referenced by " +
@@ -501,7 +515,7 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
   TreeReport scratch;
   Walk w = walk(tree, scratch);
   if (w.malformed || w.in_order.size() % 2 == 0) return;  // check_structure reports
-  std::unordered_set<uint64_t> oversized(tree.oversized.begin(), tree.oversized.end());
+  std::unordered_set<uint64_t> oversized(tree.node_lists.begin(), tree.node_lists.end());
   const uint64_t id_mask = (uint64_t(1) << g.id_bits) - 1;
   // Expected (axis, plane) of the split between distinct codes a and a + 1.
   auto split_of = [&](size_t a, uint32_t* axis, double* plane, uint32_t* bit) {
@@ -627,9 +641,25 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
     tris[t] = triangle(tree, t);
     for (const V3& v : tris[t]) boxes[t].grow(v);
   }
-  std::vector<uint8_t> is_oversized(n, 0);
-  for (uint32_t id : tree.oversized) {
-    if (id < n) is_oversized[id] = 1;
+  // The node lists on each leaf's path from the root: a ray entering the leaf has entered those
+  // nodes and tested their triangles.
+  const size_t leaf_count = tree.leaf_first.size() - 1;
+  std::vector<std::vector<uint32_t>> path_lists(leaf_count);
+  if (tree.node_list_first.size() == tree.nodes.size() + 1) {
+    std::vector<std::pair<uint32_t, std::vector<uint32_t>>> stack{{tree.root, {}}};
+    while (!stack.empty()) {
+      auto [ref, lists] = std::move(stack.back());
+      stack.pop_back();
+      const uint32_t index = child_index(ref);
+      if (child_is_leaf(ref)) {
+        if (index < leaf_count) path_lists[index] = lists;
+        continue;
+      }
+      if (index >= tree.nodes.size()) continue;
+      if (tree.node_list_first[index + 1] > tree.node_list_first[index]) lists.push_back(index);
+      stack.push_back({tree.nodes[index].left, lists});
+      stack.push_back({tree.nodes[index].right, lists});
+    }
   }
   std::vector<uint8_t> in_leaf(n, 0);
   for (uint32_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
@@ -640,6 +670,11 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
     for (uint32_t i = tree.leaf_first[k]; i < tree.leaf_first[k + 1]; ++i) {
       if (tree.refs[i] < n) in_leaf[tree.refs[i]] = 1;
     }
+    for (uint32_t node : path_lists[k]) {
+      for (uint32_t i = tree.node_list_first[node]; i < tree.node_list_first[node + 1]; ++i) {
+        if (tree.node_lists[i] < n) in_leaf[tree.node_lists[i]] = 1;
+      }
+    }
     for (size_t t = 0; t < n; ++t) {
       const Box& b = boxes[t];
       if (b.lo.x > region.hi.x || b.hi.x < region.lo.x || b.lo.y > region.hi.y ||
@@ -648,7 +683,7 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
       }
       if (!triangle_box_overlap(tris[t], region)) continue;
       ++report.exact_overlap_pairs;
-      if (!in_leaf[t] && !is_oversized[t]) {
+      if (!in_leaf[t]) {
         report.error("leaf " + std::to_string(k) + " region " + box_text(w.leaf_region[k]) +
                      " overlaps triangle " + std::to_string(t) + " " + tri_text(tris[t]) +
                      " but does not reference it");
@@ -656,6 +691,11 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
     }
     for (uint32_t i = tree.leaf_first[k]; i < tree.leaf_first[k + 1]; ++i) {
       if (tree.refs[i] < n) in_leaf[tree.refs[i]] = 0;
+    }
+    for (uint32_t node : path_lists[k]) {
+      for (uint32_t i = tree.node_list_first[node]; i < tree.node_list_first[node + 1]; ++i) {
+        if (tree.node_lists[i] < n) in_leaf[tree.node_lists[i]] = 0;
+      }
     }
   }
 }
@@ -665,7 +705,7 @@ void check_centroid_leaves(const HostTree& tree, TreeReport& report) {
   if (n == 0 || tree.leaf_first.size() < 2) return;
   TreeReport scratch;
   if (walk(tree, scratch).malformed) return;
-  std::unordered_set<uint32_t> oversized(tree.oversized.begin(), tree.oversized.end());
+  std::unordered_set<uint32_t> oversized(tree.node_lists.begin(), tree.node_lists.end());
   std::vector<uint32_t> stack;
   for (uint32_t t = 0; t < n; ++t) {
     if (oversized.count(t)) continue;

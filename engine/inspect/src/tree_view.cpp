@@ -48,7 +48,8 @@ HostTree download_tree(const Frame& frame) {
       queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
     tree.nodes.reserve(nodes.size());
     for (const auto& d : nodes) {
-      tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
+      tree.nodes.push_back(
+          {d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right & 0x7FFFFFFFu});
     }
     // A leaf's references: its home triangles (a range of the sorted ones),
     // then its foreign ones; callers see global ids.
@@ -76,12 +77,15 @@ HostTree download_tree(const Frame& frame) {
       std::memcpy(&tree.leaf_boxes[6 * k], &lo[3 * k], 12);
       std::memcpy(&tree.leaf_boxes[6 * k + 3], &hi[3 * k], 12);
     }
-    tree.oversized.resize(f.stats.oversized);
-    if (!tree.oversized.empty()) {
-      queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4,
-                              tree.oversized.data());
+    tree.node_list_first.resize(size_t(f.node_slots) + 1);
+    queue.enqueueReadBuffer(f.node_first, CL_TRUE, 0, tree.node_list_first.size() * 4,
+                            tree.node_list_first.data());
+    tree.node_lists.resize(f.stats.oversized);
+    if (!tree.node_lists.empty()) {
+      queue.enqueueReadBuffer(f.node_refs, CL_TRUE, 0, tree.node_lists.size() * 4,
+                              tree.node_lists.data());
     }
-    for (uint32_t& r : tree.oversized) r = ids[r];
+    for (uint32_t& r : tree.node_lists) r = ids[r];
     std::vector<float> sorted(size_t(n) * 9);
     queue.enqueueReadBuffer(f.sorted_tris, CL_TRUE, 0, sorted.size() * 4, sorted.data());
     tree.triangles.resize(sorted.size());

@@ -40,10 +40,13 @@ struct HostTree {
   std::vector<Node> nodes;
   /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]).
   std::vector<uint32_t> leaf_first;
-  std::vector<uint32_t> refs;       ///< global triangle ids
-  std::vector<uint32_t> oversized;  ///< global ids tested by every ray
-  uint32_t root = 0;                ///< child reference of the root
-  float bounds_lo[3] = {0, 0, 0};   ///< root region (triangle bounds)
+  std::vector<uint32_t> refs;  ///< global triangle ids
+  /// Node k's list (triangles too big for the leaves, tested by a ray entering the node):
+  /// node_lists[node_list_first[k] .. node_list_first[k + 1]), global ids.
+  std::vector<uint32_t> node_list_first;
+  std::vector<uint32_t> node_lists;
+  uint32_t root = 0;               ///< child reference of the root
+  float bounds_lo[3] = {0, 0, 0};  ///< root region (triangle bounds)
   float bounds_hi[3] = {0, 0, 0};
   GridView grid;
   /// Sorted 64-bit keys (code << id_bits | global id); empty unless
