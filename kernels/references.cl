@@ -387,6 +387,20 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   }
 }
 
+// Moves v[root] down the max-heap v[0..size) to where it belongs.
+inline void sift_down(__global uint* v, uint root, uint size) {
+  for (;;) {
+    uint child = 2 * root + 1;
+    if (child >= size) return;
+    if (child + 1 < size && v[child] < v[child + 1]) ++child;
+    if (v[root] >= v[child]) return;
+    uint t = v[root];
+    v[root] = v[child];
+    v[child] = t;
+    root = child;
+  }
+}
+
 // Sorts each list (a leaf's foreign references, a node's triangles) by
 // triangle position: the atomic slots above are handed out in whatever order
 // the work-groups ran. Insertion sort for the usual handful, heapsort (no
@@ -410,34 +424,12 @@ __kernel void sort_lists(__global const uint* first, uint lists, __global uint* 
     return;
   }
   // Heapsort: build a max-heap, then move the maximum to the end.
-  for (uint start = size / 2; start-- > 0;) {
-    uint root = start;
-    for (;;) {
-      uint child = 2 * root + 1;
-      if (child >= size) break;
-      if (child + 1 < size && v[child] < v[child + 1]) ++child;
-      if (v[root] >= v[child]) break;
-      uint t = v[root];
-      v[root] = v[child];
-      v[child] = t;
-      root = child;
-    }
-  }
+  for (uint start = size / 2; start-- > 0;) sift_down(v, start, size);
   for (uint last = size - 1; last > 0; --last) {
     uint t = v[0];
     v[0] = v[last];
     v[last] = t;
-    uint root = 0;
-    for (;;) {
-      uint child = 2 * root + 1;
-      if (child >= last) break;
-      if (child + 1 < last && v[child] < v[child + 1]) ++child;
-      if (v[root] >= v[child]) break;
-      uint t2 = v[root];
-      v[root] = v[child];
-      v[child] = t2;
-      root = child;
-    }
+    sift_down(v, 0, last);
   }
 }
 

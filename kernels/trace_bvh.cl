@@ -67,9 +67,9 @@ __kernel void trace_bvh(__global const float* rays, uint ray_count, __global con
                         uint any_hit, uint bytes, __global uint* out_words) {
   uint ray = get_global_id(0);
   if (ray >= ray_count) return;
-  float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
-  float3 o = r0.xyz, d = r1.xyz;
-  float tmin = r0.w, tmax = r1.w;
+  float3 o, d;
+  float tmin, tmax;
+  load_ray(rays, ray, &o, &d, &tmin, &tmax);
   float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
   uint best = kNoChild;
   RayFrame frame = make_ray_frame(o, d, tmin, tmax);

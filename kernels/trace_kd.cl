@@ -16,6 +16,28 @@ inline float crossing_slack(float p, float o, float inv_d, float t) {
   return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
 }
 
+// Narrows [*t0, *t1] to where the ray is inside the box [lo, hi], each
+// crossing widened by its rounding bound; a component of d that is zero keeps
+// the interval when the origin lies within that slab. Returns whether any of
+// the interval is left.
+inline bool clip_to_box(float3 o, float3 d, float3 inv_d, float3 lo, float3 hi, float* t0,
+                        float* t1) {
+  for (uint a = 0; a < 3; ++a) {
+    float oa = get_axis(o, a), da = get_axis(d, a);
+    float l = get_axis(lo, a), h = get_axis(hi, a);
+    if (da == 0.0f) {
+      if (oa < l || oa > h) return false;
+      continue;
+    }
+    float ia = get_axis(inv_d, a);
+    float ta = (l - oa) * ia, tb = (h - oa) * ia;
+    float tn = fmin(ta, tb), tf = fmax(ta, tb);
+    *t0 = fmax(*t0, tn - crossing_slack(l, oa, ia, tn));
+    *t1 = fmin(*t1, tf + crossing_slack(h, oa, ia, tf));
+  }
+  return *t0 <= *t1;
+}
+
 typedef struct {
   uint ref;
   float t0;
@@ -35,9 +57,9 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
                        uint any_hit, uint bytes, __global uint* out_words) {
   uint ray = get_global_id(0);
   if (ray >= ray_count) return;
-  float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
-  float3 o = r0.xyz, d = r1.xyz;
-  float tmin = r0.w, tmax = r1.w;
+  float3 o, d;
+  float tmin, tmax;
+  load_ray(rays, ray, &o, &d, &tmin, &tmax);
   float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
   uint best = kNoChild;
   bool done = tri_count == 0 || !(tmin <= tmax);
@@ -47,20 +69,8 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
 
   // Clip to the root region.
   float t0 = tmin, t1 = t_best;
-  for (uint a = 0; a < 3 && !done; ++a) {
-    float oa = get_axis(o, a), da = get_axis(d, a);
-    float lo = grid->bounds_lo[a], hi = grid->bounds_hi[a];
-    if (da == 0.0f) {
-      if (oa < lo || oa > hi) done = true;
-      continue;
-    }
-    float ia = get_axis(inv_d, a);
-    float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
-    float tn = fmin(ta, tb), tf = fmax(ta, tb);
-    t0 = fmax(t0, tn - crossing_slack(lo, oa, ia, tn));
-    t1 = fmin(t1, tf + crossing_slack(hi, oa, ia, tf));
-  }
-  if (!(t0 <= t1)) done = true;
+  float3 root_lo = vload3(0, grid->bounds_lo), root_hi = vload3(0, grid->bounds_hi);
+  if (!done && !clip_to_box(o, d, inv_d, root_lo, root_hi, &t0, &t1)) done = true;
 
   TraceEntry stack[kStackSize];
   uint top = 0;
@@ -130,23 +140,10 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
     uint leaf = ref_index(ref);
     // Path compression leaves much empty space in a leaf's region: skip the
     // leaf when the ray's interval misses the box of its contents.
-    bool misses_box = false;
     float b0 = t0, b1 = fmin(t1, t_best);
-    for (uint a = 0; a < 3; ++a) {
-      float oa = get_axis(o, a), da = get_axis(d, a);
-      float lo = leaf_lo[3 * leaf + a], hi = leaf_hi[3 * leaf + a];
-      if (da == 0.0f) {
-        misses_box |= oa < lo || oa > hi;
-        continue;
-      }
-      float ia = get_axis(inv_d, a);
-      float ta = (lo - oa) * ia, tb = (hi - oa) * ia;
-      float tn = fmin(ta, tb), tf = fmax(ta, tb);
-      b0 = fmax(b0, tn - crossing_slack(lo, oa, ia, tn));
-      b1 = fmin(b1, tf + crossing_slack(hi, oa, ia, tf));
+    if (!clip_to_box(o, d, inv_d, vload3(leaf, leaf_lo), vload3(leaf, leaf_hi), &b0, &b1)) {
+      continue;
     }
-    misses_box |= b0 > b1;
-    if (misses_box) continue;
     // The leaf's own triangles (contiguous in Morton order), then the
     // foreign ones that straddle into it.
     uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];

@@ -131,6 +131,16 @@ inline bool consider_triangle(const RayFrame* f, __global const float* tris,
   return true;
 }
 
+// Ray `ray` of a batch: 8 floats each, origin, tmin, direction, tmax.
+inline void load_ray(__global const float* rays, uint ray, float3* o, float3* d, float* tmin,
+                     float* tmax) {
+  float4 r0 = vload4(2 * ray, rays), r1 = vload4(2 * ray + 1, rays);
+  *o = r0.xyz;
+  *d = r1.xyz;
+  *tmin = r0.w;
+  *tmax = r1.w;
+}
+
 // Writes ray `ray`'s result: 5 words (t, prim, u, v, mesh) or, with bytes,
 // one byte (1 hit, 0 miss).
 inline void write_hit(uint ray, uint best, float best_t, float best_u, float best_v,
