@@ -116,3 +116,25 @@ def test_two_meshes_name_their_geometry(client, trace_exe, tmp_path):
     local = np.where(on_grid, ref["prim"] - len(sphere_t), ref["prim"]).astype(np.uint32)
     np.testing.assert_array_equal(result["primitive_ids"], local)
     np.testing.assert_array_equal(result["t_hit"], ref["t"])
+
+
+@pytest.mark.parametrize("refit", [False, True])
+def test_bvh_scene_equals_the_kd_tree_and_pathkd_trace(refit, client, trace_exe, tmp_path):
+    # structure="bvh" builds the BVH from the same construction; its closest hits equal the
+    # kd-tree's (the same triangle test and tie-break) and pathkd-trace's, frame after frame.
+    vertices, triangles = MESHES["sphere"]()
+    rays = random_rays(5000, seed=11)
+    ref = run_trace(trace_exe, tmp_path, vertices, triangles, rays, "closest")
+    with client.create_scene([(vertices, triangles)], structure="bvh", refit=refit) as scene:
+        assert scene.last_built.stats.structure == "bvh" and not scene.last_built.stats.refitted
+        expect_equal_closest(scene.cast_rays(rays), ref)
+        moved = ripple(vertices, 0.05)
+        built = scene.update(positions={0: moved})
+        assert built.stats.structure == "bvh"
+        assert built.stats.refitted == refit
+        ref_moved = run_trace(trace_exe, tmp_path, moved, triangles, rays, "closest")
+        expect_equal_closest(scene.cast_rays(rays), ref_moved)
+    with pytest.raises(ValueError):
+        client.create_scene([(vertices, triangles)], structure="octree")
+    with pytest.raises(ValueError):
+        client.create_scene([(vertices, triangles)], refit=True)

@@ -248,7 +248,9 @@ class Client:
         self._max_message_bytes = welcome.limits.max_message_bytes
         return welcome
 
-    def create_scene_async(self, meshes: Iterable[Any], frame: int = 0) -> "Future[Scene]":
+    def create_scene_async(
+        self, meshes: Iterable[Any], frame: int = 0, structure: str = "kd", refit: bool = False
+    ) -> "Future[Scene]":
         """Sends CreateScene and returns the future :class:`Scene` (done once its first
         frame is built).
 
@@ -260,7 +262,16 @@ class Client:
                 (or ``(4, 4)``) affine matrix. A mesh's position in the list is its geometry
                 id in the hits.
             frame: the number of the first frame.
+            structure: ``"kd"`` (the paper's kd-tree, the default) or ``"bvh"`` (a BVH from
+                the same construction, faster to build and to trace).
+            refit: BVH only: refit the previous frame's boxes instead of rebuilding (for
+                meshes that deform without changing topology).
         """
+        if structure not in ("kd", "bvh"):
+            raise ValueError(f"structure must be 'kd' or 'bvh', not {structure!r}")
+        if refit and structure != "bvh":
+            raise ValueError("refit applies to structure='bvh' only")
+        code = 1 if structure == "bvh" else 0
         arrays = [_mesh_arrays(m, i) for i, m in enumerate(meshes)]
         first = _uint(frame, _U64_MAX, "frame")
         vertex_counts = [int(p.size // 3) for p, _, _ in arrays]
@@ -268,13 +279,17 @@ class Client:
         def decode(reply: Reply) -> Scene:
             return Scene(self, _codec.decode_scene_created(reply), vertex_counts)
 
-        return self.submit(lambda rid: _codec.encode_create_scene(rid, arrays, first), decode)
+        return self.submit(
+            lambda rid: _codec.encode_create_scene(rid, arrays, first, code, refit), decode
+        )
 
-    def create_scene(self, meshes: Iterable[Any], frame: int = 0) -> "Scene":
+    def create_scene(
+        self, meshes: Iterable[Any], frame: int = 0, structure: str = "kd", refit: bool = False
+    ) -> "Scene":
         """Creates a scene owned by this connection and builds its first frame; see
         :meth:`create_scene_async`. Like Open3D's ``RaycastingScene`` with
         ``add_triangles`` called for each mesh."""
-        return self._wait(self.create_scene_async(meshes, frame))
+        return self._wait(self.create_scene_async(meshes, frame, structure, refit))
 
     def stats_async(self) -> "Future[ServerStats]":
         return self.submit(_codec.encode_stats, _codec.decode_stats)

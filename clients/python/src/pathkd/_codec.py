@@ -106,8 +106,11 @@ def encode_hello(
 MeshArrays = Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]  # positions, indices, transform
 
 
-def encode_create_scene(request_id: int, meshes: Sequence[MeshArrays], frame: int) -> Buffers:
-    """meshes: (float32 positions, uint32 indices, 12 float32 or None), any length."""
+def encode_create_scene(
+    request_id: int, meshes: Sequence[MeshArrays], frame: int, structure: int = 0, refit: bool = False
+) -> Buffers:
+    """meshes: (float32 positions, uint32 indices, 12 float32 or None), any length;
+    structure: 0 kd-tree, 1 BVH (the schema's Structure)."""
     size = 512 + sum(p.nbytes + i.nbytes + 128 for p, i, _ in meshes)
     b = flatbuffers.Builder(size)
     offsets = []
@@ -128,6 +131,8 @@ def encode_create_scene(request_id: int, meshes: Sequence[MeshArrays], frame: in
     _CreateScene.CreateSceneStart(b)
     _CreateScene.CreateSceneAddMeshes(b, mesh_vector)
     _CreateScene.CreateSceneAddFrame(b, frame)
+    _CreateScene.CreateSceneAddStructure(b, structure)
+    _CreateScene.CreateSceneAddRefit(b, refit)
     return _output(b, request_id, Message.CreateScene, _CreateScene.CreateSceneEnd(b))
 
 
@@ -293,6 +298,8 @@ def _tree_stats(s) -> TreeStats:
         triangle_bytes=s.TriangleBytes(),
         peak_build_bytes=s.PeakBuildBytes(),
         build_ms=s.BuildMs(),
+        structure="bvh" if s.Structure() == 1 else "kd",
+        refitted=bool(s.Refitted()),
     )
 
 

@@ -71,6 +71,8 @@ class TreeStats:
     triangle_bytes: int
     peak_build_bytes: int
     build_ms: float
+    structure: str = "kd"  #: ``"kd"`` or ``"bvh"``
+    refitted: bool = False  #: BVH: boxes refitted from the previous frame, not rebuilt
 
 
 @dataclass(frozen=True)
