@@ -350,14 +350,23 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   if (r >= n) return;
   uint count = tri_foreign[r];
   if (count == 0u) return;
+  if (count <= kInlineLeaves) {
+    for (uint i = 0; i < count; ++i) {
+      uint leaf = inline_leaves[kInlineLeaves * r + i];
+      refs[leaf_first[leaf] + atomic_dec(&leaf_count[leaf]) - 1u] = r;
+    }
+    return;
+  }
+  // More foreign leaves than the inline slots hold, or an oversized triangle's
+  // frontier: find them again from where the counting descent started.
+  float3 a, b, c;
+  load_triangle(tris, r, &a, &b, &c);
+  float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+  uint home = tri_leaf[r];
+  Box box;
+  uint start_ref =
+      descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
   if (count == kOversized) {
-    float3 a, b, c;
-    load_triangle(tris, r, &a, &b, &c);
-    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
-    uint home = tri_leaf[r];
-    Box box;
-    uint start_ref =
-        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
     DescentEntry pieces[kFrontierCapacity];
     uint m = frontier(a, b, c, start_ref, box, nodes, frontier_pieces, pieces);
     for (uint i = 0; i < m; ++i) {
@@ -368,19 +377,7 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
         refs[leaf_first[j] + atomic_dec(&leaf_count[j]) - 1u] = r;
       }
     }
-  } else if (count <= kInlineLeaves) {
-    for (uint i = 0; i < count; ++i) {
-      uint leaf = inline_leaves[kInlineLeaves * r + i];
-      refs[leaf_first[leaf] + atomic_dec(&leaf_count[leaf]) - 1u] = r;
-    }
   } else {
-    float3 a, b, c;
-    load_triangle(tris, r, &a, &b, &c);
-    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
-    uint home = tri_leaf[r];
-    Box box;
-    uint start_ref =
-        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
     uint first[kInlineLeaves];
     descend(a, b, c, r, home, start_ref, box, nodes, kModeWrite, 0, first, leaf_count, leaf_first,
             refs);
