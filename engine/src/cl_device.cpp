@@ -47,9 +47,14 @@ const char* cl_status_name(cl_int status) {
 }
 
 void rethrow_cl_error(const cl::Error& e, const std::string& context) {
-  throw Error(ErrorCode::kDeviceError, context + ": OpenCL call " + e.what() + " failed with " +
-                                           cl_status_name(e.err()) + " (" +
-                                           std::to_string(e.err()) + ")");
+  // Running out of device or host memory is a limit, not a broken device: the
+  // server refuses the request (LimitExceeded) and goes on serving.
+  const bool out_of_memory = e.err() == CL_OUT_OF_RESOURCES ||
+                             e.err() == CL_MEM_OBJECT_ALLOCATION_FAILURE ||
+                             e.err() == CL_OUT_OF_HOST_MEMORY;
+  throw Error(out_of_memory ? ErrorCode::kLimitExceeded : ErrorCode::kDeviceError,
+              context + ": OpenCL call " + e.what() + " failed with " + cl_status_name(e.err()) +
+                  " (" + std::to_string(e.err()) + ")");
 }
 
 namespace {
@@ -84,6 +89,7 @@ std::vector<Candidate> enumerate() {
       info.is_gpu = (devices[d].getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_GPU) != 0;
       info.has_fp64 =
           devices[d].getInfo<CL_DEVICE_EXTENSIONS>().find("cl_khr_fp64") != std::string::npos;
+      info.global_mem_bytes = devices[d].getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
       out.push_back({platforms[p], devices[d], info, p, d});
     }
   }

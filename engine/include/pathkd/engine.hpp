@@ -25,6 +25,8 @@ struct DeviceInfo {
   /// Double precision (cl_khr_fp64): hit distances are then computed in double (see README,
   /// "Traversal and robustness").
   bool has_fp64 = false;
+  /// CL_DEVICE_GLOBAL_MEM_SIZE: the device memory scenes are built in.
+  uint64_t global_mem_bytes = 0;
 };
 
 /// Which device to use. Empty selects $PATHKD_DEVICE, or else the first GPU,
