@@ -16,6 +16,26 @@ const Envelope* verify_envelope(const MessageBuffer& message) {
   return GetSizePrefixedEnvelope(message.data());
 }
 
+std::optional<uint64_t> peek_request_id(std::span<const uint8_t> head) {
+  auto read = [&](uint64_t at, size_t bytes, uint64_t& out) {
+    if (at > head.size() || bytes > head.size() - at) return false;
+    out = 0;
+    for (size_t i = 0; i < bytes; ++i) out |= uint64_t(head[at + i]) << (8 * i);
+    return true;
+  };
+  uint64_t root = 0, vtable_offset = 0, vtable_size = 0, field = 0, id = 0;
+  if (!read(0, 4, root) || !read(root, 4, vtable_offset)) return std::nullopt;
+  // The table's first word is a signed offset back to its vtable.
+  const int64_t vtable = int64_t(root) - int64_t(int32_t(uint32_t(vtable_offset)));
+  if (vtable < 0 || !read(uint64_t(vtable), 2, vtable_size)) return std::nullopt;
+  // Entry 0 of the vtable (after its two sizes) is request_id, field 0 of Envelope.
+  if (vtable_size < 6) return 0;  // absent: the default
+  if (!read(uint64_t(vtable) + 4, 2, field)) return std::nullopt;
+  if (field == 0) return 0;
+  if (!read(root + field, 8, id)) return std::nullopt;
+  return id;
+}
+
 flatbuffers::DetachedBuffer finish_envelope(flatbuffers::FlatBufferBuilder& fbb,
                                             uint64_t request_id, Message type,
                                             flatbuffers::Offset<void> message) {

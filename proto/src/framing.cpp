@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 #include <utility>
 
@@ -43,12 +44,25 @@ void write_prefix(uint8_t* bytes, uint32_t length) {
 FrameDecoder::FrameDecoder(uint32_t max_message_bytes)
     : max_message_bytes_(std::min(max_message_bytes, kMaxMessageBytesCeiling)) {}
 
+namespace {
+constexpr size_t kScratchBytes = 64 * 1024;
+}  // namespace
+
 std::span<uint8_t> FrameDecoder::next_buffer() {
   if (error_ != PrefixError::kNone) return {};
   if (complete_) throw std::logic_error("FrameDecoder: take_message() first");
   if (!in_body_) return {prefix_ + prefix_filled_, kPrefixBytes - prefix_filled_};
+  if (skipping_) {
+    const size_t head = std::min<size_t>(skip_length_, kSkipHeadBytes);
+    if (body_filled_ < head) return {skip_head_.data() + body_filled_, head - body_filled_};
+    return {scratch_.data(), std::min(scratch_.size(), size_t(skip_length_) - body_filled_)};
+  }
   return {message_.data() + kPrefixBytes + body_filled_,
           message_.size() - kPrefixBytes - body_filled_};
+}
+
+std::span<const uint8_t> FrameDecoder::skipped_head() const {
+  return {skip_head_.data(), std::min<size_t>(skip_length_, kSkipHeadBytes)};
 }
 
 FrameDecoder::Status FrameDecoder::commit(size_t n) {
@@ -63,14 +77,35 @@ FrameDecoder::Status FrameDecoder::commit(size_t n) {
       refused_length_ = length;
       return Status::kBadPrefix;
     }
-    message_ = MessageBuffer(kPrefixBytes + size_t(length));
-    std::memcpy(message_.data(), prefix_, kPrefixBytes);
     prefix_filled_ = 0;
     body_filled_ = 0;
     in_body_ = true;
+    skipping_ = false;
+    skip_reason_ = SkipReason::kNone;
+    if (admission_ && !admission_(length)) {
+      skip_reason_ = SkipReason::kRefused;
+    } else {
+      try {
+        message_ = MessageBuffer(kPrefixBytes + size_t(length));
+        std::memcpy(message_.data(), prefix_, kPrefixBytes);
+        return Status::kNeedMore;
+      } catch (const std::bad_alloc&) {
+        skip_reason_ = SkipReason::kOutOfMemory;
+      }
+    }
+    // Dropped: read into scratch and discarded, so the stream stays in sync.
+    skipping_ = true;
+    skip_length_ = length;
+    if (scratch_.empty()) scratch_.resize(kScratchBytes);
     return Status::kNeedMore;
   }
   body_filled_ += n;
+  if (skipping_) {
+    if (body_filled_ < skip_length_) return Status::kNeedMore;
+    in_body_ = false;
+    skipping_ = false;
+    return Status::kSkipped;
+  }
   if (body_filled_ + kPrefixBytes < message_.size()) return Status::kNeedMore;
   in_body_ = false;
   complete_ = true;
@@ -97,6 +132,7 @@ bool FrameDecoder::feed(std::span<const uint8_t> bytes, std::vector<MessageBuffe
         out.push_back(take_message());
         break;
       case Status::kNeedMore:
+      case Status::kSkipped:
         break;
     }
   }

@@ -28,19 +28,19 @@ constexpr size_t field_count() {
 
 using Builder = flatbuffers::FlatBufferBuilder;
 
-static_assert(field_count<ServiceLimits>() == 6);
-static_assert(std::is_same_v<decltype(&CreateLimits),
-                             flatbuffers::Offset<Limits> (*)(Builder&, uint64_t, uint32_t, uint32_t,
-                                                             uint32_t, uint32_t, uint32_t)>);
+static_assert(field_count<ServiceLimits>() == 7);
+static_assert(std::is_same_v<decltype(&CreateLimits), flatbuffers::Offset<Limits> (*)(
+                                                          Builder&, uint64_t, uint32_t, uint32_t,
+                                                          uint32_t, uint32_t, uint32_t, uint64_t)>);
 
-static_assert(field_count<StatsSnapshot>() == 12);
+static_assert(field_count<StatsSnapshot>() == 14);
 static_assert(
     std::is_same_v<decltype(&CreateStatsReply),
                    flatbuffers::Offset<StatsReply> (*)(
                        Builder&, double, uint64_t, uint64_t, uint64_t, uint64_t, double, double,
                        uint64_t, double, double,
                        flatbuffers::Offset<flatbuffers::Vector<flatbuffers::Offset<ErrorCount>>>,
-                       uint64_t)>);
+                       uint64_t, uint64_t, uint64_t)>);
 
 // pathkd::TreeStats belongs to the engine (pathkd/types.hpp): 10 fields, code_bits
 // counted as its 3 elements.
@@ -56,16 +56,20 @@ static_assert(std::is_same_v<decltype(&CreateTreeStats),
 flatbuffers::Offset<Limits> make_limits(flatbuffers::FlatBufferBuilder& fbb,
                                         const ServiceLimits& l) {
   return CreateLimits(fbb, l.max_message_bytes, l.max_rays_per_batch, l.max_triangles_per_scene,
-                      l.max_meshes_per_scene, l.max_scenes_per_connection,
-                      l.max_pipelined_requests);
+                      l.max_meshes_per_scene, l.max_scenes_per_connection, l.max_pipelined_requests,
+                      l.max_memory_bytes);
 }
 
 ServiceLimits read_limits(const Limits* w) {
-  if (!w) return {0, 0, 0, 0, 0, 0};
+  if (!w) return {0, 0, 0, 0, 0, 0, 0};
   // The server never sends more than kMaxMessageBytesCeiling, which fits.
-  return {uint32_t(w->max_message_bytes()), w->max_rays_per_batch(),
-          w->max_triangles_per_scene(),     w->max_meshes_per_scene(),
-          w->max_scenes_per_connection(),   w->max_pipelined_requests()};
+  return {uint32_t(w->max_message_bytes()),
+          w->max_rays_per_batch(),
+          w->max_triangles_per_scene(),
+          w->max_meshes_per_scene(),
+          w->max_scenes_per_connection(),
+          w->max_pipelined_requests(),
+          w->max_memory_bytes()};
 }
 
 flatbuffers::Offset<StatsReply> make_stats_reply(flatbuffers::FlatBufferBuilder& fbb,
@@ -74,10 +78,10 @@ flatbuffers::Offset<StatsReply> make_stats_reply(flatbuffers::FlatBufferBuilder&
   for (const auto& [code, count] : s.errors) {
     errors.push_back(CreateErrorCount(fbb, ErrorCode(code), count));
   }
-  return CreateStatsReply(fbb, s.uptime_s, s.connections_accepted, s.connections_open,
-                          s.scenes_open, s.frames_built, s.build_ms_p50, s.build_ms_p99,
-                          s.rays_traced, s.trace_ms_total, s.rays_per_second,
-                          fbb.CreateVector(errors), s.frames_over_budget);
+  return CreateStatsReply(
+      fbb, s.uptime_s, s.connections_accepted, s.connections_open, s.scenes_open, s.frames_built,
+      s.build_ms_p50, s.build_ms_p99, s.rays_traced, s.trace_ms_total, s.rays_per_second,
+      fbb.CreateVector(errors), s.frames_over_budget, s.memory_bytes_in_use, s.memory_budget_bytes);
 }
 
 StatsSnapshot read_stats_reply(const StatsReply& m) {
@@ -93,6 +97,8 @@ StatsSnapshot read_stats_reply(const StatsReply& m) {
   s.rays_traced = m.rays_traced();
   s.trace_ms_total = m.trace_ms_total();
   s.rays_per_second = m.rays_per_second();
+  s.memory_bytes_in_use = m.memory_bytes_in_use();
+  s.memory_budget_bytes = m.memory_budget_bytes();
   if (const auto* errors = m.errors()) {
     for (const ErrorCount* e : *errors) s.errors[uint32_t(e->code())] = e->count();
   }

@@ -144,6 +144,10 @@ struct Connection::Impl {
         case wire::FrameDecoder::Status::kBadPrefix:
           throw ConnectionError("reply length prefix " + std::to_string(decoder.refused_length()) +
                                 " refused");
+        case wire::FrameDecoder::Status::kSkipped:
+          // Only an allocation failure drops a reply here (no admission check).
+          throw ConnectionError("a reply of " + std::to_string(decoder.skipped_length()) +
+                                " bytes could not be allocated");
       }
     }
   }

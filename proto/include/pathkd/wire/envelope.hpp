@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <span>
 
 #include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
@@ -15,6 +17,13 @@ namespace pathkd::wire {
 /// returns its Envelope, or nullptr when any offset, length, union or string
 /// is out of bounds. Nothing of a message is read before this succeeds.
 const Envelope* verify_envelope(const MessageBuffer& message);
+
+/// The request_id of an Envelope read from the first bytes of its body (after the length
+/// prefix) without the rest of the buffer: for a body that was dropped unread (too large
+/// for the memory budget), so that its refusal still names the request. Every offset is
+/// bounds-checked against `head`; nullopt when the id is not within it. Not a verifier:
+/// use it only to address an Error reply.
+std::optional<uint64_t> peek_request_id(std::span<const uint8_t> head);
 
 /// Wraps `message` (of union type `type`) in an Envelope carrying `request_id` and
 /// finishes the buffer size-prefixed: exactly the bytes to write to the socket.

@@ -7,8 +7,10 @@
 // next_buffer() in place (no copy), tests and the client feed() byte chunks.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -59,13 +61,25 @@ uint32_t read_prefix(const uint8_t* bytes);
 /// Writes a little-endian length prefix.
 void write_prefix(uint8_t* bytes, uint32_t length);
 
+/// Why a well-framed body was read and dropped instead of kept.
+enum class SkipReason { kNone, kRefused, kOutOfMemory };
+
 /// Incremental decoder of length-prefixed messages.
 class FrameDecoder {
  public:
-  /// Outcome of commit().
-  enum class Status { kNeedMore, kMessage, kBadPrefix };
+  /// Outcome of commit(). kSkipped: a body was read and dropped (see skip_reason());
+  /// the stream stays in sync.
+  enum class Status { kNeedMore, kMessage, kBadPrefix, kSkipped };
+  /// Asked with a valid body length before the body is allocated; false drops the body
+  /// (it is read into a small scratch buffer and discarded, SkipReason::kRefused).
+  using Admission = std::function<bool(uint32_t length)>;
+  /// Bytes of a dropped body kept for skipped_head().
+  static constexpr size_t kSkipHeadBytes = 256;
 
   explicit FrameDecoder(uint32_t max_message_bytes = kDefaultMaxMessageBytes);
+
+  /// Sets the admission check (none: every valid length is allocated).
+  void set_admission(Admission admission) { admission_ = std::move(admission); }
 
   /// Where the next bytes go; empty after a bad prefix.
   std::span<uint8_t> next_buffer();
@@ -75,17 +89,24 @@ class FrameDecoder {
   /// The completed message; the decoder then waits for the next prefix.
   MessageBuffer take_message();
 
-  /// Copies bytes in, appending every completed message to out. Returns false
-  /// once a prefix was refused (the stream cannot be resynchronized).
+  /// Copies bytes in, appending every completed message to out (dropped bodies are
+  /// left out). Returns false once a prefix was refused (the stream cannot be
+  /// resynchronized).
   bool feed(std::span<const uint8_t> bytes, std::vector<MessageBuffer>& out);
 
   PrefixError error() const { return error_; }
   /// The refused length, after a bad prefix.
   uint32_t refused_length() const { return refused_length_; }
   uint32_t max_message_bytes() const { return max_message_bytes_; }
+  /// After kSkipped: why the body was dropped, its length, and its first bytes
+  /// (at most kSkipHeadBytes: enough for peek_request_id in envelope.hpp).
+  SkipReason skip_reason() const { return skip_reason_; }
+  uint32_t skipped_length() const { return skip_length_; }
+  std::span<const uint8_t> skipped_head() const;
 
  private:
   uint32_t max_message_bytes_;
+  Admission admission_;
   uint8_t prefix_[kPrefixBytes] = {};
   size_t prefix_filled_ = 0;
   MessageBuffer message_;
@@ -94,6 +115,12 @@ class FrameDecoder {
   bool complete_ = false;
   PrefixError error_ = PrefixError::kNone;
   uint32_t refused_length_ = 0;
+  // A body being dropped: skip_length_ bytes, the first ones kept in skip_head_.
+  bool skipping_ = false;
+  SkipReason skip_reason_ = SkipReason::kNone;
+  uint32_t skip_length_ = 0;
+  std::array<uint8_t, kSkipHeadBytes> skip_head_{};
+  std::vector<uint8_t> scratch_;
 };
 
 }  // namespace pathkd::wire

@@ -30,6 +30,9 @@ struct ServiceLimits {
   uint32_t max_scenes_per_connection = 16;
   /// Unanswered requests after which the server stops reading a connection.
   uint32_t max_pipelined_requests = 256;
+  /// The server-wide memory budget over scenes, queued requests and replies (0: not told,
+  /// an older server; the server itself always fills it).
+  uint64_t max_memory_bytes = 0;
 };
 
 /// Server-wide counters since start (StatsReply).
@@ -46,6 +49,8 @@ struct StatsSnapshot {
   double trace_ms_total = 0;            ///< engine trace time, all batches
   double rays_per_second = 0;           ///< rays_traced / trace time
   std::map<uint32_t, uint64_t> errors;  ///< wire error code -> Error replies sent
+  uint64_t memory_bytes_in_use = 0;     ///< charged against the memory budget now
+  uint64_t memory_budget_bytes = 0;     ///< the budget (Limits.max_memory_bytes)
 };
 
 flatbuffers::Offset<Limits> make_limits(flatbuffers::FlatBufferBuilder& fbb,
