@@ -3,6 +3,7 @@
 # Everything but main(), so that tests run the real server in-process.
 add_library(pathkd_server_core STATIC
   src/worker_pool.cpp
+  src/memory_budget.cpp
   src/service_stats.cpp
   src/scene_state.cpp
   src/reply_builder.cpp

@@ -73,6 +73,15 @@ int main(int argc, char** argv) {
                  "seconds a reply write may take before the reader counts as stuck")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--max-memory-bytes", limits.max_memory_bytes,
+                 "memory budget over scenes, queued requests and replies (default: half of "
+                 "the machine's memory, or of the OpenCL device's when that is smaller)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--drain-grace", config.drain_grace_s,
+                 "seconds open connections are served after SIGTERM (listener closed) before "
+                 "the server answers what is left and exits")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--frame-budget-ms", config.frame_budget_ms, "builds slower than this are logged")
       ->capture_default_str();
   app.add_option("--io-threads", config.io_threads, "socket threads")->capture_default_str();

@@ -35,6 +35,31 @@ Failure not_found(uint64_t scene) {
           int64_t(scene)};
 }
 
+// `what` needs `bytes` more than the budget has left; element: the budget.
+Failure over_budget(const MemoryBudget& budget, uint64_t bytes, const std::string& what) {
+  return {ErrorCode::LimitExceeded,
+          fmt::format("{} needs {} bytes, beyond the server's memory budget of {} bytes "
+                      "(--max-memory-bytes; {} bytes in use)",
+                      what, bytes, budget.limit(), budget.in_use()),
+          int64_t(budget.limit())};
+}
+
+// An allocation failed (std::bad_alloc): a limit reached, not a broken device.
+Failure out_of_memory(const std::string& what) {
+  return {ErrorCode::LimitExceeded, fmt::format("out of memory {}", what), -1};
+}
+
+Failure shutting_down() {
+  return {ErrorCode::ShuttingDown, "the server is shutting down: the request was read but not run",
+          -1};
+}
+
+// A received message and its charge on the memory budget, released together.
+struct OwnedMessage {
+  wire::MessageBuffer message;
+  MemoryBudget::Lease lease;
+};
+
 }  // namespace
 
 RequestHandler::RequestHandler(ServiceContext& context, std::string peer, ReplySink sink)
@@ -42,9 +67,11 @@ RequestHandler::RequestHandler(ServiceContext& context, std::string peer, ReplyS
 
 RequestHandler::~RequestHandler() { drop_all_scenes(); }
 
-uint64_t RequestHandler::begin_request() {
+bool RequestHandler::begin_request(uint64_t request_id, uint64_t& seq) {
   std::lock_guard lock(mutex_);
-  return next_seq_++;
+  seq = next_seq_++;
+  open_ids_.emplace(seq, request_id);
+  return !refusing_;
 }
 
 size_t RequestHandler::unanswered() const {
@@ -54,15 +81,36 @@ size_t RequestHandler::unanswered() const {
 
 void RequestHandler::complete(uint64_t seq, ReplyBuffer reply, bool close_after) {
   std::lock_guard lock(mutex_);
-  if (shut_) return;
-  done_.emplace(seq, std::make_pair(std::move(reply), close_after));
+  // A sequence number answered already (ShuttingDown by refuse_pending) keeps that answer.
+  if (shut_ || seq < next_to_send_ || done_.count(seq)) return;
+  open_ids_.erase(seq);
+  MemoryBudget::Lease lease = context_.budget.force_reserve(reply.size());
+  done_.emplace(seq, Done{std::move(reply), close_after, std::move(lease)});
+  flush_locked();
+}
+
+void RequestHandler::flush_locked() {
   // The sink is called under the lock so replies leave in request order; it
-  // only queues the buffer on the connection.
+  // only queues the buffer on the connection (which charges it from then on).
   for (auto it = done_.find(next_to_send_); it != done_.end(); it = done_.find(next_to_send_)) {
-    sink_(std::move(it->second.first), it->second.second);
+    sink_(std::move(it->second.reply), it->second.close_after);
     done_.erase(it);
     ++next_to_send_;
   }
+}
+
+void RequestHandler::refuse_pending() {
+  std::lock_guard lock(mutex_);
+  refusing_ = true;
+  if (shut_) return;
+  for (const auto& [seq, id] : open_ids_) {
+    context_.stats.error_sent(uint32_t(ErrorCode::ShuttingDown));
+    ReplyBuffer reply = make_error(id, shutting_down());
+    MemoryBudget::Lease lease = context_.budget.force_reserve(reply.size());
+    done_.emplace(seq, Done{std::move(reply), false, std::move(lease)});
+  }
+  open_ids_.clear();
+  flush_locked();
 }
 
 void RequestHandler::fail(uint64_t seq, uint64_t request_id, const Failure& failure,
@@ -78,6 +126,7 @@ void RequestHandler::shutdown() {
     std::lock_guard lock(mutex_);
     shut_ = true;
     done_.clear();
+    open_ids_.clear();
     sink_ = nullptr;
   }
   drop_all_scenes();
@@ -100,7 +149,8 @@ std::shared_ptr<SceneState> RequestHandler::find_scene(uint64_t id) {
 }
 
 void RequestHandler::handle_bad_prefix(wire::PrefixError error, uint32_t length) {
-  const uint64_t seq = begin_request();
+  uint64_t seq = 0;
+  begin_request(0, seq);
   closing_ = true;
   const std::string message =
       error == wire::PrefixError::kTooLarge
@@ -112,15 +162,40 @@ void RequestHandler::handle_bad_prefix(wire::PrefixError error, uint32_t length)
   fail(seq, 0, {ErrorCode::BadFrame, message, int64_t(length)}, true);
 }
 
+void RequestHandler::handle_skipped(wire::SkipReason reason, uint32_t length,
+                                    std::span<const uint8_t> head) {
+  const uint64_t id = wire::peek_request_id(head).value_or(0);
+  uint64_t seq = 0;
+  if (!begin_request(id, seq)) return fail(seq, id, shutting_down());
+  if (!greeted_) {
+    closing_ = true;
+    return fail(seq, id, {ErrorCode::HelloRequired, "the first message must be Hello"}, true);
+  }
+  if (reason == wire::SkipReason::kOutOfMemory) {
+    return fail(seq, id, out_of_memory(fmt::format("receiving a message of {} bytes", length)));
+  }
+  spdlog::warn("{}: dropped a message of {} bytes: over the memory budget", peer_, length);
+  fail(seq, id,
+       over_budget(context_.budget, uint64_t(length) + wire::kPrefixBytes,
+                   fmt::format("a message of {} bytes", length)));
+}
+
 void RequestHandler::handle(wire::MessageBuffer message) {
-  const uint64_t seq = begin_request();
+  const uint64_t bytes = message.size();
+  handle(std::move(message), context_.budget.force_reserve(bytes));
+}
+
+void RequestHandler::handle(wire::MessageBuffer message, MemoryBudget::Lease lease) {
+  uint64_t seq = 0;
   if (closing_) {
     // Input after a closing reply is not read; the session stops before this.
+    begin_request(0, seq);
     complete(seq, make_error(0, {ErrorCode::ShuttingDown, "connection is closing"}), true);
     return;
   }
   const wire::Envelope* envelope = wire::verify_envelope(message);
   if (!envelope) {
+    begin_request(0, seq);
     fail(seq, 0,
          {ErrorCode::MalformedMessage,
           fmt::format("message of {} bytes failed FlatBuffers verification (expected a "
@@ -130,12 +205,15 @@ void RequestHandler::handle(wire::MessageBuffer message) {
   }
   const uint64_t id = envelope->request_id();
   const wire::Message type = envelope->message_type();
+  if (!begin_request(id, seq)) return fail(seq, id, shutting_down());
   if (!greeted_ && type != wire::Message::Hello) {
     closing_ = true;
     fail(seq, id, {ErrorCode::HelloRequired, "the first message must be Hello"}, true);
     return;
   }
-  auto owner = std::make_shared<const wire::MessageBuffer>(std::move(message));
+  // The tasks below keep the message (and so its charge) alive until they answer.
+  auto held = std::make_shared<OwnedMessage>(OwnedMessage{std::move(message), std::move(lease)});
+  std::shared_ptr<const wire::MessageBuffer> owner(held, &held->message);
   switch (type) {
     case wire::Message::Hello:
       return on_hello(seq, id, *envelope->message_as_Hello());
@@ -222,14 +300,26 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
   }
   std::vector<uint32_t> vertex_counts;
   uint32_t triangles = 0;
+  uint64_t vertices = 0;
   for (const MeshView& mesh : meshes) {
     vertex_counts.push_back(uint32_t(mesh.positions.size() / 3));
     triangles += uint32_t(mesh.indices.size() / 3);
+    vertices += mesh.positions.size() / 3;
+  }
+  // Charged before anything is built; the first build's figures replace the estimate.
+  const uint64_t estimate = scene_estimate_bytes(triangles, vertices);
+  auto footprint = context_.budget.try_reserve(estimate);
+  if (!footprint) {
+    fail(seq, id,
+         over_budget(context_.budget, estimate,
+                     fmt::format("a scene of {} triangles and {} vertices", triangles, vertices)));
+    return;
   }
   const uint64_t scene_id = context_.next_scene_id++;
   const uint64_t first_frame = m.frame();
   auto scene = std::make_shared<SceneState>(scene_id, first_frame, std::move(vertex_counts),
                                             triangles, context_.builds);
+  scene->footprint() = std::move(*footprint);
   scenes_.emplace(scene_id, scene);
   context_.stats.scene_opened();
   auto self = shared_from_this();
@@ -244,6 +334,7 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
       const double ms = ms_since(t0);
       context_.stats.frame_built(frame->stats().build_ms, false);
       const TreeStats stats = frame->stats();
+      scene->footprint().force_resize(scene_charge_bytes(stats, scene->vertex_total()));
       scene->publish(first_frame, std::move(frame));
       spdlog::info("{}: scene {} created: {} meshes, {} triangles", peer_, scene->id(),
                    scene->mesh_count(), scene->triangle_count());
@@ -254,6 +345,10 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
       scene->scene().reset();
       scene->abandon(first_frame, true);
       fail(seq, id, failure_from(e));
+    } catch (const std::bad_alloc&) {
+      scene->scene().reset();
+      scene->abandon(first_frame, true);
+      fail(seq, id, out_of_memory("creating the scene"));
     } catch (const std::exception& e) {
       scene->scene().reset();
       scene->abandon(first_frame, true);
@@ -305,11 +400,15 @@ void RequestHandler::on_update_frame(uint64_t seq, uint64_t id, const wire::Upda
                      scene->id(), number, ms, context_.config.frame_budget_ms);
       }
       const TreeStats stats = frame->stats();
+      scene->footprint().force_resize(scene_charge_bytes(stats, scene->vertex_total()));
       scene->publish(number, std::move(frame));
       complete(seq, make_frame_built(id, scene->id(), number, ms, stats));
     } catch (const pathkd::Error& e) {
       scene->abandon(number, false);
       fail(seq, id, failure_from(e));
+    } catch (const std::bad_alloc&) {
+      scene->abandon(number, false);
+      fail(seq, id, out_of_memory(fmt::format("building frame {}", number)));
     } catch (const std::exception& e) {
       scene->abandon(number, false);
       fail(seq, id, {ErrorCode::DeviceError, e.what()});
@@ -361,6 +460,16 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
                                   floats.size() / wire::kFloatsPerRay);
   if (auto failure = check_rays(rays)) return fail(seq, id, *failure);
   const TraceMode mode = wire::to_engine(m.mode());
+  // The reply's bytes, charged before they are allocated (complete() charges the
+  // finished buffer in turn).
+  const uint64_t reply_bytes =
+      uint64_t(rays.size()) * (mode == TraceMode::kClosest ? sizeof(Hit) : 1) + 256;
+  auto reply_lease = context_.budget.try_reserve(reply_bytes);
+  if (!reply_lease) {
+    return fail(seq, id,
+                over_budget(context_.budget, reply_bytes,
+                            fmt::format("the reply to {} rays", rays.size())));
+  }
   try {
     // The engine writes its hits straight into the reply: no copy of a
     // million-ray result.
@@ -383,6 +492,8 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
     complete(seq, wire::finish_envelope(fbb, id, wire::Message::Hits, msg.Union()));
   } catch (const pathkd::Error& e) {
     fail(seq, id, failure_from(e));
+  } catch (const std::bad_alloc&) {
+    fail(seq, id, out_of_memory(fmt::format("tracing {} rays", rays.size())));
   } catch (const std::exception& e) {
     fail(seq, id, {ErrorCode::DeviceError, e.what()});
   }

@@ -8,9 +8,11 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 
 #include "failure.hpp"
+#include "memory_budget.hpp"
 #include "pathkd/wire/framing.hpp"
 #include "reply_builder.hpp"
 #include "scene_state.hpp"
@@ -31,20 +33,34 @@ class RequestHandler : public std::enable_shared_from_this<RequestHandler> {
   RequestHandler& operator=(const RequestHandler&) = delete;
 
   /// Handles one complete message (4-byte prefix and body). Calls for one
-  /// connection come from one thread at a time, in arrival order.
+  /// connection come from one thread at a time, in arrival order. `lease` is the
+  /// message's charge on the memory budget, held until the request is answered.
+  void handle(wire::MessageBuffer message, MemoryBudget::Lease lease);
+  /// The same, charging the message's bytes to the budget now.
   void handle(wire::MessageBuffer message);
+  /// The decoder dropped a well-framed body unread (over the memory budget, or its
+  /// allocation failed): LimitExceeded, addressed to the request id read from `head`.
+  void handle_skipped(wire::SkipReason reason, uint32_t length, std::span<const uint8_t> head);
   /// The decoder refused a length prefix: Error, then close.
   void handle_bad_prefix(wire::PrefixError error, uint32_t length);
   /// Requests whose replies have not reached the sink yet.
   size_t unanswered() const;
   /// A reply that closes the connection is queued: read nothing more.
   bool closing() const { return closing_; }
+  /// Server shutdown: every request read and not yet answered is answered now with
+  /// Error (ShuttingDown), and so is every later one; replies of work still running
+  /// are then dropped. Safe from any thread; call it once no engine work runs.
+  void refuse_pending();
   /// The connection is gone: its scenes are dropped and replies discarded.
   void shutdown();
 
  private:
-  uint64_t begin_request();
+  /// The next sequence number, for request `request_id`; false when the handler is
+  /// refusing (refuse_pending), in which case the caller answers ShuttingDown.
+  bool begin_request(uint64_t request_id, uint64_t& seq);
   void complete(uint64_t seq, ReplyBuffer reply, bool close_after = false);
+  /// Hands the replies that are next in order to the sink; mutex_ held.
+  void flush_locked();
   void fail(uint64_t seq, uint64_t request_id, const Failure& failure, bool close_after = false);
   /// The connection's scene `id`, or null (a failed creation counts as absent).
   std::shared_ptr<SceneState> find_scene(uint64_t id);
@@ -71,11 +87,19 @@ class RequestHandler : public std::enable_shared_from_this<RequestHandler> {
   bool closing_ = false;
   std::map<uint64_t, std::shared_ptr<SceneState>> scenes_;
 
+  struct Done {
+    ReplyBuffer reply;
+    bool close_after = false;
+    MemoryBudget::Lease lease;  // the reply's bytes while it waits here
+  };
+
   mutable std::mutex mutex_;  // the reorder buffer below
   ReplySink sink_;
   uint64_t next_seq_ = 0;
   uint64_t next_to_send_ = 0;
-  std::map<uint64_t, std::pair<ReplyBuffer, bool>> done_;  // finished out of order
+  std::map<uint64_t, Done> done_;          // finished out of order
+  std::map<uint64_t, uint64_t> open_ids_;  // request id of each unanswered sequence number
+  bool refusing_ = false;
   bool shut_ = false;
 };
 

@@ -15,6 +15,12 @@ SceneState::SceneState(uint64_t id, uint64_t first_frame, std::vector<uint32_t> 
   pending_.insert(first_frame);
 }
 
+uint64_t SceneState::vertex_total() const {
+  uint64_t total = 0;
+  for (uint32_t v : vertex_counts_) total += v;
+  return total;
+}
+
 void SceneState::post_build(WorkerPool::Task task) {
   build_queue_.post(shared_from_this(), std::move(task));
 }

@@ -12,6 +12,7 @@
 #include <set>
 #include <vector>
 
+#include "memory_budget.hpp"
 #include "pathkd/engine.hpp"
 #include "worker_pool.hpp"
 
@@ -33,6 +34,12 @@ class SceneState : public std::enable_shared_from_this<SceneState> {
   uint32_t mesh_count() const { return uint32_t(vertex_counts_.size()); }
   uint32_t vertex_count(uint32_t mesh) const { return vertex_counts_[mesh]; }
   uint32_t triangle_count() const { return triangles_; }
+  /// Vertices of all meshes.
+  uint64_t vertex_total() const;
+  /// The scene's charge on the memory budget: set before the first build, then from
+  /// each build's figures (only on the connection's strand before the first build
+  /// task is posted, then only inside build tasks).
+  MemoryBudget::Lease& footprint() { return footprint_; }
 
   /// Runs a build task after every build task posted before it.
   void post_build(WorkerPool::Task task);
@@ -71,6 +78,8 @@ class SceneState : public std::enable_shared_from_this<SceneState> {
   const std::vector<uint32_t> vertex_counts_;
   const uint32_t triangles_;
   SerialQueue build_queue_;
+  // Declared before scene_: released after the engine scene (and its memory) is gone.
+  MemoryBudget::Lease footprint_;
   std::unique_ptr<Scene> scene_;
 
   mutable std::mutex mutex_;  // the fields below

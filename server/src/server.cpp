@@ -2,6 +2,7 @@
 
 #include <condition_variable>
 #include <csignal>
+#include <future>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -74,6 +75,42 @@ struct Server::Impl {
     socket.close(ec);
   }
 
+  // Waits for the next SIGINT/SIGTERM: SIGTERM drains for config.drain_grace_s,
+  // SIGINT (or any signal during a drain) stops at once.
+  void wait_signal() {
+    signals.async_wait([this](const std::error_code& ec, int signal) {
+      if (ec) return;
+      bool draining = false;
+      {
+        std::lock_guard lock(mutex);
+        draining = stop_requested;
+      }
+      const double grace = signal == SIGTERM && !draining ? config.drain_grace_s : 0;
+      spdlog::info("signal {}: stopping{}", signal,
+                   grace > 0 ? fmt::format(" (draining for up to {} s)", grace) : "");
+      request_stop(grace);
+      wait_signal();
+    });
+  }
+
+  void request_stop(double grace) {
+    {
+      std::lock_guard lock(mutex);
+      if (!stop_requested || grace < drain_grace) drain_grace = grace;
+      stop_requested = true;
+    }
+    changed.notify_all();
+  }
+
+  // Live sessions now.
+  std::vector<std::shared_ptr<Session>> open_sessions() {
+    std::vector<std::shared_ptr<Session>> open;
+    for (auto& [id, weak] : sessions) {
+      if (auto session = weak.lock()) open.push_back(std::move(session));
+    }
+    return open;
+  }
+
   ServerConfig config;
   ServiceContext context;
   asio::io_context io;
@@ -88,6 +125,7 @@ struct Server::Impl {
   std::map<uint64_t, std::weak_ptr<Session>> sessions;
   uint64_t next_session = 1;
   bool stop_requested = false;
+  double drain_grace = 0;  // of the stop requested
   bool stopping = false;
   bool stopped = false;
 };
@@ -111,15 +149,26 @@ uint16_t Server::start() {
   if (s.config.handle_signals) {
     s.signals.add(SIGINT);
     s.signals.add(SIGTERM);
-    s.signals.async_wait([this](const std::error_code& ec, int signal) {
-      if (ec) return;
-      spdlog::info("signal {}: stopping", signal);
-      request_stop();
-    });
+    s.wait_signal();
   }
   s.accept_next();
   const uint32_t n = std::max<uint32_t>(1, s.config.io_threads);
-  for (uint32_t i = 0; i < n; ++i) s.threads.emplace_back([&s] { s.io.run(); });
+  for (uint32_t i = 0; i < n; ++i) {
+    s.threads.emplace_back([&s] {
+      // A handler that throws (a bug, or an allocation failing in Asio) must not end
+      // the thread: log it and go on serving.
+      for (;;) {
+        try {
+          s.io.run();
+          return;
+        } catch (const std::bad_alloc&) {
+          spdlog::error("I/O thread: out of memory in a handler; continuing");
+        } catch (const std::exception& e) {
+          spdlog::error("I/O thread: a handler threw: {}; continuing", e.what());
+        }
+      }
+    });
+  }
   spdlog::info("listening on {} (device: {})", s.endpoint, s.context.device);
   return port;
 }
@@ -131,42 +180,89 @@ void Server::wait() {
   impl_->changed.wait(lock, [&] { return impl_->stop_requested; });
 }
 
-void Server::request_stop() {
-  {
-    std::lock_guard lock(impl_->mutex);
-    impl_->stop_requested = true;
-  }
-  impl_->changed.notify_all();
+void Server::request_stop(double drain_grace_s) { impl_->request_stop(drain_grace_s); }
+
+bool Server::stopping() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->stopping;
 }
 
 void Server::stop() {
   Impl& s = *impl_;
-  std::vector<std::shared_ptr<Session>> open;
+  using Clock = std::chrono::steady_clock;
+  auto after = [](double seconds) {
+    return Clock::now() +
+           std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  };
+  double grace = 0;
   {
     std::lock_guard lock(s.mutex);
     if (s.stopped) return;
-    s.stopped = s.stopping = s.stop_requested = true;
-    for (auto& [id, weak] : s.sessions) {
-      if (auto session = weak.lock()) open.push_back(std::move(session));
-    }
+    s.stopped = s.stopping = true;
+    if (!s.stop_requested) s.drain_grace = 0;
+    s.stop_requested = true;
+    grace = s.drain_grace;
   }
   s.changed.notify_all();
   if (!s.threads.empty()) {
-    asio::post(s.io, [&s] {
+    // 1. No new connections: the port refuses them from here on.
+    std::promise<void> closed;
+    asio::post(s.io, [&s, &closed] {
       std::error_code ec;
       s.acceptor.close(ec);
-      s.signals.cancel(ec);
+      closed.set_value();
     });
+    closed.get_future().wait();
+    // 2. Drain: open connections are served until they close or the grace ends
+    // (a second signal shortens it: request_stop lowers drain_grace).
+    {
+      std::unique_lock lock(s.mutex);
+      if (grace > 0 && !s.sessions.empty()) {
+        spdlog::info("draining {} connections for up to {} s", s.sessions.size(), grace);
+        const auto start = Clock::now();
+        s.changed.wait_until(lock, after(grace), [&] {
+          return s.sessions.empty() ||
+                 Clock::now() - start >= std::chrono::duration<double>(s.drain_grace);
+        });
+        spdlog::info("drained: {} connections still open", s.sessions.size());
+      }
+    }
+    // 3. Running builds and traces finish and answer; queued ones are dropped.
+    s.context.builds.stop();
+    s.context.traces.stop();
+    // 4. What was read and not answered gets ShuttingDown; each connection closes
+    // after its last reply.
+    std::vector<std::shared_ptr<Session>> open;
+    {
+      std::lock_guard lock(s.mutex);
+      open = s.open_sessions();
+    }
+    for (auto& session : open) session->finish();
+    open.clear();
+    {
+      std::unique_lock lock(s.mutex);
+      s.changed.wait_until(lock, after(s.config.stop_flush_s), [&] { return s.sessions.empty(); });
+      open = s.open_sessions();
+    }
+    // Connections whose client does not take its replies are closed regardless;
+    // bounded, because a stuck one must not hang shutdown.
+    if (!open.empty()) spdlog::warn("closing {} connections with replies unsent", open.size());
     for (auto& session : open) session->stop();
     open.clear();
-    // Sessions close on their strands; bounded, because a stuck one must not
-    // hang shutdown.
     std::unique_lock lock(s.mutex);
     s.changed.wait_for(lock, std::chrono::seconds(5), [&] { return s.sessions.empty(); });
   }
-  // Running builds and traces finish; their replies find closed sessions.
   s.context.builds.stop();
   s.context.traces.stop();
+  if (!s.threads.empty()) {
+    std::promise<void> cancelled;
+    asio::post(s.io, [&s, &cancelled] {
+      std::error_code ec;
+      s.signals.cancel(ec);
+      cancelled.set_value();
+    });
+    cancelled.get_future().wait();
+  }
   s.work.reset();
   s.io.stop();
   for (auto& t : s.threads) t.join();

@@ -29,12 +29,21 @@ class Server {
   std::string endpoint() const;
   /// Blocks until request_stop() or, with config.handle_signals, SIGINT/SIGTERM.
   void wait();
-  /// Makes wait() return; safe from any thread, signal handlers included.
-  void request_stop();
-  /// Closes the listener and every connection, drops queued engine work,
-  /// waits for running work and joins the threads. Idempotent; never call
-  /// it from a server thread.
+  /// Makes wait() return, and gives the stop() that follows `drain_grace_s` seconds of
+  /// draining (SIGTERM: config.drain_grace_s; SIGINT: 0). A later call with a shorter
+  /// grace cuts a drain in progress short. Safe from any thread.
+  void request_stop(double drain_grace_s = 0);
+  /// Stops, in this order: (1) closes the listener (a balancer's health check then
+  /// fails); (2) drains: open connections are served as usual until they close or
+  /// the grace given to request_stop() ends; (3) stops the engine workers: running
+  /// builds and traces finish and answer, queued ones are dropped; (4) answers every
+  /// request read and not yet answered with Error (ShuttingDown), reads nothing more,
+  /// and closes each connection once its replies are written (at most
+  /// config.stop_flush_s later); (5) joins the threads. Idempotent; never call it
+  /// from a server thread.
   void stop();
+  /// Whether stop() has begun (the listener is closed).
+  bool stopping() const;
   /// The counters a Stats request returns.
   StatsSnapshot stats() const;
 

@@ -37,6 +37,12 @@ struct ServerConfig {
   double frame_budget_ms = 1000.0 / 60.0;
   /// Queued reply bytes of one connection after which the server stops reading it.
   uint64_t max_queued_reply_bytes = 512ull << 20;
+  /// After SIGTERM, how long open connections are served (the listener closed) before
+  /// the server refuses what is left and exits; SIGINT, or a second signal, skips it.
+  double drain_grace_s = 10;
+  /// A stopping server's wait for its last replies to be written before it closes the
+  /// connections that did not take them.
+  double stop_flush_s = 5;
   /// Catch SIGINT and SIGTERM and stop (the executable; tests leave it off).
   bool handle_signals = false;
 };

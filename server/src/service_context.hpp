@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "memory_budget.hpp"
 #include "pathkd/engine.hpp"
 #include "server_config.hpp"
 #include "service_stats.hpp"
@@ -17,13 +18,25 @@ namespace pathkd::server {
 struct ServiceContext {
   ServiceContext(Engine& engine_in, const ServerConfig& config_in)
       : engine(engine_in),
-        config(config_in),
+        config(resolve(config_in, engine_in)),
+        budget(config.limits.max_memory_bytes),
+        stats(&budget),
         builds("build", config_in.build_threads),
         traces("trace", config_in.trace_threads),
         device(engine_in.device().platform + " / " + engine_in.device().name) {}
 
+  /// `config` with its defaults that depend on the machine filled in (the memory budget).
+  static ServerConfig resolve(ServerConfig config, const Engine& engine) {
+    if (config.limits.max_memory_bytes == 0) {
+      config.limits.max_memory_bytes = default_memory_budget(engine.device().global_mem_bytes);
+    }
+    return config;
+  }
+
   Engine& engine;
   const ServerConfig config;
+  /// Every scene, queued request and queued reply is charged here.
+  MemoryBudget budget;
   ServiceStats stats;
   WorkerPool builds;
   WorkerPool traces;

@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "memory_budget.hpp"
 #include "pathkd/stats.hpp"
 
 namespace pathkd::server {
 
-ServiceStats::ServiceStats() : start_(std::chrono::steady_clock::now()) {
+ServiceStats::ServiceStats(const MemoryBudget* budget)
+    : budget_(budget), start_(std::chrono::steady_clock::now()) {
   build_ms_.reserve(kBuildWindow);
 }
 
@@ -48,6 +50,10 @@ StatsSnapshot ServiceStats::snapshot() const {
   s.connections_accepted = connections_accepted_.load();
   s.connections_open = uint64_t(std::max<int64_t>(0, connections_open_.load()));
   s.scenes_open = uint64_t(std::max<int64_t>(0, scenes_open_.load()));
+  if (budget_) {
+    s.memory_bytes_in_use = budget_->in_use();
+    s.memory_budget_bytes = budget_->limit();
+  }
   std::lock_guard lock(mutex_);
   s.frames_built = frames_built_;
   s.frames_over_budget = frames_over_budget_;

@@ -13,6 +13,8 @@
 
 namespace pathkd::server {
 
+class MemoryBudget;
+
 /// A copy of the counters at one moment (the wire's struct, shared with the client library).
 using wire::StatsSnapshot;
 
@@ -22,7 +24,8 @@ class ServiceStats {
   /// Builds kept for the percentiles.
   static constexpr size_t kBuildWindow = 4096;
 
-  ServiceStats();
+  /// `budget` (may be null) fills the snapshot's memory figures; it must outlive this.
+  explicit ServiceStats(const MemoryBudget* budget = nullptr);
   void connection_opened();
   void connection_closed();
   void scene_opened();
@@ -33,6 +36,7 @@ class ServiceStats {
   StatsSnapshot snapshot() const;
 
  private:
+  const MemoryBudget* budget_;
   std::chrono::steady_clock::time_point start_;
   std::atomic<uint64_t> connections_accepted_{0};
   std::atomic<int64_t> connections_open_{0};

@@ -47,12 +47,23 @@ void Session::start() {
   handler_ = std::make_shared<RequestHandler>(
       context_, peer_, [weak](ReplyBuffer reply, bool close_after) {
         if (auto self = weak.lock()) {
-          asio::post(self->socket_.get_executor(),
-                     [self, reply = std::move(reply), close_after]() mutable {
-                       self->deliver(std::move(reply), close_after);
-                     });
+          // Charged here, before the handler returns its own charge of the reply.
+          MemoryBudget::Lease lease = self->context_.budget.force_reserve(reply.size());
+          asio::post(
+              self->socket_.get_executor(),
+              [self, reply = std::move(reply), lease = std::move(lease), close_after]() mutable {
+                self->deliver(std::move(reply), std::move(lease), close_after);
+              });
         }
       });
+  // A body is charged to the memory budget before it is allocated; one that does
+  // not fit is read and dropped, and its request refused (LimitExceeded).
+  decoder_.set_admission([this](uint32_t length) {
+    auto lease = context_.budget.try_reserve(uint64_t(length) + wire::kPrefixBytes);
+    if (!lease) return false;
+    pending_lease_ = std::move(*lease);
+    return true;
+  });
   context_.stats.connection_opened();
   spdlog::info("{}: accepted", peer_);
   last_input_ = std::chrono::steady_clock::now();
@@ -65,8 +76,25 @@ void Session::stop() {
              [self = shared_from_this()] { self->close("server shutting down"); });
 }
 
+void Session::finish() {
+  asio::post(socket_.get_executor(), [self = shared_from_this()] {
+    if (self->closed_ || !self->handler_) return;
+    self->finishing_ = true;
+    // Its ShuttingDown replies are posted to this strand, so they run before the
+    // writes below find the queue empty.
+    self->handler_->refuse_pending();
+    asio::post(self->socket_.get_executor(), [self] { self->finish_if_done(); });
+  });
+}
+
+void Session::finish_if_done() {
+  if (!finishing_ || closed_ || lingering_ || writing_ || !writes_.empty()) return;
+  if (handler_->unanswered() != 0) return;
+  linger_close("server shutting down");
+}
+
 bool Session::may_read() const {
-  return !closed_ && !lingering_ && !close_after_write_ && !handler_->closing() &&
+  return !closed_ && !lingering_ && !finishing_ && !close_after_write_ && !handler_->closing() &&
          handler_->unanswered() < context_.config.limits.max_pipelined_requests &&
          queued_bytes_ < context_.config.max_queued_reply_bytes;
 }
@@ -85,6 +113,16 @@ void Session::read_next() {
 void Session::on_read(const std::error_code& ec, size_t n) {
   reading_ = false;
   if (closed_) return;
+  if (lingering_) {
+    // The read was in flight when the connection began to close: its bytes are
+    // discarded like everything after them.
+    if (ec) {
+      close(linger_reason_);
+    } else {
+      drain_input();
+    }
+    return;
+  }
   if (ec) {
     close(ec == asio::error::eof ? "closed by peer" : ec.message());
     return;
@@ -94,7 +132,11 @@ void Session::on_read(const std::error_code& ec, size_t n) {
     case wire::FrameDecoder::Status::kNeedMore:
       break;
     case wire::FrameDecoder::Status::kMessage:
-      handler_->handle(decoder_.take_message());
+      handler_->handle(decoder_.take_message(), std::move(pending_lease_));
+      break;
+    case wire::FrameDecoder::Status::kSkipped:
+      handler_->handle_skipped(decoder_.skip_reason(), decoder_.skipped_length(),
+                               decoder_.skipped_head());
       break;
     case wire::FrameDecoder::Status::kBadPrefix:
       handler_->handle_bad_prefix(decoder_.error(), decoder_.refused_length());
@@ -103,10 +145,11 @@ void Session::on_read(const std::error_code& ec, size_t n) {
   read_next();
 }
 
-void Session::deliver(ReplyBuffer reply, bool close_after) {
+void Session::deliver(ReplyBuffer reply, MemoryBudget::Lease lease, bool close_after) {
   if (closed_) return;
   queued_bytes_ += reply.size();
   writes_.push_back(std::move(reply));
+  write_leases_.push_back(std::move(lease));
   if (close_after) close_after_write_ = true;
   write_next();
   // A reply may free a pipeline slot the reader was waiting for.
@@ -117,6 +160,7 @@ void Session::write_next() {
   if (writing_ || closed_) return;
   if (writes_.empty()) {
     if (close_after_write_ && !lingering_) linger_close("closed after an error reply");
+    finish_if_done();
     return;
   }
   std::vector<asio::const_buffer> buffers;
@@ -145,6 +189,7 @@ void Session::write_next() {
                       for (size_t i = 0; i < self->in_flight_; ++i) {
                         self->queued_bytes_ -= self->writes_.front().size();
                         self->writes_.pop_front();
+                        self->write_leases_.pop_front();
                       }
                       self->in_flight_ = 0;
                       self->write_next();
@@ -180,7 +225,8 @@ void Session::linger_close(const std::string& why) {
     if (!e) self->close(self->linger_reason_);
   });
   discard_.resize(64 * 1024);
-  drain_input();
+  // A read in flight hands over to drain_input when it completes (on_read).
+  if (!reading_) drain_input();
 }
 
 void Session::drain_input() {
@@ -206,6 +252,8 @@ void Session::close(const std::string& why) {
   idle_timer_.cancel();
   write_timer_.cancel();
   writes_.clear();
+  write_leases_.clear();
+  pending_lease_.release();
   queued_bytes_ = 0;
   context_.stats.connection_closed();
   if (on_closed_) on_closed_(id_);

@@ -36,14 +36,20 @@ class Session : public std::enable_shared_from_this<Session> {
   /// The session's strand.
   asio::any_io_executor executor() { return socket_.get_executor(); }
   void start();
-  /// Closes the connection without waiting for replies (server shutdown);
-  /// safe from any thread.
+  /// Closes the connection without waiting for replies (the last step of a server
+  /// shutdown, for connections that did not finish); safe from any thread.
   void stop();
+  /// Server shutdown, once no engine work runs: every request read and unanswered
+  /// gets Error (ShuttingDown), nothing more is read, and the connection closes after
+  /// its last reply is written. Safe from any thread.
+  void finish();
 
  private:
   void read_next();
   void on_read(const std::error_code& ec, size_t n);
-  void deliver(ReplyBuffer reply, bool close_after);
+  void deliver(ReplyBuffer reply, MemoryBudget::Lease lease, bool close_after);
+  /// Closes (lingering) when finishing and every reply is written.
+  void finish_if_done();
   void write_next();
   void arm_idle_timer();
   bool may_read() const;
@@ -62,14 +68,17 @@ class Session : public std::enable_shared_from_this<Session> {
   wire::FrameDecoder decoder_;
   std::shared_ptr<RequestHandler> handler_;
 
-  std::deque<ReplyBuffer> writes_;  // front ones are in flight while writing_
-  size_t in_flight_ = 0;            // buffers of writes_ in the current write
+  std::deque<ReplyBuffer> writes_;                // front ones are in flight while writing_
+  std::deque<MemoryBudget::Lease> write_leases_;  // each queued reply's charge
+  MemoryBudget::Lease pending_lease_;             // the message being received
+  size_t in_flight_ = 0;                          // buffers of writes_ in the current write
   uint64_t queued_bytes_ = 0;
   uint64_t write_generation_ = 0;
   bool reading_ = false;
   bool writing_ = false;
   bool close_after_write_ = false;
   bool lingering_ = false;
+  bool finishing_ = false;
   bool closed_ = false;
   std::chrono::steady_clock::time_point last_input_;
   asio::steady_timer idle_timer_;
