@@ -128,6 +128,7 @@ struct Server::Impl {
   double drain_grace = 0;  // of the stop requested
   bool stopping = false;
   bool stopped = false;
+  bool listening = false;  // the acceptor is open
 };
 
 Server::Server(Engine& engine, ServerConfig config)
@@ -150,6 +151,10 @@ uint16_t Server::start() {
     s.signals.add(SIGINT);
     s.signals.add(SIGTERM);
     s.wait_signal();
+  }
+  {
+    std::lock_guard lock(s.mutex);
+    s.listening = true;
   }
   s.accept_next();
   const uint32_t n = std::max<uint32_t>(1, s.config.io_threads);
@@ -182,9 +187,9 @@ void Server::wait() {
 
 void Server::request_stop(double drain_grace_s) { impl_->request_stop(drain_grace_s); }
 
-bool Server::stopping() const {
+bool Server::accepting() const {
   std::lock_guard lock(impl_->mutex);
-  return impl_->stopping;
+  return impl_->listening;
 }
 
 void Server::stop() {
@@ -213,6 +218,10 @@ void Server::stop() {
       closed.set_value();
     });
     closed.get_future().wait();
+    {
+      std::lock_guard lock(s.mutex);
+      s.listening = false;
+    }
     // 2. Drain: open connections are served until they close or the grace ends
     // (a second signal shortens it: request_stop lowers drain_grace).
     {

@@ -42,8 +42,8 @@ class Server {
   /// config.stop_flush_s later); (5) joins the threads. Idempotent; never call it
   /// from a server thread.
   void stop();
-  /// Whether stop() has begun (the listener is closed).
-  bool stopping() const;
+  /// Whether the listener accepts connections (false from step 1 of stop() on).
+  bool accepting() const;
   /// The counters a Stats request returns.
   StatsSnapshot stats() const;
 

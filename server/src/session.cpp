@@ -49,6 +49,7 @@ void Session::start() {
         if (auto self = weak.lock()) {
           // Charged here, before the handler returns its own charge of the reply.
           MemoryBudget::Lease lease = self->context_.budget.force_reserve(reply.size());
+          self->in_transit_.fetch_add(1, std::memory_order_relaxed);
           asio::post(
               self->socket_.get_executor(),
               [self, reply = std::move(reply), lease = std::move(lease), close_after]() mutable {
@@ -89,7 +90,8 @@ void Session::finish() {
 
 void Session::finish_if_done() {
   if (!finishing_ || closed_ || lingering_ || writing_ || !writes_.empty()) return;
-  if (handler_->unanswered() != 0) return;
+  // Replies the handler has passed on may still be on their way to deliver().
+  if (handler_->unanswered() != 0 || in_transit_.load(std::memory_order_relaxed) != 0) return;
   linger_close("server shutting down");
 }
 
@@ -146,6 +148,7 @@ void Session::on_read(const std::error_code& ec, size_t n) {
 }
 
 void Session::deliver(ReplyBuffer reply, MemoryBudget::Lease lease, bool close_after) {
+  in_transit_.fetch_sub(1, std::memory_order_relaxed);
   if (closed_) return;
   queued_bytes_ += reply.size();
   writes_.push_back(std::move(reply));

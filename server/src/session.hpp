@@ -4,6 +4,7 @@
 // shared_from_this idiom) and runs on the session's strand.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -71,6 +72,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::deque<ReplyBuffer> writes_;                // front ones are in flight while writing_
   std::deque<MemoryBudget::Lease> write_leases_;  // each queued reply's charge
   MemoryBudget::Lease pending_lease_;             // the message being received
+  std::atomic<uint32_t> in_transit_{0};           // replies posted to deliver(), not run yet
   size_t in_flight_ = 0;                          // buffers of writes_ in the current write
   uint64_t queued_bytes_ = 0;
   uint64_t write_generation_ = 0;

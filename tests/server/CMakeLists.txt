@@ -5,7 +5,7 @@ add_library(pathkd_server_testlib STATIC test_support.cpp)
 target_include_directories(pathkd_server_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_client GTest::gtest)
 
-foreach(name framing scene_state handler client round_trip error_paths sessions)
+foreach(name framing scene_state handler client round_trip error_paths sessions hardening)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
   gtest_discover_tests(pathkd_server_${name}_tests DISCOVERY_TIMEOUT 60
