@@ -13,7 +13,11 @@ const Envelope* verify_envelope(const MessageBuffer& message) {
   if (message.size() < kPrefixBytes + kMinMessageBytes) return nullptr;
   flatbuffers::Verifier verifier(message.data(), message.size(), kMaxDepth, kMaxTables);
   if (!VerifySizePrefixedEnvelopeBuffer(verifier)) return nullptr;
-  return GetSizePrefixedEnvelope(message.data());
+  const Envelope* envelope = GetSizePrefixedEnvelope(message.data());
+  // The verifier accepts a union whose type is set and whose table is absent (it
+  // verifies a null table as valid); every reader would then dereference null.
+  if (envelope->message_type() != Message::NONE && !envelope->message()) return nullptr;
+  return envelope;
 }
 
 std::optional<uint64_t> peek_request_id(std::span<const uint8_t> head) {

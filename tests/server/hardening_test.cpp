@@ -110,6 +110,46 @@ TEST(PeekRequestId, RandomBytesStayInBounds) {
   }
 }
 
+// Found by fuzz_message (tests/fuzz/regressions/message): an Envelope naming a message
+// type without its table passed the FlatBuffers verifier, and the handler dereferenced
+// the missing table. Now it is MalformedMessage, and the connection stays usable.
+client::RequestBuffer envelope_without_table(uint64_t id, wire::Message type) {
+  flatbuffers::FlatBufferBuilder fbb;
+  wire::EnvelopeBuilder envelope(fbb);
+  envelope.add_request_id(id);
+  envelope.add_message_type(type);
+  wire::FinishSizePrefixedEnvelopeBuffer(fbb, envelope.Finish());
+  return fbb.Release();
+}
+
+TEST(UnionWithoutTable, IsRefusedByTheVerifier) {
+  for (auto type : {wire::Message::Hello, wire::Message::CreateScene, wire::Message::UpdateFrame,
+                    wire::Message::TraceRays, wire::Message::Stats, wire::Message::DropScene,
+                    wire::Message::Welcome, wire::Message::Hits, wire::Message::StatsReply,
+                    wire::Message::Error}) {
+    const auto bytes = envelope_without_table(9, type);
+    wire::FrameDecoder decoder;
+    std::vector<wire::MessageBuffer> out;
+    ASSERT_TRUE(decoder.feed({bytes.data(), bytes.size()}, out));
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(wire::verify_envelope(out[0]), nullptr) << wire::EnumNameMessage(type);
+  }
+}
+
+TEST(UnionWithoutTable, ServerAnswersMalformedMessageAndStaysUp) {
+  TestServer server(test_config());
+  auto c = server.connect_and_hello();
+  for (auto type : {wire::Message::UpdateFrame, wire::Message::TraceRays,
+                    wire::Message::CreateScene, wire::Message::DropScene}) {
+    const auto bytes = envelope_without_table(c.next_request_id(), type);
+    c.send_raw({bytes.data(), bytes.size()});
+    const auto reply = c.read_reply();
+    ASSERT_TRUE(reply.is_error());
+    EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code, uint32_t(ErrorCode::MalformedMessage));
+  }
+  EXPECT_NO_THROW(c.stats());
+}
+
 TEST(FrameDecoderAdmission, RefusedBodyIsDroppedInSync) {
   const auto big = client::encode_trace(77, 3, random_rays(1000, 2));
   const auto small = client::encode_stats(78);

@@ -15,7 +15,9 @@ namespace pathkd::wire {
 
 /// Runs the FlatBuffers verifier over a whole size-prefixed message and
 /// returns its Envelope, or nullptr when any offset, length, union or string
-/// is out of bounds. Nothing of a message is read before this succeeds.
+/// is out of bounds, or when the union names a type without its table (which
+/// the FlatBuffers verifier lets through). Nothing of a message is read before
+/// this succeeds; after it, message_as_<T>() of the named type is never null.
 const Envelope* verify_envelope(const MessageBuffer& message);
 
 /// The request_id of an Envelope read from the first bytes of its body (after the length
