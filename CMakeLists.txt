@@ -16,6 +16,36 @@ set(PATHKD_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
 option(PATHKD_WITH_SERVICE "Build proto/, server/ and clients/" ON)
 option(PATHKD_WITH_BENCH "Build bench/ (pathkd-bench needs Embree)" ON)
 option(PATHKD_WERROR "Treat compiler warnings as errors (./pathkd.sh test turns it on)" OFF)
+# Sanitizers for every target of the tree: "address,undefined" or "thread" (./pathkd.sh
+# test builds both in their own folders). UBSan reports abort the test that hit them.
+set(PATHKD_SANITIZE "" CACHE STRING "Sanitizers: address,undefined or thread (empty: none)")
+set_property(CACHE PATHKD_SANITIZE PROPERTY STRINGS "" "address,undefined" "thread")
+if(PATHKD_SANITIZE)
+  if(NOT PATHKD_SANITIZE MATCHES "^(address,undefined|undefined,address|address|undefined|thread)$")
+    message(FATAL_ERROR "PATHKD_SANITIZE: '${PATHKD_SANITIZE}' is not address,undefined or thread")
+  endif()
+  add_compile_options(-fsanitize=${PATHKD_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${PATHKD_SANITIZE})
+  if(PATHKD_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  message(STATUS "pathkd: sanitizers ${PATHKD_SANITIZE} on every target")
+endif()
+# libFuzzer targets (tests/fuzz) fuzzed by CTest; needs clang (./pathkd.sh test uses
+# clang-14 in its address,undefined folder).
+option(PATHKD_FUZZ "Build the libFuzzer targets and fuzz them in CTest (clang)" OFF)
+if(PATHKD_FUZZ)
+  include(CheckCXXSourceCompiles)
+  set(CMAKE_REQUIRED_FLAGS -fsanitize=fuzzer)
+  check_cxx_source_compiles("extern \"C\" int LLVMFuzzerTestOneInput(const unsigned char*, unsigned long) { return 0; }"
+    PATHKD_HAVE_LIBFUZZER)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(NOT PATHKD_HAVE_LIBFUZZER)
+    message(WARNING "PATHKD_FUZZ: ${CMAKE_CXX_COMPILER} has no -fsanitize=fuzzer (use clang); "
+                    "only the corpus replays are built")
+    set(PATHKD_FUZZ OFF)
+  endif()
+endif()
 
 include(GNUInstallDirs)
 include(cmake/Dependencies.cmake)

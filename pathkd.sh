@@ -16,6 +16,8 @@ PACKAGES=(
   libgtest-dev libembree-dev python3-matplotlib python3-venv
   assimp-testmodels libassimp-dev
   clang-format
+  clang-14 libclang-rt-14-dev
+  haproxy prometheus-cpp-dev
 )
 
 log() { printf '[pathkd] %s\n' "$*" >&2; }
@@ -56,6 +58,46 @@ build() {
   cmake --build "$BUILD_DIR" -j "$(nproc)"
 }
 
+# The sanitizer passes of `test`, each in its own folder, built with clang-14:
+#   $BUILD_DIR-asan  address,undefined, plus the libFuzzer targets: the server, client,
+#                    io, animation and engine tests, then each fuzz target for
+#                    PATHKD_FUZZ_SECONDS (30)
+#   $BUILD_DIR-tsan  thread: the server's concurrency tests
+# Only the targets those tests need are built. PATHKD_SANITIZERS=0 skips both.
+sanitizer_tests() {
+  if [[ "${PATHKD_SANITIZERS:-1}" == 0 ]]; then
+    log "PATHKD_SANITIZERS=0: skipping the sanitizer and fuzz passes"
+    return
+  fi
+  if ! command -v clang++-14 >/dev/null; then
+    log "clang++-14 not found: skipping the sanitizer and fuzz passes"
+    return
+  fi
+  local jobs
+  jobs="$(nproc)"
+  local supp="$PWD/tests/sanitizers"
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:suppressions=$supp/asan.supp"
+  export LSAN_OPTIONS="suppressions=$supp/lsan.supp"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+
+  log "address,undefined: configuring and building in $BUILD_DIR-asan/ (clang-14)"
+  CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD_DIR-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DPATHKD_SANITIZE=address,undefined -DPATHKD_FUZZ=ON -DPATHKD_WITH_BENCH=OFF \
+    -DPATHKD_FUZZ_SECONDS="${PATHKD_FUZZ_SECONDS:-30}" >/dev/null
+  cmake --build "$BUILD_DIR-asan" -j "$jobs" --target pathkd_sanitized_tests
+  log "address,undefined: server, client, io, animation and engine tests; then the fuzzers"
+  ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^(server|clients|io|anim|engine|soak)$'
+  ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^fuzz$'
+
+  log "thread: configuring and building in $BUILD_DIR-tsan/ (clang-14)"
+  CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD_DIR-tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DPATHKD_SANITIZE=thread -DPATHKD_WITH_BENCH=OFF >/dev/null
+  cmake --build "$BUILD_DIR-tsan" -j "$jobs" --target pathkd_concurrency_tests
+  log "thread: the server's concurrency tests"
+  ctest --test-dir "$BUILD_DIR-tsan" --output-on-failure -j "$jobs" -L '^concurrency$'
+}
+
 run_main_job() {
   local seconds="${PATHKD_RUN_SECONDS:-10}"
   log "starting pathkd-server on a free loopback port and replaying the embedded animation for ${seconds}s"
@@ -78,6 +120,7 @@ case "${1:-}" in
     build -DPATHKD_WERROR=ON  # a warning fails the test run (and CI, which runs this)
     log "running the tests"
     ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)" "$@"
+    sanitizer_tests
     ;;
   *)
     echo "usage: ./pathkd.sh run [pathkd-replay flags]   |   ./pathkd.sh test [ctest flags]" >&2

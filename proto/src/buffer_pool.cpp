@@ -37,6 +37,17 @@ uint8_t* BufferPool::acquire(size_t size) {
   return data;
 }
 
+void BufferPool::set_max_idle_bytes(size_t bytes) {
+  std::lock_guard lock(mutex_);
+  max_idle_bytes_ = bytes;
+  while (!idle_.empty() && idle_bytes_ > max_idle_bytes_) {
+    auto last = std::prev(idle_.end());
+    idle_bytes_ -= last->first;
+    std::free(last->second);
+    idle_.erase(last);
+  }
+}
+
 void BufferPool::release(uint8_t* data) {
   if (!data) return;
   {
@@ -46,13 +57,13 @@ void BufferPool::release(uint8_t* data) {
       const size_t capacity = it->second;
       in_use_.erase(it);
       // Evict the largest idle buffers first: they are the rarest to reuse.
-      while (!idle_.empty() && idle_bytes_ + capacity > kMaxIdleBytes) {
+      while (!idle_.empty() && idle_bytes_ + capacity > max_idle_bytes_) {
         auto last = std::prev(idle_.end());
         idle_bytes_ -= last->first;
         std::free(last->second);
         idle_.erase(last);
       }
-      if (capacity <= kMaxIdleBytes) {
+      if (capacity <= max_idle_bytes_) {
         idle_.emplace(capacity, data);
         idle_bytes_ += capacity;
         return;

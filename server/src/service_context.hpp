@@ -8,6 +8,7 @@
 
 #include "memory_budget.hpp"
 #include "pathkd/engine.hpp"
+#include "pathkd/wire/buffer_pool.hpp"
 #include "server_config.hpp"
 #include "service_stats.hpp"
 #include "worker_pool.hpp"
@@ -23,7 +24,12 @@ struct ServiceContext {
         stats(&budget),
         builds("build", config_in.build_threads),
         traces("trace", config_in.trace_threads),
-        device(engine_in.device().platform + " / " + engine_in.device().name) {}
+        device(engine_in.device().platform + " / " + engine_in.device().name) {
+    // Idle message buffers kept for reuse are not charged to the budget: keep them to
+    // an eighth of it (the process holds at most the budget plus that).
+    wire::BufferPool::shared().set_max_idle_bytes(
+        size_t(std::min<uint64_t>(wire::BufferPool::kMaxIdleBytes, budget.limit() / 8)));
+  }
 
   /// `config` with its defaults that depend on the machine filled in (the memory budget).
   static ServerConfig resolve(ServerConfig config, const Engine& engine) {

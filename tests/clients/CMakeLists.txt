@@ -17,7 +17,7 @@ if(assimp_FOUND)
   target_sources(pathkd_anim_tests PRIVATE assimp_crosscheck_test.cpp)
   target_link_libraries(pathkd_anim_tests PRIVATE assimp::assimp)
 endif()
-gtest_discover_tests(pathkd_anim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+gtest_discover_tests(pathkd_anim_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS anim TIMEOUT 300)
 
 # End to end: pathkd-replay and its client loop against a real pathkd-server.
 if(TARGET pathkd-server AND TARGET pathkd-replay)
@@ -28,7 +28,7 @@ if(TARGET pathkd-server AND TARGET pathkd-replay)
     PATHKD_SERVER_EXE="$<TARGET_FILE:pathkd-server>"
     PATHKD_REPLAY_EXE="$<TARGET_FILE:pathkd-replay>")
   add_dependencies(pathkd_replay_tests pathkd-server pathkd-replay)
-  gtest_discover_tests(pathkd_replay_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+  gtest_discover_tests(pathkd_replay_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS clients TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 
 # End to end: pathkd-render's PNGs, decoded with stb_image (Debian's libstb).
@@ -41,5 +41,5 @@ if(TARGET pathkd-server AND TARGET pathkd-render)
     PATHKD_SERVER_EXE="$<TARGET_FILE:pathkd-server>"
     PATHKD_RENDER_EXE="$<TARGET_FILE:pathkd-render>")
   add_dependencies(pathkd_render_tests pathkd-server pathkd-render)
-  gtest_discover_tests(pathkd_render_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+  gtest_discover_tests(pathkd_render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS clients TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

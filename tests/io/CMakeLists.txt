@@ -19,4 +19,4 @@ target_link_libraries(pathkd_io_tests PRIVATE
   pathkd_io_test_files pathkd_meshio nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(pathkd_io_tests PRIVATE
   PATHKD_SHARED_DATA="${PATHKD_SHARED_DATA}")
-gtest_discover_tests(pathkd_io_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(pathkd_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)

@@ -5,11 +5,18 @@ add_library(pathkd_server_testlib STATIC test_support.cpp)
 target_include_directories(pathkd_server_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_client GTest::gtest)
 
+# The concurrency tests (many threads over one server or handler) also run under
+# TSan in ./pathkd.sh test.
+set(_concurrency scene_state handler sessions hardening)
 foreach(name framing scene_state handler client round_trip error_paths sessions hardening)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
+  set(labels server)
+  if(name IN_LIST _concurrency)
+    list(APPEND labels concurrency)
+  endif()
   gtest_discover_tests(pathkd_server_${name}_tests DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS server TIMEOUT 120)
+    PROPERTIES LABELS "${labels}" TIMEOUT 120)
 endforeach()
 
 add_executable(pathkd_server_cli_tests cli_test.cpp)

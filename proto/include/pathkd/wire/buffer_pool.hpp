@@ -21,7 +21,7 @@ class BufferPool {
  public:
   /// Smaller buffers use malloc directly.
   static constexpr size_t kMinPooledBytes = 1u << 20;
-  /// Idle bytes kept at most; beyond this a released buffer is freed.
+  /// Idle bytes kept at most by default; beyond this a released buffer is freed.
   static constexpr size_t kMaxIdleBytes = size_t(512) << 20;
 
   /// The process-wide pool.
@@ -31,6 +31,9 @@ class BufferPool {
   uint8_t* acquire(size_t size);
   /// Returns a buffer from acquire().
   void release(uint8_t* data);
+  /// Lowers (or raises) the idle bytes kept, freeing idle buffers over it now: the
+  /// server keeps them to a part of its memory budget.
+  void set_max_idle_bytes(size_t bytes);
 
   ~BufferPool();
 
@@ -39,6 +42,7 @@ class BufferPool {
   std::multimap<size_t, uint8_t*> idle_;         // capacity -> buffer
   std::unordered_map<uint8_t*, size_t> in_use_;  // pooled buffers lent out
   size_t idle_bytes_ = 0;
+  size_t max_idle_bytes_ = kMaxIdleBytes;
 };
 
 /// A FlatBuffers allocator drawing from BufferPool::shared(), so builders
