@@ -15,6 +15,10 @@ if(PATHKD_WITH_SERVICE)
   find_package(FlatBuffers REQUIRED CONFIG)
   find_package(spdlog REQUIRED CONFIG)
   find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)  # header-only, no CMake config
+  # Prometheus metrics (--metrics-listen): prometheus-cpp-dev's core and pull exposer.
+  find_package(prometheus-cpp CONFIG REQUIRED)
+  # The balancer the deploy tests put in front of several servers (optional: they skip).
+  find_program(PATHKD_HAPROXY haproxy PATHS /usr/sbin /sbin)
   # Debian's libstb-dev ships the implementations in libstb (no STB_*_IMPLEMENTATION here).
   find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb REQUIRED)
   find_library(STB_LIBRARY stb REQUIRED)

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   pathkd::server::ServerConfig config;
   auto& limits = config.limits;
   std::string listen = "127.0.0.1:7878";
+  std::string metrics_listen;
   std::string log_level = "info";
   std::string token_file;
   std::string device;
@@ -82,6 +83,8 @@ int main(int argc, char** argv) {
                  "the server answers what is left and exits")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--metrics-listen", metrics_listen,
+                 "address:port serving Prometheus metrics at /metrics (port 0 picks one)");
   app.add_option("--frame-budget-ms", config.frame_budget_ms, "builds slower than this are logged")
       ->capture_default_str();
   app.add_option("--io-threads", config.io_threads, "socket threads")->capture_default_str();
@@ -102,6 +105,14 @@ int main(int argc, char** argv) {
   if (!parse_listen(listen, config.host, config.port)) {
     std::cerr << "pathkd-server: --listen wants ADDRESS:PORT, got '" << listen << "'\n";
     return 2;
+  }
+  if (!metrics_listen.empty()) {
+    if (!parse_listen(metrics_listen, config.metrics_host, config.metrics_port)) {
+      std::cerr << "pathkd-server: --metrics-listen wants ADDRESS:PORT, got '" << metrics_listen
+                << "'\n";
+      return 2;
+    }
+    config.metrics = true;
   }
   if (!token_file.empty()) {
     std::ifstream in(token_file, std::ios::binary);
@@ -130,6 +141,7 @@ int main(int argc, char** argv) {
     server.start();
     // Scripts and tests read the bound port from this line.
     std::cout << "listening on " << server.endpoint() << std::endl;
+    if (config.metrics) std::cout << "metrics on " << server.metrics_endpoint() << std::endl;
     server.wait();
     server.stop();
   } catch (const pathkd::Error& e) {

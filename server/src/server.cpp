@@ -1,5 +1,6 @@
 #include "server.hpp"
 
+#include <atomic>
 #include <condition_variable>
 #include <csignal>
 #include <future>
@@ -12,6 +13,7 @@
 #include <spdlog/spdlog.h>
 #include <asio.hpp>
 
+#include "metrics.hpp"
 #include "reply_builder.hpp"
 #include "service_context.hpp"
 #include "session.hpp"
@@ -80,12 +82,12 @@ struct Server::Impl {
   void wait_signal() {
     signals.async_wait([this](const std::error_code& ec, int signal) {
       if (ec) return;
-      bool draining = false;
+      bool again = false;
       {
         std::lock_guard lock(mutex);
-        draining = stop_requested;
+        again = stop_requested;
       }
-      const double grace = signal == SIGTERM && !draining ? config.drain_grace_s : 0;
+      const double grace = signal == SIGTERM && !again ? config.drain_grace_s : 0;
       spdlog::info("signal {}: stopping{}", signal,
                    grace > 0 ? fmt::format(" (draining for up to {} s)", grace) : "");
       request_stop(grace);
@@ -128,7 +130,10 @@ struct Server::Impl {
   double drain_grace = 0;  // of the stop requested
   bool stopping = false;
   bool stopped = false;
-  bool listening = false;  // the acceptor is open
+  bool listening = false;             // the acceptor is open
+  std::atomic<bool> draining{false};  // from step 1 of stop()
+  std::unique_ptr<MetricsServer> metrics;
+  std::string metrics_endpoint;
 };
 
 Server::Server(Engine& engine, ServerConfig config)
@@ -151,6 +156,14 @@ uint16_t Server::start() {
     s.signals.add(SIGINT);
     s.signals.add(SIGTERM);
     s.wait_signal();
+  }
+  if (s.config.metrics) {
+    s.metrics =
+        std::make_unique<MetricsServer>(s.config.metrics_host, s.config.metrics_port,
+                                        s.context.stats, [&s] { return s.draining.load(); });
+    const bool v6 = s.config.metrics_host.find(':') != std::string::npos;
+    s.metrics_endpoint = v6 ? fmt::format("[{}]:{}", s.config.metrics_host, s.metrics->port())
+                            : fmt::format("{}:{}", s.config.metrics_host, s.metrics->port());
   }
   {
     std::lock_guard lock(s.mutex);
@@ -211,6 +224,7 @@ void Server::stop() {
   s.changed.notify_all();
   if (!s.threads.empty()) {
     // 1. No new connections: the port refuses them from here on.
+    s.draining = true;
     std::promise<void> closed;
     asio::post(s.io, [&s, &closed] {
       std::error_code ec;
@@ -274,11 +288,14 @@ void Server::stop() {
   }
   s.work.reset();
   s.io.stop();
+  s.metrics.reset();
   for (auto& t : s.threads) t.join();
   s.threads.clear();
   spdlog::info("stopped");
 }
 
 StatsSnapshot Server::stats() const { return impl_->context.stats.snapshot(); }
+
+std::string Server::metrics_endpoint() const { return impl_->metrics_endpoint; }
 
 }  // namespace pathkd::server

@@ -46,6 +46,8 @@ class Server {
   bool accepting() const;
   /// The counters a Stats request returns.
   StatsSnapshot stats() const;
+  /// With config.metrics: the bound "host:port" of /metrics (else "").
+  std::string metrics_endpoint() const;
 
   struct Impl;
 

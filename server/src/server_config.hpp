@@ -43,6 +43,10 @@ struct ServerConfig {
   /// A stopping server's wait for its last replies to be written before it closes the
   /// connections that did not take them.
   double stop_flush_s = 5;
+  /// Serve Prometheus metrics on metrics_host:metrics_port (port 0 picks one).
+  bool metrics = false;
+  std::string metrics_host = "127.0.0.1";
+  uint16_t metrics_port = 0;
   /// Catch SIGINT and SIGTERM and stop (the executable; tests leave it off).
   bool handle_signals = false;
 };

@@ -11,6 +11,26 @@ namespace pathkd::server {
 ServiceStats::ServiceStats(const MemoryBudget* budget)
     : budget_(budget), start_(std::chrono::steady_clock::now()) {
   build_ms_.reserve(kBuildWindow);
+  // 1 ms to 10 s; 16.7 ms is the 60 fps frame budget.
+  histograms_.bounds_s = {0.001, 0.0025, 0.005, 0.01, 0.01667, 0.025, 0.05,
+                          0.1,   0.25,   0.5,   1,    2.5,     5,     10};
+  histograms_.build_counts.assign(histograms_.bounds_s.size() + 1, 0);
+  histograms_.trace_counts.assign(histograms_.bounds_s.size() + 1, 0);
+}
+
+namespace {
+void observe(const std::vector<double>& bounds, std::vector<uint64_t>& counts, double& sum,
+             double seconds) {
+  const size_t bucket =
+      size_t(std::lower_bound(bounds.begin(), bounds.end(), seconds) - bounds.begin());
+  ++counts[bucket];
+  sum += seconds;
+}
+}  // namespace
+
+Histograms ServiceStats::histograms() const {
+  std::lock_guard lock(mutex_);
+  return histograms_;
 }
 
 void ServiceStats::connection_opened() {
@@ -23,6 +43,7 @@ void ServiceStats::scene_closed() { --scenes_open_; }
 
 void ServiceStats::frame_built(double build_ms, bool over_budget) {
   std::lock_guard lock(mutex_);
+  observe(histograms_.bounds_s, histograms_.build_counts, histograms_.build_sum_s, build_ms / 1000);
   ++frames_built_;
   if (over_budget) ++frames_over_budget_;
   if (build_ms_.size() < kBuildWindow) {
@@ -35,6 +56,7 @@ void ServiceStats::frame_built(double build_ms, bool over_budget) {
 
 void ServiceStats::rays_traced(uint64_t rays, double trace_ms) {
   std::lock_guard lock(mutex_);
+  observe(histograms_.bounds_s, histograms_.trace_counts, histograms_.trace_sum_s, trace_ms / 1000);
   rays_traced_ += rays;
   trace_ms_total_ += trace_ms;
 }

@@ -18,6 +18,15 @@ class MemoryBudget;
 /// A copy of the counters at one moment (the wire's struct, shared with the client library).
 using wire::StatsSnapshot;
 
+/// Cumulative histograms of build and trace durations (Prometheus buckets, seconds).
+struct Histograms {
+  /// Upper bounds of the buckets in seconds; a last +Inf bucket is implied.
+  std::vector<double> bounds_s;
+  /// Per bucket (bounds_s.size() + 1 of them, the last for +Inf), not cumulative.
+  std::vector<uint64_t> build_counts, trace_counts;
+  double build_sum_s = 0, trace_sum_s = 0;
+};
+
 /// The live counters; every method is thread-safe.
 class ServiceStats {
  public:
@@ -34,6 +43,8 @@ class ServiceStats {
   void rays_traced(uint64_t rays, double trace_ms);
   void error_sent(uint32_t code);
   StatsSnapshot snapshot() const;
+  /// Builds (engine build time) and trace batches (engine trace time) by duration.
+  Histograms histograms() const;
 
  private:
   const MemoryBudget* budget_;
@@ -49,6 +60,7 @@ class ServiceStats {
   uint64_t rays_traced_ = 0;
   double trace_ms_total_ = 0;
   std::map<uint32_t, uint64_t> errors_;
+  Histograms histograms_;
 };
 
 }  // namespace pathkd::server
