@@ -61,7 +61,10 @@ ServerProcess::ServerProcess(const std::string& executable, const std::vector<st
                         std::chrono::milliseconds(static_cast<int64_t>(start_timeout_s * 1000));
   std::string text;
   const std::string marker = "listening on ";
-  while (endpoint_.empty()) {
+  const std::string metrics_marker = "metrics on ";
+  bool want_metrics = false;
+  for (const std::string& a : args) want_metrics |= a == "--metrics-listen";
+  while (endpoint_.empty() || (want_metrics && metrics_endpoint_.empty())) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
                           deadline - std::chrono::steady_clock::now())
                           .count();
@@ -80,13 +83,19 @@ ServerProcess::ServerProcess(const std::string& executable, const std::vector<st
                                std::to_string(status_) + ")");
     }
     text.append(buf, static_cast<size_t>(n));
-    const auto at = text.find(marker);
-    const auto eol = at == std::string::npos ? at : text.find('\n', at);
-    if (eol != std::string::npos) {
-      // "listening on HOST:PORT" (the server's spdlog line adds " (device: ...)").
-      const std::string rest = text.substr(at + marker.size(), eol - at - marker.size());
-      endpoint_ = rest.substr(0, rest.find_first_of(" \r\t"));
-    }
+    // "listening on HOST:PORT" (the server's spdlog line adds " (device: ...)"), then
+    // "metrics on HOST:PORT" with --metrics-listen.
+    auto read_line = [&](const std::string& prefix, std::string& found) {
+      const auto at = text.find("\n" + prefix) != std::string::npos
+                          ? text.find("\n" + prefix) + 1
+                          : (text.rfind(prefix, 0) == 0 ? 0 : std::string::npos);
+      const auto eol = at == std::string::npos ? at : text.find('\n', at);
+      if (eol == std::string::npos) return;
+      const std::string rest = text.substr(at + prefix.size(), eol - at - prefix.size());
+      found = rest.substr(0, rest.find_first_of(" \r\t"));
+    };
+    if (endpoint_.empty()) read_line(marker, endpoint_);
+    if (want_metrics && metrics_endpoint_.empty()) read_line(metrics_marker, metrics_endpoint_);
   }
   // Keep reading its stdout so that it never blocks on a full pipe.
   drain_ = std::thread([fd = stdout_fd_] {
@@ -111,6 +120,23 @@ int ServerProcess::stop() {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  if (drain_.joinable()) drain_.join();
+  if (stdout_fd_ >= 0) close(stdout_fd_);
+  stdout_fd_ = -1;
+  return status_;
+}
+
+int ServerProcess::wait_exit(double timeout_s) {
+  if (stopped_ || pid_ <= 0) return status_;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  for (;;) {
+    const pid_t r = waitpid(pid_, &status_, WNOHANG);
+    if (r == pid_ || r < 0) break;
+    if (std::chrono::steady_clock::now() > deadline) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  stopped_ = true;
   if (drain_.joinable()) drain_.join();
   if (stdout_fd_ >= 0) close(stdout_fd_);
   stdout_fd_ = -1;

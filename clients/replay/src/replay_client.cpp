@@ -26,8 +26,24 @@ struct InFlight {
   Clock::time_point trace_sent;
 };
 
+}  // namespace
+
+uint64_t hits_digest(uint64_t digest, uint64_t frame, std::span<const uint8_t> bytes) {
+  auto fold = [&](uint8_t b) { digest = (digest ^ b) * 0x100000001b3ull; };
+  for (int i = 0; i < 8; ++i) fold(uint8_t(frame >> (8 * i)));
+  for (uint8_t b : bytes) fold(b);
+  return digest;
+}
+
+double paced_time(const anim::Animator& animator, const ReplayConfig& c, uint64_t frame) {
+  double t = double(frame) / c.fps;
+  if (animator.duration() > 0) t = std::fmod(t, animator.duration());
+  return t;
+}
+
 // The ray batch: primary rays of a camera framing the first pose, then random rays.
-std::vector<Ray> make_rays(const anim::Animator& animator, const ReplayConfig& c, uint32_t client) {
+std::vector<Ray> replay_rays(const anim::Animator& animator, const ReplayConfig& c,
+                             uint32_t client) {
   const anim::Bounds bounds = animator.bounds();
   std::vector<Ray> rays;
   if (c.width > 0 && c.height > 0)
@@ -40,8 +56,6 @@ std::vector<Ray> make_rays(const anim::Animator& animator, const ReplayConfig& c
   return rays;
 }
 
-}  // namespace
-
 ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
                                uint32_t client_index, Progress& progress,
                                const std::atomic<bool>& stop) {
@@ -52,7 +66,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
     anim::Animator animator(model, c.animation);
     const double duration = animator.duration();
     const std::vector<MeshData> meshes = animator.mesh_data();
-    const std::vector<Ray> rays = make_rays(animator, c, client_index);
+    const std::vector<Ray> rays = replay_rays(animator, c, client_index);
     const TraceMode mode = c.any_hit ? TraceMode::kAny : TraceMode::kClosest;
     const auto created_at = Clock::now();
     const uint64_t scene = conn.create_scene(meshes, 0).scene_id;
@@ -84,8 +98,8 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
                           std::chrono::duration<double>((next_frame - 1) / c.fps)));
         }
         // Animation time: the frame's slot when paced, the wall clock otherwise.
-        double t = c.fps > 0 ? next_frame / c.fps : elapsed_s();
-        if (duration > 0) t = std::fmod(t, duration);
+        double t = c.fps > 0 ? paced_time(animator, c, next_frame) : elapsed_s();
+        if (c.fps <= 0 && duration > 0) t = std::fmod(t, duration);
         animator.evaluate(t);
         update.positions.clear();
         update.transforms.clear();
@@ -127,8 +141,12 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       last_traced_frame = h.frame();
       if (mode == TraceMode::kAny) {
         for (uint8_t o : h.occluded()) result.hits += o != 0;
+        result.hits_digest = hits_digest(result.hits_digest, h.frame(), h.occluded());
       } else {
         for (const Hit& hit : h.hits()) result.hits += hit.prim != kInvalidId;
+        result.hits_digest =
+            hits_digest(result.hits_digest, h.frame(),
+                        {reinterpret_cast<const uint8_t*>(h.hits().data()), h.hits().size_bytes()});
       }
       ++result.frames;
       result.rays += rays.size();

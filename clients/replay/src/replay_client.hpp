@@ -7,9 +7,11 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "pathkd/anim/animator.hpp"
 #include "pathkd/anim/model.hpp"
 
 namespace pathkd::replay {
@@ -53,7 +55,24 @@ struct ClientResult {
   std::vector<double> frame_ms;  ///< UpdateFrame sent -> FrameBuilt received
   std::vector<double> query_ms;  ///< TraceRays sent -> Hits received
   std::string error;             ///< why the client stopped early, if it did
+  /// hits_digest over every Hits reply in order (the frame traced and its hits or
+  /// occlusion bytes): equal digests mean equal answers (the tests compare it with
+  /// the same frames traced in process).
+  uint64_t hits_digest = kDigestSeed;
+  static constexpr uint64_t kDigestSeed = 0xcbf29ce484222325ull;  // FNV-1a's offset basis
 };
+
+/// Folds one Hits reply into a digest (FNV-1a over the frame number and the bytes).
+uint64_t hits_digest(uint64_t digest, uint64_t frame, std::span<const uint8_t> bytes);
+
+/// The ray batch client `client` traces each frame: primary rays of a camera framing
+/// the first pose, then the random rays.
+std::vector<Ray> replay_rays(const anim::Animator& animator, const ReplayConfig& config,
+                             uint32_t client);
+
+/// The animation time of frame `frame` (1, 2, ...) for a paced run (config.fps > 0),
+/// wrapped to the clip's duration.
+double paced_time(const anim::Animator& animator, const ReplayConfig& config, uint64_t frame);
 
 /// Runs one client to the end of the configured frames or seconds, or until
 /// `stop` is set. Never throws: failures end up in ClientResult::error.

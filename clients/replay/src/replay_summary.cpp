@@ -28,6 +28,7 @@ Summary summarize(const std::vector<ClientResult>& results) {
     hits += r.hits;
     s.misordered += r.misordered;
     s.error_replies += r.error_replies;
+    s.hits_digests.push_back(r.hits_digest);
     if (!r.error.empty()) s.errors.push_back("client " + std::to_string(i) + ": " + r.error);
   }
   s.fps = results.empty() ? 0 : fps_sum / results.size();
@@ -113,6 +114,7 @@ nlohmann::json summary_json(const Summary& s) {
       {"misordered", s.misordered},
       {"error_replies", s.error_replies},
       {"errors", s.errors},
+      {"hits_digests", s.hits_digests},
   };
 }
 

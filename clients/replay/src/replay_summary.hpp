@@ -32,7 +32,8 @@ struct Summary {
   uint32_t tree_max_depth = 0;   ///< kd-tree depth, last frame of client 0
   uint64_t misordered = 0;       ///< replies out of order or for the wrong frame
   uint64_t error_replies = 0;
-  std::vector<std::string> errors;  ///< clients that stopped early, and why
+  std::vector<std::string> errors;     ///< clients that stopped early, and why
+  std::vector<uint64_t> hits_digests;  ///< each client's ClientResult::hits_digest
 };
 
 Summary summarize(const std::vector<ClientResult>& results);

@@ -25,14 +25,20 @@ class ServerProcess {
 
   /// "127.0.0.1:PORT" as the server printed it.
   const std::string& endpoint() const { return endpoint_; }
+  /// With --metrics-listen among the arguments: the metrics "HOST:PORT" it printed.
+  const std::string& metrics_endpoint() const { return metrics_endpoint_; }
   pid_t pid() const { return pid_; }
   /// Sends SIGTERM and waits; returns the exit status (as waitpid's).
   int stop();
+  /// Waits up to timeout_s for the child to exit by itself (after a signal the
+  /// caller sent to pid()); its status, or -1 when it is still running.
+  int wait_exit(double timeout_s);
 
  private:
   pid_t pid_ = -1;
   int stdout_fd_ = -1;
   std::string endpoint_;
+  std::string metrics_endpoint_;
   std::thread drain_;
   bool stopped_ = false;
   int status_ = 0;
