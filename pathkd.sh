@@ -87,7 +87,7 @@ sanitizer_tests() {
     -DPATHKD_FUZZ_SECONDS="${PATHKD_FUZZ_SECONDS:-30}" >/dev/null
   cmake --build "$BUILD_DIR-asan" -j "$jobs" --target pathkd_sanitized_tests
   log "address,undefined: server, client, io, animation and engine tests; then the fuzzers"
-  ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^(server|clients|io|anim|engine|soak)$'
+  ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^(server|server-concurrency|clients|io|anim|engine|soak)$'
   ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^fuzz$'
 
   log "thread: configuring and building in $BUILD_DIR-tsan/ (clang-14)"
@@ -95,7 +95,7 @@ sanitizer_tests() {
     -DPATHKD_SANITIZE=thread -DPATHKD_WITH_BENCH=OFF >/dev/null
   cmake --build "$BUILD_DIR-tsan" -j "$jobs" --target pathkd_concurrency_tests
   log "thread: the server's concurrency tests"
-  ctest --test-dir "$BUILD_DIR-tsan" --output-on-failure -j "$jobs" -L '^concurrency$'
+  ctest --test-dir "$BUILD_DIR-tsan" --output-on-failure -j "$jobs" -L '^server-concurrency$'
 }
 
 run_main_job() {

@@ -6,17 +6,17 @@ target_include_directories(pathkd_server_testlib PUBLIC "${CMAKE_CURRENT_SOURCE_
 target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_client GTest::gtest)
 
 # The concurrency tests (many threads over one server or handler) also run under
-# TSan in ./pathkd.sh test.
+# TSan in ./pathkd.sh test: label server-concurrency (which -L server matches too).
 set(_concurrency scene_state handler sessions hardening)
 foreach(name framing scene_state handler client round_trip error_paths sessions hardening metrics)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
-  set(labels server)
+  set(label server)
   if(name IN_LIST _concurrency)
-    list(APPEND labels concurrency)
+    set(label server-concurrency)
   endif()
   gtest_discover_tests(pathkd_server_${name}_tests DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${labels}" TIMEOUT 120)
+    PROPERTIES LABELS ${label} TIMEOUT 120)
 endforeach()
 
 add_executable(pathkd_server_cli_tests cli_test.cpp)
