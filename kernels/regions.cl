@@ -17,9 +17,6 @@
 // neighbouring blocks; the nodes below it are the block's own, so the work is
 // about one visit per node plus one root path per block.
 
-#define kRegionBlock 32u
-#define kNoParent 0xFFFFFFFFu
-
 typedef struct {
   uint ref;
   uint parent;  // node index; for a leaf, node index << 1 | (1 on the right side)
@@ -70,8 +67,8 @@ __kernel void tree_regions(__global const KdNode* nodes, __global const uint* sp
     if (b1 > s) {
       // A leaf's parent word carries the side: leaf regions are derived from
       // their parent's (leaf_region_of), not stored.
-      child.parent = ref_is_leaf(node.right) ? ((index << 1) | 1u) : index;
-      child.ref = node.right;
+      child.parent = ref_is_leaf(node_right(node)) ? ((index << 1) | 1u) : index;
+      child.ref = node_right(node);
       child.region = e.region;
       child.region.lo[axis] = node.plane;
       stack[top++] = child;

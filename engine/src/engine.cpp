@@ -9,7 +9,7 @@ Engine::Impl::Impl(const EngineOptions& options) {
     device = chosen.device;
     info = chosen.info;
     context = cl::Context(device);
-    trace_queue = cl::CommandQueue(context, device);
+    queue = cl::CommandQueue(context, device);
     programs = std::make_unique<detail::ProgramCache>(context, device);
     trace_buffers = std::make_unique<detail::TraceBufferPool>(context);
   } catch (const cl::Error& e) {
@@ -22,7 +22,8 @@ Engine::Impl::Impl(const EngineOptions& options) {
     programs->get(file);
   }
   programs->get("radix_sort.cl", "-DRADIX_BITS=8");
-  trace_program = programs->get("trace.cl");
+  trace_program = programs->get({"triangle_test.cl", "trace_kd.cl", "trace_bvh.cl"});
+  programs->get("bvh.cl");
 }
 
 Engine::Engine(const EngineOptions& options) : impl_(std::make_unique<Impl>(options)) {}

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "cl_include.hpp"
@@ -45,9 +47,13 @@ struct Engine::Impl {
   cl::Context context;
   cl::Device device;
   DeviceInfo info;
-  /// Traces go through their own queue so that they never wait behind a
-  /// scene's build (OpenCL 1.2 queues are safe to use from several threads).
-  cl::CommandQueue trace_queue;
+  /// Every scene's builds and every trace go through this one in-order queue
+  /// (OpenCL 1.2 queues are safe to use from several threads). On a CPU
+  /// device each kernel already uses every core: kernels from two queues run
+  /// at once and fight over the cores and caches, so a build overlapping a
+  /// trace cost more than the two back to back (a service frame's build took
+  /// four times its in-process time). Serialized, it never does.
+  cl::CommandQueue queue;
   std::unique_ptr<detail::ProgramCache> programs;
   cl::Program trace_program;
   std::unique_ptr<detail::TraceBufferPool> trace_buffers;
@@ -61,8 +67,10 @@ struct Engine::Impl {
 struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
-  uint32_t root = 0;
-  uint32_t node_slots = 0;  // nodes in the tree
+  std::vector<std::pair<std::string, double>> stage_ms;  // with PATHKD_PROFILE=1
+  Structure structure = Structure::kKd;
+  uint32_t root = 0;        // child reference of the root (kd: binary; BVH: 4-wide)
+  uint32_t node_slots = 0;  // binary nodes in the tree
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;
@@ -72,11 +80,15 @@ struct Frame::Impl {
   cl::Buffer leaf_lo;         // float[3 * leaves], box of each leaf's contents
   cl::Buffer leaf_hi;         // float[3 * leaves]
   cl::Buffer refs;            // uint[references], sorted triangle positions
-  cl::Buffer oversized;       // uint[oversized], sorted triangle positions
+  cl::Buffer node_first;      // uint[nodes + 1]: node k's list is node_refs[node_first[k]..)
+  cl::Buffer node_refs;       // uint[stats.oversized], sorted triangle positions
   cl::Buffer sorted_tris;     // float[9 * triangles], Morton order
   cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
   cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]
   cl::Buffer sorted_keys;     // ulong[triangles], only with keep_sorted_keys (engine/inspect)
+  // BVH only.
+  cl::Buffer wide_nodes;  // Bvh4Node[wide_count]
+  uint32_t wide_count = 0;
 };
 
 namespace detail {

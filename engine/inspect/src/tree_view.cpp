@@ -21,7 +21,10 @@ void keep_sorted_keys(Scene& scene, bool keep) { detail::Inspect::scene(scene).k
 
 HostTree download_tree(const Frame& frame) {
   const Frame::Impl& f = detail::Inspect::frame(frame);
-  cl::CommandQueue& queue = f.engine->trace_queue;
+  if (f.structure != Structure::kKd) {
+    throw Error(ErrorCode::kInvalidArgument, "download_tree: the frame is a BVH");
+  }
+  cl::CommandQueue& queue = f.engine->queue;
   HostTree tree;
   const uint32_t n = f.stats.triangles;
   try {
@@ -45,7 +48,8 @@ HostTree download_tree(const Frame& frame) {
       queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
     tree.nodes.reserve(nodes.size());
     for (const auto& d : nodes) {
-      tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right});
+      tree.nodes.push_back(
+          {d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right & 0x7FFFFFFFu});
     }
     // A leaf's references: its home triangles (a range of the sorted ones),
     // then its foreign ones; callers see global ids.
@@ -73,12 +77,15 @@ HostTree download_tree(const Frame& frame) {
       std::memcpy(&tree.leaf_boxes[6 * k], &lo[3 * k], 12);
       std::memcpy(&tree.leaf_boxes[6 * k + 3], &hi[3 * k], 12);
     }
-    tree.oversized.resize(f.stats.oversized);
-    if (!tree.oversized.empty()) {
-      queue.enqueueReadBuffer(f.oversized, CL_TRUE, 0, tree.oversized.size() * 4,
-                              tree.oversized.data());
+    tree.node_list_first.resize(size_t(f.node_slots) + 1);
+    queue.enqueueReadBuffer(f.node_first, CL_TRUE, 0, tree.node_list_first.size() * 4,
+                            tree.node_list_first.data());
+    tree.node_lists.resize(f.stats.oversized);
+    if (!tree.node_lists.empty()) {
+      queue.enqueueReadBuffer(f.node_refs, CL_TRUE, 0, tree.node_lists.size() * 4,
+                              tree.node_lists.data());
     }
-    for (uint32_t& r : tree.oversized) r = ids[r];
+    for (uint32_t& r : tree.node_lists) r = ids[r];
     std::vector<float> sorted(size_t(n) * 9);
     queue.enqueueReadBuffer(f.sorted_tris, CL_TRUE, 0, sorted.size() * 4, sorted.data());
     tree.triangles.resize(sorted.size());
@@ -93,6 +100,41 @@ HostTree download_tree(const Frame& frame) {
     detail::rethrow_cl_error(e, "downloading a frame");
   }
   return tree;
+}
+
+HostBvh download_bvh(const Frame& frame) {
+  const Frame::Impl& f = detail::Inspect::frame(frame);
+  if (f.structure != Structure::kBvh) {
+    throw Error(ErrorCode::kInvalidArgument, "download_bvh: the frame is a kd-tree");
+  }
+  cl::CommandQueue& queue = f.engine->queue;
+  HostBvh bvh;
+  bvh.root = f.root;
+  const uint32_t n = f.stats.triangles;
+  if (n == 0) return bvh;
+  try {
+    static_assert(sizeof(HostBvh::Node) == sizeof(detail::DeviceBvh4Node));
+    bvh.nodes.resize(f.wide_count);
+    if (!bvh.nodes.empty()) {
+      queue.enqueueReadBuffer(f.wide_nodes, CL_TRUE, 0, bvh.nodes.size() * sizeof(HostBvh::Node),
+                              bvh.nodes.data());
+    }
+    bvh.leaf_first.resize(size_t(f.stats.leaves) + 1);
+    queue.enqueueReadBuffer(f.leaf_home, CL_TRUE, 0, bvh.leaf_first.size() * 4,
+                            bvh.leaf_first.data());
+    bvh.sorted_ids.resize(n);
+    queue.enqueueReadBuffer(f.sorted_ids, CL_TRUE, 0, size_t(n) * 4, bvh.sorted_ids.data());
+    std::vector<float> sorted(size_t(n) * 9);
+    queue.enqueueReadBuffer(f.sorted_tris, CL_TRUE, 0, sorted.size() * 4, sorted.data());
+    bvh.triangles.resize(sorted.size());
+    for (uint32_t r = 0; r < n; ++r) {
+      const uint32_t id = bvh.sorted_ids[r];
+      if (id < n) std::memcpy(&bvh.triangles[size_t(id) * 9], &sorted[size_t(r) * 9], 36);
+    }
+  } catch (const cl::Error& e) {
+    detail::rethrow_cl_error(e, "downloading a BVH frame");
+  }
+  return bvh;
 }
 
 }  // namespace pathkd

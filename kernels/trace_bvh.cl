@@ -1,0 +1,133 @@
+// Closest-hit and any-hit traversal of the 4-wide BVH (bvh.cl).
+//
+// One ray per work-item; a node's four child boxes are tested at once as
+// float4 slabs. The box test is conservative (Ize, "Robust BVH Ray
+// Traversal", 2013): the box's distances are widened by more than the rounding
+// of (bound - origin) * (1 / direction) can move them, so a ray that touches a
+// box is never told it missed. A zero direction component gets a huge finite
+// reciprocal of its sign instead of an infinity: no 0 * inf NaN when the
+// origin lies on a slab plane, and the slab then spans everything between
+// its planes. Children are pushed far to near, so the nearest is taken next;
+// a popped entry whose box starts beyond the best hit is skipped. Leaves hold
+// their own triangles, a range of the sorted ones.
+
+#define kEmptyChild 0xFFFFFFFFu
+// 2^-20: more than Ize's 2 gamma(3) for float.
+#define kWidening 0x1.0p-20f
+
+typedef struct {
+  uint ref;
+  float t;  // where the ray enters the box
+} BvhEntry;
+
+inline float safe_reciprocal(float d) {
+  return fabs(d) < 0x1.0p-100f ? copysign(0x1.0p100f, d) : 1.0f / d;
+}
+
+// Minimum and maximum by comparison: no NaN reaches them (finite reciprocals,
+// finite or infinite bounds), and a compare and select is cheaper than
+// fmin/fmax's NaN rules.
+inline float4 min4(float4 a, float4 b) { return a < b ? a : b; }
+inline float4 max4(float4 a, float4 b) { return a > b ? a : b; }
+
+// Where the ray enters each of the four boxes (+inf when it misses, or enters
+// beyond t_far). An empty slot's box is +inf on every side: every slab then
+// lies at +inf or -inf, so the ray never enters it.
+inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 inv, float t_near,
+                          float t_far) {
+  float4 tx0 = (node->lo_x - o.x) * inv.x, tx1 = (node->hi_x - o.x) * inv.x;
+  float4 ty0 = (node->lo_y - o.y) * inv.y, ty1 = (node->hi_y - o.y) * inv.y;
+  float4 tz0 = (node->lo_z - o.z) * inv.z, tz1 = (node->hi_z - o.z) * inv.z;
+  float4 enter = max4(max4(min4(tx0, tx1), min4(ty0, ty1)), max4(min4(tz0, tz1), (float4)(t_near)));
+  float4 leave = min4(min4(max4(tx0, tx1), max4(ty0, ty1)), min4(max4(tz0, tz1), (float4)(t_far)));
+  // Widened by magnitude on both ends: windows may lie at negative t.
+  leave += fabs(leave) * kWidening;
+  enter -= fabs(enter) * kWidening;
+  return enter <= leave ? enter : (float4)(INFINITY);
+}
+
+// Orders (t_a, c_a), (t_b, c_b) so that t_a <= t_b, without branches.
+#define kCompareSwap(a, b)         \
+  do {                             \
+    bool swap = t##b < t##a;       \
+    float tl = swap ? t##b : t##a; \
+    float th = swap ? t##a : t##b; \
+    uint cl = swap ? c##b : c##a;  \
+    uint ch = swap ? c##a : c##b;  \
+    t##a = tl;                     \
+    t##b = th;                     \
+    c##a = cl;                     \
+    c##b = ch;                     \
+  } while (0)
+
+__kernel void trace_bvh(__global const float* rays, uint ray_count, __global const Bvh4Node* nodes,
+                        __global const uint* leaf_home, __global const float* tris,
+                        __global const uint* sorted_ids, uint root,
+                        __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
+                        uint any_hit, uint bytes, __global uint* out_words) {
+  uint ray = get_global_id(0);
+  if (ray >= ray_count) return;
+  float3 o, d;
+  float tmin, tmax;
+  load_ray(rays, ray, &o, &d, &tmin, &tmax);
+  float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
+  uint best = kNoChild;
+  RayFrame frame = make_ray_frame(o, d, tmin, tmax);
+  float3 inv = (float3)(safe_reciprocal(d.x), safe_reciprocal(d.y), safe_reciprocal(d.z));
+  float t_best = tmax;
+  BvhEntry stack[kStackSize * 3 + 4];
+  uint top = 0;
+  if (tri_count > 0 && tmin <= tmax) {
+    stack[0].ref = root;
+    stack[0].t = tmin;
+    top = 1;
+  }
+  bool done = false;
+  while (top > 0 && !done) {
+    BvhEntry e = stack[--top];
+    if (e.t > t_best) continue;
+    if (ref_is_leaf(e.ref)) {
+      uint leaf = ref_index(e.ref);
+      uint end = leaf_home[leaf + 1];
+      for (uint r = leaf_home[leaf]; r < end; ++r) {
+        if (consider_triangle(&frame, tris, sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
+                              &best) &&
+            any_hit) {
+          done = true;
+          break;
+        }
+      }
+      continue;
+    }
+    __global const Bvh4Node* node = nodes + ref_index(e.ref);
+    float4 enter = enter_boxes(node, o, inv, tmin, t_best);
+    uint4 child = node->child;
+    // Sort the four by entry distance (a sorting network), then push the
+    // hit ones far to near, so that the nearest is taken next.
+    float t0 = enter.x, t1 = enter.y, t2 = enter.z, t3 = enter.w;
+    uint c0 = child.x, c1 = child.y, c2 = child.z, c3 = child.w;
+    kCompareSwap(0, 1);
+    kCompareSwap(2, 3);
+    kCompareSwap(0, 2);
+    kCompareSwap(1, 3);
+    kCompareSwap(1, 2);
+    if (t3 != INFINITY) {
+      stack[top].ref = c3;
+      stack[top++].t = t3;
+    }
+    if (t2 != INFINITY) {
+      stack[top].ref = c2;
+      stack[top++].t = t2;
+    }
+    if (t1 != INFINITY) {
+      stack[top].ref = c1;
+      stack[top++].t = t1;
+    }
+    if (t0 != INFINITY) {
+      stack[top].ref = c0;
+      stack[top++].t = t0;
+    }
+  }
+  write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,
+            out_words);
+}
