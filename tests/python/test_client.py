@@ -28,7 +28,10 @@ def test_welcome_and_stats(client):
     w = client.welcome
     assert w.protocol_version == 1 and w.server_version and w.device
     assert w.limits.max_rays_per_batch > 0 and w.limits.max_pipelined_requests > 0
+    assert w.limits.max_memory_bytes > 0  # the server's memory budget
     before = client.stats()
+    assert before.memory_budget_bytes == w.limits.max_memory_bytes
+    assert 0 < before.memory_bytes_in_use < before.memory_budget_bytes
     with client.create_scene([TRIANGLE]) as s:
         s.cast_rays(np.zeros((0, 6), np.float32))
         s.cast_rays(random_rays(123, 1))

@@ -324,6 +324,7 @@ def decode_welcome(reply: Reply) -> Welcome:
             max_meshes_per_scene=lim.MaxMeshesPerScene(),
             max_scenes_per_connection=lim.MaxScenesPerConnection(),
             max_pipelined_requests=lim.MaxPipelinedRequests(),
+            max_memory_bytes=lim.MaxMemoryBytes(),
         ),
     )
 
@@ -366,6 +367,8 @@ def decode_stats(reply: Reply) -> ServerStats:
         rays_per_second=s.RaysPerSecond(),
         errors=errors,
         frames_over_budget=s.FramesOverBudget(),
+        memory_bytes_in_use=s.MemoryBytesInUse(),
+        memory_budget_bytes=s.MemoryBudgetBytes(),
     )
 
 

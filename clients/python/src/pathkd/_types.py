@@ -44,6 +44,8 @@ class Limits:
     max_meshes_per_scene: int
     max_scenes_per_connection: int
     max_pipelined_requests: int
+    #: The server-wide memory budget (0 from servers that do not send it).
+    max_memory_bytes: int = 0
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,9 @@ class ServerStats:
     rays_per_second: float
     errors: Dict[str, int]
     frames_over_budget: int
+    #: Bytes charged against the server's memory budget now, and the budget.
+    memory_bytes_in_use: int = 0
+    memory_budget_bytes: int = 0
 
 
 @dataclass(frozen=True)
