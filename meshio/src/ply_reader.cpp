@@ -382,6 +382,12 @@ void read_body(Source& source, const PlyHeader& header, const PlyLayout& layout,
       return "element '" + element.name + "' " + std::to_string(i) + " (" + source.position() + ")";
     };
     try {
+      // Nothing to read per item: a count of them says nothing, and looping over a huge
+      // one would hang (found by the fuzzer: 2e15 items of an element without properties).
+      if (element.properties.empty() && element.count > 0) {
+        throw typename Source::Bad{std::to_string(element.count) +
+                                   " elements declared without any property"};
+      }
       if constexpr (std::is_same_v<Source, BinarySource>) {
         // A fixed-size element that cannot fit is reported before any of it is read.
         bool fixed = true;

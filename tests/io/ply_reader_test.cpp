@@ -117,6 +117,23 @@ TEST(PlyReader, BinaryLittleEndianSkipsEveryOtherPropertyByType) {
   expect_square(load_mesh(path));
 }
 
+// Found by the ply fuzzer (tests/fuzz/regressions/ply): an element with a huge count and
+// no properties made the reader loop over items that read nothing. Refused at once, in
+// both encodings.
+TEST(PlyReader, ElementWithoutPropertiesIsRefusedAtOnce) {
+  TempDir dir;
+  for (const char* format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
+    const std::string path = dir.path(std::string("empty_") + format + ".ply");
+    write_file(path, std::string("ply\nformat ") + format +
+                         " 1.0\nelement padding 2222222222222222\nelement vertex 3\n"
+                         "property float x\nproperty float y\nproperty float z\nend_header\n");
+    expect_error([&] { load_mesh(path); }, ErrorCode::kParseError,
+                 {path, "element 'padding'",
+                  "2222222222222222 elements declared without any "
+                  "property"});
+  }
+}
+
 TEST(PlyReader, BinaryBigEndian) {
   TempDir dir;
   const std::string path = dir.path("square_be.ply");
