@@ -70,10 +70,15 @@ if(PATHKD_FUZZ)
     # New inputs go to the first folder (in the build tree); the seeds and the
     # regressions are read only. A crash, leak, timeout or out-of-memory fails the test
     # and leaves its input in build/.../crashes/<name>/.
+    # libFuzzer stops at a corpus folder that does not exist: regressions only when kept.
+    set(inputs "${_corpus}/${name}")
+    if(EXISTS "${_regressions}/${name}")
+      list(APPEND inputs "${_regressions}/${name}")
+    endif()
     add_test(NAME fuzz.${name}
       COMMAND pathkd_fuzz_${name} -max_total_time=${PATHKD_FUZZ_SECONDS} -timeout=20
               -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix=${crashes}
-              "${work}" "${_corpus}/${name}" "${_regressions}/${name}")
+              "${work}" ${inputs})
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz
       TIMEOUT 300 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;UBSAN_OPTIONS=print_stacktrace=1")
   endforeach()

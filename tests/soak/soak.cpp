@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -299,6 +300,20 @@ int main(int argc, char** argv) {
   const auto big_scene = client::encode_create_scene(2, test::test_scene(360, 360));
   const auto big_trace = client::encode_trace(2, 1, test::random_rays(1800000, 5));
 
+#if defined(__SANITIZE_ADDRESS__)
+#define PATHKD_SOAK_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PATHKD_SOAK_ASAN 1
+#endif
+#endif
+#ifdef PATHKD_SOAK_ASAN
+  // ASan's quarantine keeps freed memory resident (up to 256 MB): the resident-memory check
+  // would measure the quarantine filling, not the server. Keep it small for the child.
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  const std::string options = std::string(asan ? asan : "") + ":quarantine_size_mb=4";
+  setenv("ASAN_OPTIONS", options.c_str(), 1);
+#endif
   client::ServerProcess server(
       o.server, {"--log-level", "error", "--max-memory-bytes", std::to_string(o.budget_mb << 20),
                  "--write-timeout", "1", "--max-connections", "64", "--drain-grace", "0"});
