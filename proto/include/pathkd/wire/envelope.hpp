@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <span>
 
 #include "pathkd/types.hpp"
 #include "pathkd/wire/framing.hpp"
@@ -13,8 +15,17 @@ namespace pathkd::wire {
 
 /// Runs the FlatBuffers verifier over a whole size-prefixed message and
 /// returns its Envelope, or nullptr when any offset, length, union or string
-/// is out of bounds. Nothing of a message is read before this succeeds.
+/// is out of bounds, or when the union names a type without its table (which
+/// the FlatBuffers verifier lets through). Nothing of a message is read before
+/// this succeeds; after it, message_as_<T>() of the named type is never null.
 const Envelope* verify_envelope(const MessageBuffer& message);
+
+/// The request_id of an Envelope read from the first bytes of its body (after the length
+/// prefix) without the rest of the buffer: for a body that was dropped unread (too large
+/// for the memory budget), so that its refusal still names the request. Every offset is
+/// bounds-checked against `head`; nullopt when the id is not within it. Not a verifier:
+/// use it only to address an Error reply.
+std::optional<uint64_t> peek_request_id(std::span<const uint8_t> head);
 
 /// Wraps `message` (of union type `type`) in an Envelope carrying `request_id` and
 /// finishes the buffer size-prefixed: exactly the bytes to write to the socket.
