@@ -197,6 +197,18 @@ Scene::~Scene() = default;
 uint32_t Scene::mesh_count() const { return impl_->mesh_count; }
 uint32_t Scene::triangle_count() const { return impl_->tri_count; }
 
+Motion Scene::motion(uint32_t mesh) const {
+  vertex_count(mesh);  // checks the mesh exists
+  return Motion::kDeforming;
+}
+
+int32_t Scene::instance_of(uint32_t mesh) const {
+  vertex_count(mesh);  // checks the mesh exists
+  return kNotInstance;
+}
+
+uint32_t Scene::instance_count() const { return 0; }
+
 uint32_t Scene::vertex_count(uint32_t mesh) const {
   if (mesh >= impl_->mesh_count) {
     throw Error(ErrorCode::kInvalidArgument,

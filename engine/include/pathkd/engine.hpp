@@ -105,13 +105,24 @@ class Scene {
 
   uint32_t mesh_count() const;
   uint32_t triangle_count() const;
-  /// Vertex count of mesh `mesh`.
+  /// Vertex count of mesh `mesh` (0 for an instance: it has no positions of its own).
   uint32_t vertex_count(uint32_t mesh) const;
-  /// Replaces mesh `mesh`'s positions (3 floats per vertex, count unchanged).
+  /// How mesh `mesh` may change (MeshView::motion).
+  Motion motion(uint32_t mesh) const;
+  /// The mesh whose geometry mesh `mesh` reuses, or kNotInstance.
+  int32_t instance_of(uint32_t mesh) const;
+  /// Instances in the scene (meshes with instance_of >= 0).
+  uint32_t instance_count() const;
+  /// Replaces mesh `mesh`'s positions (3 floats per vertex, count unchanged). Refused
+  /// (InvalidArgument naming the mesh) for a rigid, static or instance mesh.
   void set_positions(uint32_t mesh, std::span<const float> positions);
-  /// Replaces mesh `mesh`'s transform.
+  /// Replaces mesh `mesh`'s transform. Refused (InvalidArgument naming the mesh) for a
+  /// static mesh.
   void set_transform(uint32_t mesh, const Transform& transform);
-  /// Builds the kd-tree from scratch on the device for the current positions.
+  /// Builds the frame's structure on the device for the current positions. A scene of
+  /// deforming meshes only rebuilds one tree over all of them from scratch; a two-level scene
+  /// (any rigid, static or instance mesh) rebuilds only what changed and a top level over its
+  /// instances (README, "Two-level scenes").
   std::shared_ptr<const Frame> build();
 
   struct Impl;

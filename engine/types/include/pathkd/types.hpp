@@ -97,12 +97,32 @@ struct Hit {
 /// Closest hit or any hit (occlusion).
 enum class TraceMode { kClosest, kAny };
 
+/// How a mesh may change after its scene is made (two-level scenes, see the engine's README).
+enum class Motion : uint8_t {
+  kDeforming = 0,  ///< positions and transform may change every frame (the default)
+  kRigid = 1,      ///< positions fixed at creation; the transform may change
+  kStatic = 2,     ///< neither changes
+};
+
+/// Name of a motion: "deforming", "rigid" or "static".
+constexpr const char* motion_name(Motion m) {
+  return m == Motion::kRigid ? "rigid" : (m == Motion::kStatic ? "static" : "deforming");
+}
+
+/// Marks a mesh that is not an instance (MeshData::instance_of).
+inline constexpr int32_t kNotInstance = -1;
+
 /// One mesh: float32 xyz positions, uint32 triangle indices (3 per triangle),
 /// and a transform the device applies to the positions before each build.
+/// An instance (instance_of >= 0) names an earlier mesh of the same scene whose
+/// geometry it reuses: it has no positions or indices of its own, only its
+/// transform and motion, and hits on it name the instance's own mesh index.
 struct MeshData {
   std::vector<float> positions;
   std::vector<uint32_t> indices;
   Transform transform = kIdentityTransform;
+  Motion motion = Motion::kDeforming;
+  int32_t instance_of = kNotInstance;
 };
 
 /// A mesh by reference: the same fields as MeshData over memory the caller
@@ -111,13 +131,23 @@ struct MeshView {
   std::span<const float> positions;
   std::span<const uint32_t> indices;
   Transform transform = kIdentityTransform;
+  Motion motion = Motion::kDeforming;
+  int32_t instance_of = kNotInstance;
   MeshView() = default;
   MeshView(std::span<const float> p, std::span<const uint32_t> i,
-           const Transform& t = kIdentityTransform)
-      : positions(p), indices(i), transform(t) {}
+           const Transform& t = kIdentityTransform, Motion m = Motion::kDeforming,
+           int32_t instance = kNotInstance)
+      : positions(p), indices(i), transform(t), motion(m), instance_of(instance) {}
   MeshView(const MeshData& m)  // NOLINT(google-explicit-constructor): a view of its fields
-      : positions(m.positions), indices(m.indices), transform(m.transform) {}
+      : positions(m.positions),
+        indices(m.indices),
+        transform(m.transform),
+        motion(m.motion),
+        instance_of(m.instance_of) {}
 };
+
+/// Instances per scene (meshes with instance_of >= 0), bounded like the mesh count.
+inline constexpr uint32_t kMaxInstances = 65536;
 
 /// Knobs of the build pipeline. Defaults are what the README recommends.
 /// The acceleration structure a scene builds. Both come from the same Morton
@@ -170,6 +200,10 @@ struct TreeStats {
   double build_ms = 0;                   ///< wall time of the build, host-observed
   Structure structure = Structure::kKd;  ///< what was built
   bool refitted = false;  ///< BVH: boxes refitted from the previous frame, not rebuilt
+  /// Triangles whose structure this frame rebuilt or refitted: all of them in a scene of
+  /// deforming meshes only; in a two-level scene only the deforming ones that changed.
+  uint32_t rebuilt_triangles = 0;
+  uint32_t instances = 0;  ///< two-level scenes: meshes traced through the top level
   double refs_per_triangle() const {
     return triangles ? double(references + oversized) / triangles : 0.0;
   }
