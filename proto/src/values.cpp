@@ -28,10 +28,11 @@ constexpr size_t field_count() {
 
 using Builder = flatbuffers::FlatBufferBuilder;
 
-static_assert(field_count<ServiceLimits>() == 7);
-static_assert(std::is_same_v<decltype(&CreateLimits), flatbuffers::Offset<Limits> (*)(
-                                                          Builder&, uint64_t, uint32_t, uint32_t,
-                                                          uint32_t, uint32_t, uint32_t, uint64_t)>);
+static_assert(field_count<ServiceLimits>() == 8);
+static_assert(
+    std::is_same_v<decltype(&CreateLimits),
+                   flatbuffers::Offset<Limits> (*)(Builder&, uint64_t, uint32_t, uint32_t, uint32_t,
+                                                   uint32_t, uint32_t, uint64_t, uint32_t)>);
 
 static_assert(field_count<StatsSnapshot>() == 14);
 static_assert(
@@ -42,14 +43,15 @@ static_assert(
                        flatbuffers::Offset<flatbuffers::Vector<flatbuffers::Offset<ErrorCount>>>,
                        uint64_t, uint64_t, uint64_t)>);
 
-// pathkd::TreeStats belongs to the engine (pathkd/types.hpp): 13 fields, code_bits
+// pathkd::TreeStats belongs to the engine (pathkd/types.hpp): 15 fields, code_bits
 // counted as its 3 elements.
-static_assert(field_count<pathkd::TreeStats>() == 15);
-static_assert(std::is_same_v<decltype(&CreateTreeStats),
-                             flatbuffers::Offset<TreeStats> (*)(
-                                 Builder&, uint32_t, uint32_t, uint32_t, uint32_t, uint64_t,
-                                 uint32_t, flatbuffers::Offset<flatbuffers::Vector<uint32_t>>,
-                                 uint64_t, uint64_t, uint64_t, double, Structure, bool)>);
+static_assert(field_count<pathkd::TreeStats>() == 17);
+static_assert(
+    std::is_same_v<decltype(&CreateTreeStats),
+                   flatbuffers::Offset<TreeStats> (*)(
+                       Builder&, uint32_t, uint32_t, uint32_t, uint32_t, uint64_t, uint32_t,
+                       flatbuffers::Offset<flatbuffers::Vector<uint32_t>>, uint64_t, uint64_t,
+                       uint64_t, double, Structure, bool, uint32_t, uint32_t)>);
 static_assert(uint8_t(Structure::Kd) == uint8_t(pathkd::Structure::kKd) &&
               uint8_t(Structure::Bvh) == uint8_t(pathkd::Structure::kBvh));
 
@@ -59,11 +61,11 @@ flatbuffers::Offset<Limits> make_limits(flatbuffers::FlatBufferBuilder& fbb,
                                         const ServiceLimits& l) {
   return CreateLimits(fbb, l.max_message_bytes, l.max_rays_per_batch, l.max_triangles_per_scene,
                       l.max_meshes_per_scene, l.max_scenes_per_connection, l.max_pipelined_requests,
-                      l.max_memory_bytes);
+                      l.max_memory_bytes, l.max_instances_per_scene);
 }
 
 ServiceLimits read_limits(const Limits* w) {
-  if (!w) return {0, 0, 0, 0, 0, 0, 0};
+  if (!w) return {0, 0, 0, 0, 0, 0, 0, 0};
   // The server never sends more than kMaxMessageBytesCeiling, which fits.
   return {uint32_t(w->max_message_bytes()),
           w->max_rays_per_batch(),
@@ -71,7 +73,8 @@ ServiceLimits read_limits(const Limits* w) {
           w->max_meshes_per_scene(),
           w->max_scenes_per_connection(),
           w->max_pipelined_requests(),
-          w->max_memory_bytes()};
+          w->max_memory_bytes(),
+          w->max_instances_per_scene()};
 }
 
 flatbuffers::Offset<StatsReply> make_stats_reply(flatbuffers::FlatBufferBuilder& fbb,
@@ -112,7 +115,8 @@ flatbuffers::Offset<TreeStats> make_tree_stats(flatbuffers::FlatBufferBuilder& f
   auto bits = fbb.CreateVector(s.code_bits, 3);
   return CreateTreeStats(fbb, s.triangles, s.nodes, s.leaves, s.max_depth, s.references,
                          s.oversized, bits, s.tree_bytes, s.triangle_bytes, s.peak_build_bytes,
-                         s.build_ms, Structure(s.structure), s.refitted);
+                         s.build_ms, Structure(s.structure), s.refitted, s.rebuilt_triangles,
+                         s.instances);
 }
 
 pathkd::TreeStats read_tree_stats(const TreeStats* w) {
@@ -133,6 +137,8 @@ pathkd::TreeStats read_tree_stats(const TreeStats* w) {
   s.build_ms = w->build_ms();
   s.structure = w->structure() == Structure::Bvh ? pathkd::Structure::kBvh : pathkd::Structure::kKd;
   s.refitted = w->refitted();
+  s.rebuilt_triangles = w->rebuilt_triangles();
+  s.instances = w->instances();
   return s;
 }
 

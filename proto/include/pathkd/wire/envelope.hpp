@@ -48,6 +48,16 @@ static_assert(kFloatsPerRay == 8);
 pathkd::TraceMode to_engine(TraceMode mode);
 TraceMode to_wire(pathkd::TraceMode mode);
 
+/// The pathkd::Motion of a wire motion (one the caller checked is at most Motion::MAX), and
+/// back. The schema gives the engine's numbers, pinned below.
+constexpr pathkd::Motion to_engine(Motion motion) { return pathkd::Motion(uint8_t(motion)); }
+constexpr Motion to_wire(pathkd::Motion motion) { return Motion(uint8_t(motion)); }
+static_assert(to_engine(Motion::Deforming) == pathkd::Motion::kDeforming &&
+                  to_engine(Motion::Rigid) == pathkd::Motion::kRigid &&
+                  to_engine(Motion::Static) == pathkd::Motion::kStatic &&
+                  Motion::MAX == Motion::Static,
+              "the wire promises the engine's motions (proto/pathkd.fbs, Motion)");
+
 /// The wire code of an engine error. The schema gives the engine's codes their
 /// numbers (1..6); a new engine code fails the build here (-Wswitch), a renumbered
 /// one at the static_assert below.

@@ -33,6 +33,9 @@ struct ServiceLimits {
   /// The server-wide memory budget over scenes, queued requests and replies (0: not told,
   /// an older server; the server itself always fills it).
   uint64_t max_memory_bytes = 0;
+  /// Instances of one scene (meshes with instance_of >= 0; engine ceiling: kMaxInstances).
+  /// 0 from an older server, which knows no instances.
+  uint32_t max_instances_per_scene = kMaxInstances;
 };
 
 /// Server-wide counters since start (StatsReply).
