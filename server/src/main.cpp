@@ -57,6 +57,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1u, pathkd::kMaxTriangles));
   app.add_option("--max-meshes", limits.max_meshes_per_scene, "meshes per scene")
       ->capture_default_str();
+  app.add_option("--max-instances", limits.max_instances_per_scene,
+                 "instances per scene (meshes with instance_of >= 0; they count as meshes too)")
+      ->capture_default_str()
+      ->check(CLI::Range(0u, pathkd::kMaxInstances));
   app.add_option("--max-scenes", limits.max_scenes_per_connection, "scenes per connection")
       ->capture_default_str();
   app.add_option("--max-connections", config.max_connections, "connections open at once")

@@ -9,11 +9,13 @@ namespace pathkd::server {
 namespace {
 constexpr uint64_t kBytesPerTriangle = 256;
 constexpr uint64_t kBytesPerVertex = 16;
+constexpr uint64_t kBytesPerInstance = 256;
 constexpr uint64_t kSceneFixedBytes = 64 * 1024;
 }  // namespace
 
-uint64_t scene_estimate_bytes(uint64_t triangles, uint64_t vertices) {
-  return kBytesPerTriangle * triangles + kBytesPerVertex * vertices + kSceneFixedBytes;
+uint64_t scene_estimate_bytes(uint64_t triangles, uint64_t vertices, uint64_t instances) {
+  return kBytesPerTriangle * triangles + kBytesPerVertex * vertices +
+         kBytesPerInstance * instances + kSceneFixedBytes;
 }
 
 uint64_t scene_charge_bytes(const TreeStats& built, uint64_t vertices) {

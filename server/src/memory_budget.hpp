@@ -16,10 +16,13 @@ namespace pathkd::server {
 /// engine's peak build memory (at most 128 B/triangle on meshes, its tests assert) plus
 /// the previous frame a query may still hold (tree and triangle copy, about 68 B/triangle),
 /// rounded up to 256 B/triangle for scenes whose references exceed the meshes'; 16 B/vertex
-/// for the positions kept on the device and their upload; 64 KiB of fixed cost.
-uint64_t scene_estimate_bytes(uint64_t triangles, uint64_t vertices);
+/// for the positions kept on the device and their upload; 256 B per instance (its transform,
+/// world box and share of the top level); 64 KiB of fixed cost. `triangles` and `vertices`
+/// are those the scene stores: an instance reuses its source's and adds none.
+uint64_t scene_estimate_bytes(uint64_t triangles, uint64_t vertices, uint64_t instances = 0);
 /// Bytes a scene is charged after a build: what the build reported (its peak, plus the
 /// frame it replaces, which a query may still hold) with a quarter more as a margin.
+/// `vertices`: those the scene stores (an instance has none of its own).
 uint64_t scene_charge_bytes(const TreeStats& built, uint64_t vertices);
 
 /// An atomic count of charged bytes against a fixed limit; thread-safe.

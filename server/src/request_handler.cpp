@@ -312,27 +312,32 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
     fail(seq, id, *failure);
     return;
   }
-  std::vector<uint32_t> vertex_counts;
+  // What the scene stores: an instance has no triangles or vertices of its own.
   uint32_t triangles = 0;
   uint64_t vertices = 0;
+  uint32_t instances = 0;
   for (const MeshView& mesh : meshes) {
-    vertex_counts.push_back(uint32_t(mesh.positions.size() / 3));
     triangles += uint32_t(mesh.indices.size() / 3);
     vertices += mesh.positions.size() / 3;
+    instances += mesh.instance_of != kNotInstance;
   }
   // Charged before anything is built; the first build's figures replace the estimate.
-  const uint64_t estimate = scene_estimate_bytes(triangles, vertices);
+  const uint64_t estimate = scene_estimate_bytes(triangles, vertices, instances);
   auto footprint = context_.budget.try_reserve(estimate);
   if (!footprint) {
     fail(seq, id,
-         over_budget(context_.budget, estimate,
-                     fmt::format("a scene of {} triangles and {} vertices", triangles, vertices)));
+         over_budget(
+             context_.budget, estimate,
+             instances == 0
+                 ? fmt::format("a scene of {} triangles and {} vertices", triangles, vertices)
+                 : fmt::format("a scene of {} triangles, {} vertices and {} instances", triangles,
+                               vertices, instances)));
     return;
   }
   const uint64_t scene_id = context_.next_scene_id++;
   const uint64_t first_frame = m.frame();
-  auto scene = std::make_shared<SceneState>(scene_id, first_frame, std::move(vertex_counts),
-                                            triangles, context_.builds);
+  auto scene = std::make_shared<SceneState>(scene_id, first_frame, mesh_rules(meshes), triangles,
+                                            context_.builds);
   scene->footprint() = std::move(*footprint);
   scenes_.emplace(scene_id, scene);
   context_.stats.scene_opened();
@@ -351,8 +356,9 @@ void RequestHandler::on_create_scene(uint64_t seq, uint64_t id, const wire::Crea
       const TreeStats stats = frame->stats();
       scene->footprint().force_resize(scene_charge_bytes(stats, scene->vertex_total()));
       scene->publish(first_frame, std::move(frame));
-      spdlog::info("{}: scene {} created: {} meshes, {} triangles", peer_, scene->id(),
-                   scene->mesh_count(), scene->triangle_count());
+      spdlog::info("{}: scene {} created: {} meshes ({} instances), {} triangles stored", peer_,
+                   scene->id(), scene->mesh_count(), scene->instance_count(),
+                   scene->triangle_count());
       spdlog::debug("{}: scene {} frame {} built in {:.2f} ms", peer_, scene->id(), first_frame,
                     ms);
       complete(seq, make_scene_created(id, scene->id(), first_frame, stats));
@@ -376,9 +382,9 @@ void RequestHandler::on_update_frame(uint64_t seq, uint64_t id, const wire::Upda
                                      std::shared_ptr<const wire::MessageBuffer> owner) {
   auto scene = find_scene(m.scene_id());
   if (!scene) return fail(seq, id, not_found(m.scene_id()));
-  std::vector<uint32_t> counts(scene->mesh_count());
-  for (uint32_t i = 0; i < counts.size(); ++i) counts[i] = scene->vertex_count(i);
-  if (auto failure = check_update(m, counts)) return fail(seq, id, *failure);
+  // Everything the update names is checked here, before a frame number is taken or any of
+  // it reaches the engine: a refused update leaves the scene as it was.
+  if (auto failure = check_update(m, scene->mesh_rules())) return fail(seq, id, *failure);
   uint64_t last = 0;
   if (!scene->claim_frame(m.frame(), last)) {
     return fail(seq, id,

@@ -4,10 +4,20 @@
 
 namespace pathkd::server {
 
-SceneState::SceneState(uint64_t id, uint64_t first_frame, std::vector<uint32_t> vertex_counts,
+namespace {
+
+std::vector<MeshRules> deforming(const std::vector<uint32_t>& vertex_counts) {
+  std::vector<MeshRules> meshes(vertex_counts.size());
+  for (size_t i = 0; i < meshes.size(); ++i) meshes[i].vertices = vertex_counts[i];
+  return meshes;
+}
+
+}  // namespace
+
+SceneState::SceneState(uint64_t id, uint64_t first_frame, std::vector<MeshRules> meshes,
                        uint32_t triangles, WorkerPool& builds)
     : id_(id),
-      vertex_counts_(std::move(vertex_counts)),
+      meshes_(std::move(meshes)),
       triangles_(triangles),
       build_queue_(builds),
       last_claimed_(first_frame),
@@ -15,9 +25,20 @@ SceneState::SceneState(uint64_t id, uint64_t first_frame, std::vector<uint32_t> 
   pending_.insert(first_frame);
 }
 
+SceneState::SceneState(uint64_t id, uint64_t first_frame,
+                       const std::vector<uint32_t>& vertex_counts, uint32_t triangles,
+                       WorkerPool& builds)
+    : SceneState(id, first_frame, deforming(vertex_counts), triangles, builds) {}
+
+uint32_t SceneState::instance_count() const {
+  uint32_t n = 0;
+  for (const MeshRules& m : meshes_) n += m.instance_of != kNotInstance;
+  return n;
+}
+
 uint64_t SceneState::vertex_total() const {
   uint64_t total = 0;
-  for (uint32_t v : vertex_counts_) total += v;
+  for (const MeshRules& m : meshes_) total += m.vertices;
   return total;
 }
 

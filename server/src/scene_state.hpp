@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "memory_budget.hpp"
+#include "mesh_rules.hpp"
 #include "pathkd/engine.hpp"
 #include "worker_pool.hpp"
 
@@ -27,14 +28,22 @@ class SceneState : public std::enable_shared_from_this<SceneState> {
   enum class Acquire { kNow, kWaiting, kUnavailable };
 
   /// The first frame `first_frame` counts as claimed: the creating build makes it.
-  SceneState(uint64_t id, uint64_t first_frame, std::vector<uint32_t> vertex_counts,
+  /// `triangles`: the triangles the scene stores (instances add none).
+  SceneState(uint64_t id, uint64_t first_frame, std::vector<MeshRules> meshes, uint32_t triangles,
+             WorkerPool& builds);
+  /// A scene of deforming meshes of `vertex_counts`, none an instance.
+  SceneState(uint64_t id, uint64_t first_frame, const std::vector<uint32_t>& vertex_counts,
              uint32_t triangles, WorkerPool& builds);
 
   uint64_t id() const { return id_; }
-  uint32_t mesh_count() const { return uint32_t(vertex_counts_.size()); }
-  uint32_t vertex_count(uint32_t mesh) const { return vertex_counts_[mesh]; }
+  uint32_t mesh_count() const { return uint32_t(meshes_.size()); }
+  uint32_t vertex_count(uint32_t mesh) const { return meshes_[mesh].vertices; }
+  /// What an UpdateFrame may change of each mesh.
+  const std::vector<MeshRules>& mesh_rules() const { return meshes_; }
   uint32_t triangle_count() const { return triangles_; }
-  /// Vertices of all meshes.
+  /// Meshes that are instances of another.
+  uint32_t instance_count() const;
+  /// Vertices of all meshes (an instance has none of its own).
   uint64_t vertex_total() const;
   /// The scene's charge on the memory budget: set before the first build, then from
   /// each build's figures (only on the connection's strand before the first build
@@ -75,7 +84,7 @@ class SceneState : public std::enable_shared_from_this<SceneState> {
   uint64_t reachable_locked() const;
 
   const uint64_t id_;
-  const std::vector<uint32_t> vertex_counts_;
+  const std::vector<MeshRules> meshes_;
   const uint32_t triangles_;
   SerialQueue build_queue_;
   // Declared before scene_: released after the engine scene (and its memory) is gone.

@@ -35,6 +35,43 @@ int64_t first_out_of_range(std::span<const float> v) {
   return -1;
 }
 
+// Mesh i's instance_of: -1, or an earlier mesh that is not an instance itself, with no
+// geometry of its own and within the instance limit (`instances` counts them so far).
+std::optional<Failure> check_instance(
+    const flatbuffers::Vector<flatbuffers::Offset<wire::Mesh>>& meshes, uint32_t i,
+    const ServiceLimits& limits, uint32_t& instances) {
+  const wire::Mesh& mesh = *meshes.Get(i);
+  const int32_t of = mesh.instance_of();
+  if (of == kNotInstance) return std::nullopt;
+  if (of < 0 || uint32_t(of) >= i) {
+    return invalid(fmt::format("mesh {}: instance_of {} is not an earlier mesh of the scene "
+                               "(-1, or 0 to {})",
+                               i, of, int64_t(i) - 1),
+                   i);
+  }
+  if (const int32_t chain = meshes.Get(uint32_t(of))->instance_of(); chain != kNotInstance) {
+    return invalid(fmt::format("mesh {}: instance_of {} is itself an instance (of mesh {}); "
+                               "name the mesh whose geometry it reuses",
+                               i, of, chain),
+                   i);
+  }
+  const uint64_t indices = mesh.indices() ? mesh.indices()->size() : 0;
+  const uint64_t positions = mesh.positions() ? mesh.positions()->size() : 0;
+  if (indices != 0 || positions != 0) {
+    return invalid(fmt::format("mesh {}: an instance (of mesh {}) has no geometry of its own, "
+                               "but it has {} indices and {} position floats",
+                               i, of, indices, positions),
+                   i);
+  }
+  if (++instances > limits.max_instances_per_scene) {
+    return Failure{ErrorCode::LimitExceeded,
+                   fmt::format("mesh {}: the scene's instances exceed the limit of {}", i,
+                               limits.max_instances_per_scene),
+                   int64_t(limits.max_instances_per_scene)};
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::span<const float> as_span(const flatbuffers::Vector<float>* v) {
@@ -53,9 +90,17 @@ std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimit
                    int64_t(limits.max_meshes_per_scene)};
   }
   uint64_t triangles = 0;
+  uint32_t instances = 0;
   for (uint32_t i = 0; i < meshes->size(); ++i) {
     const wire::Mesh* mesh = meshes->Get(i);
     if (!mesh) return invalid(fmt::format("mesh {} is missing", i), i);
+    if (mesh->motion() > wire::Motion::MAX) {
+      return invalid(fmt::format("mesh {}: motion {} is unknown (Deforming = 0, Rigid = 1, "
+                                 "Static = 2)",
+                                 i, uint32_t(mesh->motion())),
+                     i);
+    }
+    if (auto failure = check_instance(*meshes, i, limits, instances)) return failure;
     const uint64_t indices = mesh->indices() ? mesh->indices()->size() : 0;
     if (indices % 3 != 0) {
       return invalid(fmt::format("mesh {}: {} indices is not a multiple of 3", i, indices), i);
@@ -92,8 +137,19 @@ std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimit
     if (const auto* t = w->transform(); t && t->size() == 12) {
       std::copy(t->begin(), t->end(), mesh.transform.begin());
     }
+    mesh.motion = wire::to_engine(w->motion());
+    mesh.instance_of = w->instance_of();
   }
   return std::nullopt;
+}
+
+std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes) {
+  std::vector<MeshRules> rules;
+  rules.reserve(meshes.size());
+  for (const MeshView& m : meshes) {
+    rules.push_back({uint32_t(m.positions.size() / 3), m.motion, m.instance_of});
+  }
+  return rules;
 }
 
 namespace {
@@ -126,12 +182,33 @@ std::optional<Failure> check_entries(const flatbuffers::Vector<flatbuffers::Offs
 
 std::optional<Failure> check_update(const wire::UpdateFrame& m,
                                     std::span<const uint32_t> vertex_counts) {
-  const uint32_t meshes = uint32_t(vertex_counts.size());
+  std::vector<MeshRules> rules(vertex_counts.size());
+  for (size_t i = 0; i < rules.size(); ++i) rules[i].vertices = vertex_counts[i];
+  return check_update(m, rules);
+}
+
+std::optional<Failure> check_update(const wire::UpdateFrame& m, std::span<const MeshRules> rules) {
+  const uint32_t meshes = uint32_t(rules.size());
   auto positions = [&](const wire::MeshPositions& p, uint32_t mesh) -> std::optional<Failure> {
+    // Named before anything else about the entry: the mesh takes no positions at all.
+    if (rules[mesh].instance_of != kNotInstance) {
+      return invalid(fmt::format("mesh {}: an instance (of mesh {}) has no positions of its own "
+                                 "to replace; send its transform",
+                                 mesh, rules[mesh].instance_of),
+                     mesh);
+    }
+    if (rules[mesh].motion != Motion::kDeforming) {
+      return invalid(
+          fmt::format("mesh {}: a {} mesh keeps the positions it was created with{}", mesh,
+                      motion_name(rules[mesh].motion),
+                      rules[mesh].motion == Motion::kRigid ? "; send its transform" : ""),
+          mesh);
+    }
+    const uint32_t vertices = rules[mesh].vertices;
     const auto values = as_span(p.positions());
-    if (values.size() != 3ull * vertex_counts[mesh]) {
+    if (values.size() != 3ull * vertices) {
       return invalid(fmt::format("mesh {}: {} position floats, expected {} ({} vertices)", mesh,
-                                 values.size(), 3ull * vertex_counts[mesh], vertex_counts[mesh]),
+                                 values.size(), 3ull * vertices, vertices),
                      mesh);
     }
     if (const int64_t bad = first_non_finite(values); bad >= 0) {
@@ -148,7 +225,12 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m,
     }
     return std::nullopt;
   };
-  auto transforms = [](const wire::MeshTransform& t, uint32_t mesh) -> std::optional<Failure> {
+  auto transforms = [&](const wire::MeshTransform& t, uint32_t mesh) -> std::optional<Failure> {
+    if (rules[mesh].motion == Motion::kStatic) {
+      return invalid(
+          fmt::format("mesh {}: a static mesh keeps the transform it was created with", mesh),
+          mesh);
+    }
     const auto values = as_span(t.transform());
     if (values.size() != 12) {
       return invalid(fmt::format("mesh {}: transform has {} floats, not 12", mesh, values.size()),

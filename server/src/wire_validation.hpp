@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "failure.hpp"
+#include "mesh_rules.hpp"
 #include "pathkd/engine.hpp"
 #include "server_config.hpp"
 
@@ -21,14 +22,25 @@ std::span<const float> as_span(const flatbuffers::Vector<float>* v);
 /// CreateScene's meshes as views into the message (which must outlive them),
 /// after checking the wire's structure: at least one mesh and at most the mesh
 /// limit, index and position counts multiples of 3, the triangle and vertex
-/// limits, transforms of 0 or 12 floats. Coordinates and indices are checked
-/// once, by the engine's Scene constructor, with the same codes and messages.
+/// limits, transforms of 0 or 12 floats, a known motion; an instance names an
+/// earlier mesh that is not an instance, has no indices or positions of its own,
+/// and the scene's instances are within their limit. The triangle limit counts
+/// the triangles the scene stores: an instance adds none. Coordinates and
+/// indices are checked once, by the engine's Scene constructor, with the same
+/// codes and messages.
 std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimits& limits,
                                   std::vector<MeshView>& out);
 
-/// Checks UpdateFrame against a scene of `vertex_counts`: mesh indices in
-/// range and named once per kind, position counts equal to the mesh's,
+/// The rules of each mesh of `meshes` (views mesh_views accepted).
+std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes);
+
+/// Checks UpdateFrame against a scene of `meshes`: mesh indices in range and
+/// named once per kind, positions only for deforming meshes that are not
+/// instances, transforms only for meshes that are not static (InvalidArgument
+/// naming the mesh, element: the mesh), position counts equal to the mesh's,
 /// transforms of 12 floats, everything finite, coordinates within +-1e18.
+std::optional<Failure> check_update(const wire::UpdateFrame& m, std::span<const MeshRules> meshes);
+/// The same for a scene of deforming meshes of `vertex_counts` (no instances).
 std::optional<Failure> check_update(const wire::UpdateFrame& m,
                                     std::span<const uint32_t> vertex_counts);
 

@@ -24,6 +24,7 @@ server::ServiceLimits fuzz_limits() {
   limits.max_rays_per_batch = 4096;
   limits.max_triangles_per_scene = 1u << 16;
   limits.max_meshes_per_scene = 64;
+  limits.max_instances_per_scene = 8;
   return limits;
 }
 
@@ -53,6 +54,12 @@ void request(const wire::MessageBuffer& message) {
       // A scene of three meshes of 3, 4 and 8 vertices.
       const uint32_t counts[] = {3, 4, 8};
       (void)server::check_update(*envelope->message_as_UpdateFrame(), counts);
+      // And a two-level scene: deforming, rigid, static, and an instance of mesh 1.
+      const server::MeshRules rules[] = {{3, Motion::kDeforming, kNotInstance},
+                                         {4, Motion::kRigid, kNotInstance},
+                                         {8, Motion::kStatic, kNotInstance},
+                                         {0, Motion::kRigid, 1}};
+      (void)server::check_update(*envelope->message_as_UpdateFrame(), rules);
       break;
     }
     case wire::Message::TraceRays: {
