@@ -39,7 +39,8 @@ RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData>
     auto positions = fbb.CreateVector(m.positions);
     flatbuffers::Offset<flatbuffers::Vector<float>> transform;
     if (m.transform != kIdentityTransform) transform = floats(fbb, m.transform);
-    list.push_back(wire::CreateMesh(fbb, indices, positions, transform));
+    list.push_back(wire::CreateMesh(fbb, indices, positions, transform, wire::to_wire(m.motion),
+                                    m.instance_of));
   }
   auto msg = wire::CreateCreateScene(fbb, fbb.CreateVector(list), first_frame,
                                      wire::Structure(options.structure), options.refit);

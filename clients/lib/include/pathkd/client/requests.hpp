@@ -16,13 +16,15 @@ namespace pathkd::client {
 
 using RequestBuffer = flatbuffers::DetachedBuffer;
 
-/// New positions of one mesh: 3 floats per vertex, the mesh's vertex count.
+/// New positions of one mesh: 3 floats per vertex, the mesh's vertex count. Only a
+/// deforming mesh that is not an instance takes them.
 struct MeshPositions {
   uint32_t mesh = 0;
   std::span<const float> positions;
 };
 
-/// New transform of one (rigidly moving) mesh.
+/// New transform of one (rigidly moving) mesh: a deforming or rigid mesh, or an instance
+/// that is not static.
 struct MeshTransform {
   uint32_t mesh = 0;
   Transform transform = kIdentityTransform;
@@ -44,7 +46,9 @@ struct SceneOptions {
   bool refit = false;  ///< BVH only: refit the previous frame's boxes instead of rebuilding
 };
 
-/// CreateScene; a mesh's transform is sent unless it is the identity.
+/// CreateScene; a mesh's transform is sent unless it is the identity, its motion and
+/// instance_of as they are (MeshData's defaults are the wire's: a deforming mesh, no
+/// instance). An instance leaves positions and indices empty.
 RequestBuffer encode_create_scene(uint64_t request_id, std::span<const MeshData> meshes,
                                   uint64_t first_frame = 0, const SceneOptions& options = {});
 /// UpdateFrame for frame number `frame`.
