@@ -8,7 +8,8 @@ target_link_libraries(pathkd_server_testlib PUBLIC pathkd_server_core pathkd_cli
 # The concurrency tests (many threads over one server or handler) also run under
 # TSan in ./pathkd.sh test: label server-concurrency (which -L server matches too).
 set(_concurrency scene_state handler sessions hardening)
-foreach(name framing scene_state handler client round_trip error_paths sessions hardening metrics)
+foreach(name framing scene_state handler client round_trip error_paths sessions hardening metrics
+    two_level)
   add_executable(pathkd_server_${name}_tests ${name}_test.cpp)
   target_link_libraries(pathkd_server_${name}_tests PRIVATE pathkd_server_testlib GTest::gtest_main)
   set(label server)

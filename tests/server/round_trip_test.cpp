@@ -40,6 +40,8 @@ TEST(RoundTrip, ClosestAndAnyHitsEqualInProcessEngine) {
     EXPECT_EQ(built.stats.triangles, frame->stats().triangles);
     EXPECT_EQ(built.stats.nodes, frame->stats().nodes);
     EXPECT_EQ(built.stats.references, frame->stats().references);
+    EXPECT_EQ(built.stats.rebuilt_triangles, frame->stats().rebuilt_triangles);
+    EXPECT_EQ(built.stats.instances, frame->stats().instances);
 
     const auto hits = c.trace(created.scene_id, rays);
     EXPECT_EQ(hits.frame(), f);
