@@ -103,6 +103,7 @@ TEST(GeneratedSkin, JointMatricesAreWorldTimesInverseBind) {
     EXPECT_EQ(m.meshes[0].influences, second_set ? 8u : 4u);
     Animator a(m, find_animation(m, "bend"));
     EXPECT_FALSE(a.rigid(0));
+    EXPECT_EQ(a.motion(0), pathkd::Motion::kDeforming);  // skinned
     // Rest: the skeleton parent scales by 2; joint 1 sits at world y = 2, its
     // inverse bind undoes y = 2 in the mesh's bind space.
     // joint0 matrix = S(2) * I, joint1 matrix = S(2) * T(0,1,0) * T(0,-2,0).
@@ -195,6 +196,81 @@ TEST(GeneratedMorph, DefaultNodeAndAnimatedWeights) {
   a.evaluate(1);  // weights (1, 0.5)
   expect_vertex(a, 0, 0, 1, 0, 1);
   EXPECT_NEAR(a.morph_weights(0)[1], 0.5, 1e-9);
+}
+
+// Each instance's motion: deforming when skinned or its morph weights are animated, rigid
+// when only node transforms (its own or an ancestor's) move it, static when the clip moves
+// nothing of it; mesh_data() carries the motion to the server.
+TEST(GeneratedMotion, DeformingRigidAndStaticInstances) {
+  GltfWriter w;
+  const int pos = w.add_floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");
+  const int target = w.add_floats({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3");
+  const int times = w.add_floats({0, 1}, "SCALAR");
+  const int moves = w.add_floats({0, 0, 0, 0, 3, 0}, "VEC3");
+  const int weights = w.add_floats({0, 1}, "SCALAR");
+  json& d = w.doc();
+  const json plain = O({{"attributes", O({{"POSITION", pos}})}});
+  const json morphed =
+      O({{"attributes", O({{"POSITION", pos}})}, {"targets", A({O({{"POSITION", target}})})}});
+  d["meshes"] = A(
+      {O({{"primitives", A({plain})}}), O({{"primitives", A({morphed})}, {"weights", A({0.5})}})});
+  // 0: mesh 0, nothing animates it (static). 1: animated translation, no mesh; its child
+  // 2 draws mesh 0 (rigid through its parent). 3: draws mesh 0 with its own animated
+  // translation (rigid). 4: draws the morphed mesh 1, its weights animated (deforming).
+  // 5: draws mesh 1, weights never animated (static, the default weights baked in).
+  d["nodes"] = A({
+      O({{"mesh", 0}, {"translation", {5, 0, 0}}}),
+      O({{"children", {2}}}),
+      O({{"mesh", 0}}),
+      O({{"mesh", 0}}),
+      O({{"mesh", 1}}),
+      O({{"mesh", 1}, {"translation", {0, 0, -5}}}),
+  });
+  d["animations"] =
+      A({O({{"name", "go"},
+            {"samplers", A({sampler(times, moves, "LINEAR"), sampler(times, weights, "LINEAR")})},
+            {"channels", A({channel(0, 1, "translation"), channel(0, 3, "translation"),
+                            channel(1, 4, "weights")})}})});
+  d["scenes"] = A({O({{"nodes", {0, 1, 3, 4, 5}}})});
+  const Model m = load_gltf(w.write(pathkd::test::temp_path("motions.gltf")));
+  ASSERT_EQ(m.instances.size(), 5u);
+  Animator a(m, 0u);
+  std::vector<pathkd::Motion> expected;
+  for (const Instance& inst : m.instances) {
+    switch (inst.node) {
+      case 0:
+      case 5:
+        expected.push_back(pathkd::Motion::kStatic);
+        break;
+      case 2:
+      case 3:
+        expected.push_back(pathkd::Motion::kRigid);
+        break;
+      default:
+        expected.push_back(pathkd::Motion::kDeforming);
+    }
+  }
+  const auto meshes = a.mesh_data();
+  ASSERT_EQ(meshes.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) {
+    SCOPED_TRACE("instance " + std::to_string(i) + ", node " + std::to_string(m.instances[i].node));
+    EXPECT_EQ(a.motion(i), expected[i]);
+    EXPECT_EQ(meshes[i].motion, expected[i]);
+    EXPECT_EQ(meshes[i].instance_of, pathkd::kNotInstance);
+    // rigid() stays what it was: the vertices never change.
+    EXPECT_EQ(a.rigid(i), expected[i] != pathkd::Motion::kDeforming);
+  }
+  // A static instance's transform is the same at every time; a rigid one's moves.
+  for (size_t i = 0; i < 5; ++i) {
+    if (expected[i] == pathkd::Motion::kDeforming) continue;
+    a.evaluate(0);
+    const pathkd::Transform before = a.transform(i);
+    a.evaluate(1);
+    EXPECT_EQ(before == a.transform(i), expected[i] == pathkd::Motion::kStatic) << "instance " << i;
+  }
+  // Without a clip nothing moves: every unskinned instance is static.
+  Animator rest(m, std::nullopt);
+  for (size_t i = 0; i < 5; ++i) EXPECT_EQ(rest.motion(i), pathkd::Motion::kStatic) << i;
 }
 
 TEST(GeneratedMorph, SparseTargetsReplaceOnlyTheirElements) {

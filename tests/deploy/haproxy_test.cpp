@@ -347,9 +347,9 @@ uint64_t reference_digest(const pathkd::replay::ReplayConfig& config, uint32_t g
   for (uint64_t f = 1; f <= config.frames; ++f) {
     animator.evaluate(pathkd::replay::paced_time(animator, config, f));
     for (size_t i = 0; i < animator.instance_count(); ++i) {
-      if (animator.rigid(i)) {
+      if (animator.motion(i) == pathkd::Motion::kRigid) {
         scene.set_transform(uint32_t(i), animator.transform(i));
-      } else {
+      } else if (animator.motion(i) == pathkd::Motion::kDeforming) {
         scene.set_positions(uint32_t(i), animator.positions(i));
       }
     }

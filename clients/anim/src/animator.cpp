@@ -34,10 +34,20 @@ Animator::Animator(const Model& model, std::optional<uint32_t> animation) : mode
   world_.resize(n);
 
   std::vector<bool> weights_animated(n, false);
+  // Nodes whose world transform the clip changes: a TRS channel on them or an ancestor.
+  std::vector<bool> moves(n, false);
   if (animation_) {
     for (const Channel& ch : animation_->channels) {
-      if (ch.path == ChannelPath::kWeights) weights_animated[ch.node] = true;
+      if (ch.path == ChannelPath::kWeights) {
+        weights_animated[ch.node] = true;
+      } else {
+        moves[ch.node] = true;
+      }
     }
+  }
+  for (uint32_t i : order_) {  // parents before children
+    const int32_t parent = model.nodes[i].parent;
+    if (parent >= 0 && moves[parent]) moves[i] = true;
   }
   for (const Instance& inst : model.instances) {
     InstanceState s;
@@ -48,6 +58,8 @@ Animator::Animator(const Model& model, std::optional<uint32_t> animation) : mode
     s.skin = node.skin >= 0 && mesh.influences > 0 ? node.skin : -1;
     s.weights_animated = weights_animated[inst.node] && !mesh.targets.empty();
     s.rigid = s.skin < 0 && !s.weights_animated;
+    s.motion = !s.rigid ? pathkd::Motion::kDeforming
+                        : (moves[inst.node] ? pathkd::Motion::kRigid : pathkd::Motion::kStatic);
     const std::vector<float>& w = node.weights.empty() ? mesh.default_weights : node.weights;
     s.weights.assign(w.begin(), w.end());
     s.positions = mesh.positions;
@@ -188,6 +200,7 @@ std::vector<pathkd::MeshData> Animator::mesh_data() const {
     const auto idx = indices(i);
     m.indices.assign(idx.begin(), idx.end());
     m.transform = instances_[i].transform;
+    m.motion = instances_[i].motion;
     out.push_back(std::move(m));
   }
   return out;

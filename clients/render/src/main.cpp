@@ -149,10 +149,11 @@ int main(int argc, char** argv) {
         scene = conn.create_scene(animator.mesh_data(), 0).scene_id;
       } else if (animated) {
         pathkd::client::FrameUpdate update;
+        // Static meshes never change (and the server refuses an update of one).
         for (size_t i = 0; i < animator.instance_count(); ++i) {
-          if (animator.rigid(i))
+          if (animator.motion(i) == pathkd::Motion::kRigid)
             update.transforms.push_back({uint32_t(i), animator.transform(i)});
-          else
+          else if (animator.motion(i) == pathkd::Motion::kDeforming)
             update.positions.push_back({uint32_t(i), animator.positions(i)});
         }
         conn.update_frame(scene, k, update);

@@ -103,10 +103,11 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
         animator.evaluate(t);
         update.positions.clear();
         update.transforms.clear();
+        // Static meshes are never sent: the server refuses an update of one.
         for (size_t i = 0; i < animator.instance_count(); ++i) {
-          if (animator.rigid(i)) {
+          if (animator.motion(i) == Motion::kRigid) {
             update.transforms.push_back({static_cast<uint32_t>(i), animator.transform(i)});
-          } else {
+          } else if (animator.motion(i) == Motion::kDeforming) {
             update.positions.push_back({static_cast<uint32_t>(i), animator.positions(i)});
           }
         }

@@ -22,8 +22,10 @@ struct Bounds {
 
 /// The state of a model at one time of one clip. An instance whose mesh has no
 /// skin and whose morph weights the clip does not animate is rigid: its
-/// vertices never change and only its transform moves. Every other instance is
-/// deformed: its positions are recomputed in world space each evaluate().
+/// vertices never change and only its transform moves. A rigid instance whose
+/// node and ancestors the clip does not move either is static (Motion::kStatic):
+/// nothing of it ever changes. Every other instance is deformed: its positions
+/// are recomputed in world space each evaluate().
 class Animator {
  public:
   /// `animation` indexes model.animations; nullopt holds the rest pose. The
@@ -37,8 +39,12 @@ class Animator {
   void evaluate(double time);
 
   size_t instance_count() const { return instances_.size(); }
-  /// True when instance `i` only ever moves rigidly.
+  /// True when instance `i` only ever moves rigidly (its motion is kRigid or kStatic).
   bool rigid(size_t i) const { return instances_[i].rigid; }
+  /// How instance `i` changes over the clip: kDeforming (skinned, or morph weights
+  /// animated: send its positions each frame), kRigid (send its transform each frame) or
+  /// kStatic (never changes: send nothing; the server refuses updates of it).
+  pathkd::Motion motion(size_t i) const { return instances_[i].motion; }
   /// Rigid: the mesh's own positions (constant). Deformed: world-space
   /// positions at the last evaluate().
   std::span<const float> positions(size_t i) const { return instances_[i].positions; }
@@ -50,7 +56,8 @@ class Animator {
   std::span<const double> morph_weights(size_t i) const { return instances_[i].weights; }
   /// World matrix of every node at the last evaluate().
   const std::vector<Mat4>& world_matrices() const { return world_; }
-  /// The current state as engine meshes (positions, indices, transform).
+  /// The current state as engine meshes (positions, indices, transform, and motion(i) as
+  /// each mesh's motion; none is an instance).
   std::vector<pathkd::MeshData> mesh_data() const;
   /// World-space bounds of every instance at the last evaluate().
   Bounds bounds() const;
@@ -61,6 +68,7 @@ class Animator {
     uint32_t mesh = 0;
     int32_t skin = -1;  ///< -1: not skinned
     bool rigid = true;
+    pathkd::Motion motion = pathkd::Motion::kRigid;
     bool weights_animated = false;
     std::vector<double> weights;
     std::vector<float> positions;
