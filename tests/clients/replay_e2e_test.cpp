@@ -57,6 +57,27 @@ TEST(ReplayEndToEnd, ProceduralTwoClientsWritesTheSummary) {
   EXPECT_GT(j["hit_fraction"].get<double>(), 0.01);
   EXPECT_EQ(j["deformed_meshes"], 1);
   EXPECT_EQ(j["rigid_meshes"], 1);
+  EXPECT_EQ(j["static_meshes"], 0);
+  // Rebuilt triangles per frame, client 0's, and their mean: never more than the scene.
+  ASSERT_EQ(j["rebuilt_triangles"].size(), 6u);
+  const uint64_t triangles = j["triangles"];
+  for (const auto& t : j["rebuilt_triangles"]) EXPECT_LE(t.get<uint64_t>(), triangles);
+  EXPECT_LE(j["rebuilt_triangles_max"].get<uint64_t>(), triangles);
+  EXPECT_LE(j["rebuilt_triangles_mean"].get<double>(), double(triangles));
+  EXPECT_NE(out.find("rebuilt"), std::string::npos) << out;
+}
+
+// With the two-level engine the frames rebuild only the ribbon: the deforming mesh.
+TEST(ReplayEndToEnd, ProceduralFramesRebuildOnlyTheDeformingRibbon) {
+  const std::string json_path = pathkd::test::temp_path("replay_rebuilt.json");
+  const auto [status, out] =
+      run(std::string(PATHKD_REPLAY_EXE) + " --spawn-server " + PATHKD_SERVER_EXE +
+          " --frames 4 --width 16 --height 16 --grid 20 --json " + json_path);
+  ASSERT_EQ(status, 0) << out;
+  std::ifstream in(json_path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["rebuilt_triangles"].size(), 4u);
+  for (const auto& t : j["rebuilt_triangles"]) EXPECT_EQ(t.get<uint64_t>(), 2u * 20 * 20);
 }
 
 TEST(ReplayEndToEnd, FourClientsPipeliningLoseAndReorderNothing) {

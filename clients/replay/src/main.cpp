@@ -170,12 +170,14 @@ int main(int argc, char** argv) {
     const double n = static_cast<double>(progress.frames);
     std::fprintf(
         stderr,
-        "[%6.1f s] %6.1f fps/client  build %6.2f ms  frame %7.2f ms  query %7.2f ms  frames %llu\n",
+        "[%6.1f s] %6.1f fps/client  build %6.2f ms  frame %7.2f ms  query %7.2f ms  rebuilt "
+        "%8.0f tri/frame  frames %llu\n",
         t, n / clients, n ? progress.build_ms_sum / n : 0.0, n ? progress.frame_ms_sum / n : 0.0,
-        n ? progress.query_ms_sum / n : 0.0,
+        n ? progress.query_ms_sum / n : 0.0, n ? progress.rebuilt_triangles_sum / n : 0.0,
         static_cast<unsigned long long>(progress.total_frames));
     progress.frames = 0;
     progress.build_ms_sum = progress.frame_ms_sum = progress.query_ms_sum = 0;
+    progress.rebuilt_triangles_sum = 0;
   }
   std::vector<pathkd::replay::ClientResult> results;
   for (auto& f : running) results.push_back(f.get());
@@ -187,7 +189,10 @@ int main(int argc, char** argv) {
   {
     pathkd::anim::Animator probe(model, config.animation);
     for (size_t i = 0; i < probe.instance_count(); ++i) {
-      (probe.rigid(i) ? summary.rigid_meshes : summary.deformed_meshes) += 1;
+      const pathkd::Motion motion = probe.motion(i);
+      (motion == pathkd::Motion::kStatic  ? summary.static_meshes
+       : motion == pathkd::Motion::kRigid ? summary.rigid_meshes
+                                          : summary.deformed_meshes) += 1;
     }
   }
   summary.rays_per_frame = config.width * config.height + config.random_rays;

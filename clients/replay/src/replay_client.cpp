@@ -155,6 +155,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       const double query_ms = ms_between(f.trace_sent, hits_at);
       result.build_ms.push_back(fb.build_ms);
       result.last_tree = fb.stats;
+      result.rebuilt_triangles.push_back(fb.stats.rebuilt_triangles);
       result.frame_ms.push_back(frame_ms);
       result.query_ms.push_back(query_ms);
       std::lock_guard lock(progress.mutex);
@@ -163,6 +164,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       progress.build_ms_sum += fb.build_ms;
       progress.frame_ms_sum += frame_ms;
       progress.query_ms_sum += query_ms;
+      progress.rebuilt_triangles_sum += fb.stats.rebuilt_triangles;
     }
     result.elapsed_s = elapsed_s();
     conn.drop_scene(scene);

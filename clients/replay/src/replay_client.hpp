@@ -1,6 +1,7 @@
 // One replaying connection: creates a scene from an animated model, then each
 // frame evaluates the animation, sends the deformed positions (rigid meshes as
-// transforms only) and a ray batch traced at that frame, and times the replies.
+// transforms only, static meshes nothing) and a ray batch traced at that frame,
+// and times the replies.
 #pragma once
 
 #include <atomic>
@@ -40,6 +41,7 @@ struct Progress {
   double build_ms_sum = 0;
   double frame_ms_sum = 0;
   double query_ms_sum = 0;
+  uint64_t rebuilt_triangles_sum = 0;  ///< FrameBuilt.stats.rebuilt_triangles
   uint64_t total_frames = 0;
 };
 
@@ -56,7 +58,10 @@ struct ClientResult {
   std::vector<double> build_ms;  ///< FrameBuilt.build_ms, server-observed
   std::vector<double> frame_ms;  ///< UpdateFrame sent -> FrameBuilt received
   std::vector<double> query_ms;  ///< TraceRays sent -> Hits received
-  std::string error;             ///< why the client stopped early, if it did
+  /// FrameBuilt.stats.rebuilt_triangles per frame: what the frame's build rebuilt or
+  /// refitted (all triangles unless the scene is two-level).
+  std::vector<uint32_t> rebuilt_triangles;
+  std::string error;  ///< why the client stopped early, if it did
   /// hits_digest over every Hits reply in order (the frame traced and its hits or
   /// occlusion bytes): equal digests mean equal answers (the tests compare it with
   /// the same frames traced in process).

@@ -11,7 +11,7 @@ Summary summarize(const std::vector<ClientResult>& results) {
   Summary s;
   s.clients = static_cast<uint32_t>(results.size());
   std::vector<double> build, frame, query;
-  uint64_t rays = 0, hits = 0;
+  uint64_t rays = 0, hits = 0, rebuilt = 0, rebuilt_frames = 0;
   double fps_sum = 0;
   s.fps_min_client = results.empty() ? 0 : 1e300;
   for (size_t i = 0; i < results.size(); ++i) {
@@ -26,6 +26,11 @@ Summary summarize(const std::vector<ClientResult>& results) {
     query.insert(query.end(), r.query_ms.begin(), r.query_ms.end());
     rays += r.rays;
     hits += r.hits;
+    for (uint32_t t : r.rebuilt_triangles) {
+      rebuilt += t;
+      s.rebuilt_triangles_max = std::max(s.rebuilt_triangles_max, t);
+    }
+    rebuilt_frames += r.rebuilt_triangles.size();
     s.misordered += r.misordered;
     s.error_replies += r.error_replies;
     s.hits_digests.push_back(r.hits_digest);
@@ -42,9 +47,11 @@ Summary summarize(const std::vector<ClientResult>& results) {
   s.query_latency_ms_p99 = percentile(query, 99);
   s.rays_per_second = s.elapsed_s > 0 ? rays / s.elapsed_s : 0;
   s.hit_fraction = rays ? double(hits) / rays : 0;
+  s.rebuilt_triangles_mean = rebuilt_frames ? double(rebuilt) / rebuilt_frames : 0;
   if (!results.empty()) {
     s.refs_per_triangle = results[0].last_tree.refs_per_triangle();
     s.tree_max_depth = results[0].last_tree.max_depth;
+    s.rebuilt_triangles = results[0].rebuilt_triangles;
   }
   return s;
 }
@@ -54,7 +61,7 @@ void print_summary(const Summary& s, std::ostream& out) {
   out << "pathkd-replay summary\n";
   out << "  scene            " << s.scene << (s.animation.empty() ? "" : " / " + s.animation)
       << ", " << s.triangles << " triangles (" << s.deformed_meshes << " deformed, "
-      << s.rigid_meshes << " rigid meshes)\n";
+      << s.rigid_meshes << " rigid, " << s.static_meshes << " static meshes)\n";
   std::snprintf(line, sizeof line, "  clients          %u, %u rays per frame\n", s.clients,
                 s.rays_per_frame);
   out << line;
@@ -79,6 +86,9 @@ void print_summary(const Summary& s, std::ostream& out) {
   std::snprintf(line, sizeof line, "  tree             %.2f references per triangle, depth %u\n",
                 s.refs_per_triangle, s.tree_max_depth);
   out << line;
+  std::snprintf(line, sizeof line, "  rebuilt          %.0f triangles per frame (largest %u)\n",
+                s.rebuilt_triangles_mean, s.rebuilt_triangles_max);
+  out << line;
   std::snprintf(line, sizeof line, "  replies          %llu misordered, %llu errors\n",
                 static_cast<unsigned long long>(s.misordered),
                 static_cast<unsigned long long>(s.error_replies));
@@ -93,6 +103,7 @@ nlohmann::json summary_json(const Summary& s) {
       {"triangles", s.triangles},
       {"deformed_meshes", s.deformed_meshes},
       {"rigid_meshes", s.rigid_meshes},
+      {"static_meshes", s.static_meshes},
       {"clients", s.clients},
       {"rays_per_frame", s.rays_per_frame},
       {"frames", s.frames},
@@ -111,6 +122,9 @@ nlohmann::json summary_json(const Summary& s) {
       {"hit_fraction", s.hit_fraction},
       {"refs_per_triangle", s.refs_per_triangle},
       {"tree_max_depth", s.tree_max_depth},
+      {"rebuilt_triangles_mean", s.rebuilt_triangles_mean},
+      {"rebuilt_triangles_max", s.rebuilt_triangles_max},
+      {"rebuilt_triangles", s.rebuilt_triangles},
       {"misordered", s.misordered},
       {"error_replies", s.error_replies},
       {"errors", s.errors},

@@ -17,6 +17,7 @@ struct Summary {
   uint64_t triangles = 0;
   uint32_t deformed_meshes = 0;  ///< meshes sent as positions each frame
   uint32_t rigid_meshes = 0;     ///< meshes sent as transforms each frame
+  uint32_t static_meshes = 0;    ///< meshes never sent again after CreateScene
   uint32_t clients = 0;
   uint32_t rays_per_frame = 0;
   uint64_t frames = 0;        ///< frames built, all clients
@@ -30,7 +31,13 @@ struct Summary {
   double hit_fraction = 0;       ///< share of rays that hit
   double refs_per_triangle = 0;  ///< leaf references per triangle, last frame of client 0
   uint32_t tree_max_depth = 0;   ///< kd-tree depth, last frame of client 0
-  uint64_t misordered = 0;       ///< replies out of order or for the wrong frame
+  /// Triangles each frame's build rebuilt or refitted (FrameBuilt.stats.rebuilt_triangles),
+  /// mean and largest over every frame of every client: all of them for a scene of
+  /// deforming meshes, only the deforming ones in a two-level scene.
+  double rebuilt_triangles_mean = 0;
+  uint32_t rebuilt_triangles_max = 0;
+  std::vector<uint32_t> rebuilt_triangles;  ///< per frame, client 0
+  uint64_t misordered = 0;                  ///< replies out of order or for the wrong frame
   uint64_t error_replies = 0;
   std::vector<std::string> errors;     ///< clients that stopped early, and why
   std::vector<uint64_t> hits_digests;  ///< each client's ClientResult::hits_digest
