@@ -12,13 +12,63 @@ using namespace pathkd::anim;
 
 TEST(Procedural, SizesAndKinds) {
   const Model m = make_procedural_model();
-  ASSERT_EQ(m.instances.size(), 2u);
+  // Ribbon, torus, ground, three props drawing one box mesh.
+  ASSERT_EQ(m.instances.size(), 6u);
+  ASSERT_EQ(m.meshes.size(), 4u);
   EXPECT_EQ(m.meshes[0].triangle_count(), 2u * 160 * 160);
   EXPECT_EQ(m.meshes[1].triangle_count(), 2u * 48 * 24);
+  EXPECT_EQ(m.meshes[2].triangle_count(), 2u * 32 * 32);
+  EXPECT_EQ(m.meshes[3].triangle_count(), 12u * 4 * 4);
+  for (uint32_t k = 3; k < 6; ++k) EXPECT_EQ(m.instances[k].mesh, 3u);
   Animator a(m, 0u);
   EXPECT_FALSE(a.rigid(0));
   EXPECT_TRUE(a.rigid(1));
+  // All three motions.
+  const pathkd::Motion expected[] = {pathkd::Motion::kDeforming, pathkd::Motion::kRigid,
+                                     pathkd::Motion::kStatic,    pathkd::Motion::kRigid,
+                                     pathkd::Motion::kRigid,     pathkd::Motion::kRigid};
+  for (size_t i = 0; i < 6; ++i) EXPECT_EQ(a.motion(i), expected[i]) << "instance " << i;
   EXPECT_DOUBLE_EQ(a.duration(), 4.0);
+}
+
+TEST(Procedural, WithoutGroundAndPropsIsTheRibbonAndTorus) {
+  ProceduralConfig c;
+  c.ground_grid = 0;
+  c.props = 0;
+  const Model m = make_procedural_model(c);
+  ASSERT_EQ(m.instances.size(), 2u);
+  EXPECT_EQ(m.triangle_count(), 2u * 160 * 160 + 2u * 48 * 24);
+}
+
+TEST(Procedural, GroundIsStillAndPropsCircleOnIt) {
+  const ProceduralConfig c;
+  const Model m = make_procedural_model(c);
+  Animator a(m, 0u);
+  const Bounds rest = [&] {
+    a.evaluate(0);
+    return a.bounds();
+  }();
+  // The ground spans 10 x 10 at y = -1.6, under everything.
+  EXPECT_NEAR(rest.lo.y, -1.6, 1e-6);
+  EXPECT_NEAR(rest.lo.x, -5, 1e-6);
+  EXPECT_NEAR(rest.hi.z, 5, 1e-6);
+  const pathkd::Transform ground = a.transform(2);
+  for (double t : {0.0, 0.7, 1.9, 3.3}) {
+    a.evaluate(t);
+    EXPECT_EQ(a.transform(2), ground) << "t " << t;  // static
+    for (size_t k = 3; k < 6; ++k) {
+      const pathkd::Transform& p = a.transform(k);
+      // Each prop's center stays 4.2 from the y axis, resting on the ground or hopping.
+      EXPECT_GT(std::hypot(p[3], p[11]), 4.0) << "t " << t << " prop " << k;
+      EXPECT_GE(p[7], -1.6 + 0.25 - 1e-5);
+      EXPECT_LE(p[7], -1.6 + 0.25 + 0.3 + 1e-5);
+    }
+  }
+  // The props move from frame to frame.
+  a.evaluate(0.5);
+  const pathkd::Transform before = a.transform(3);
+  a.evaluate(0.75);
+  EXPECT_NE(a.transform(3), before);
 }
 
 TEST(Procedural, RibbonTwistsAndWavesInClosedForm) {

@@ -8,8 +8,12 @@ namespace pathkd::anim {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kLength = 4.0;  // ribbon extent in x, centered on 0
-constexpr double kWidth = 2.0;   // ribbon extent in y
+constexpr double kLength = 4.0;     // ribbon extent in x, centered on 0
+constexpr double kWidth = 2.0;      // ribbon extent in y
+constexpr double kGround = 10.0;    // ground extent in x and z, centered on 0
+constexpr double kGroundY = -1.6;   // below the ribbon (|y| <= 1) and the torus (y >= -0.4)
+constexpr double kProp = 0.5;       // box side
+constexpr double kPropOrbit = 4.2;  // outside the torus's orbit (2.8 + 0.78)
 
 Quat axis_angle(const Vec3& axis, double degrees) {
   const double h = degrees * kPi / 360;
@@ -79,14 +83,69 @@ Mesh make_torus(const ProceduralConfig& c) {
   return m;
 }
 
+// A kGround x kGround square in the y = kGroundY plane, n x n quads, facing up.
+Mesh make_ground(uint32_t n) {
+  Mesh m;
+  m.name = "ground";
+  for (uint32_t iz = 0; iz <= n; ++iz) {
+    for (uint32_t ix = 0; ix <= n; ++ix) {
+      m.positions.insert(m.positions.end(),
+                         {float(-kGround / 2 + kGround * ix / n), float(kGroundY),
+                          float(-kGround / 2 + kGround * iz / n)});
+    }
+  }
+  for (uint32_t iz = 0; iz < n; ++iz) {
+    for (uint32_t ix = 0; ix < n; ++ix) {
+      const uint32_t a = iz * (n + 1) + ix, b = a + 1, d = a + n + 1, e = d + 1;
+      m.indices.insert(m.indices.end(), {a, d, e, a, e, b});
+    }
+  }
+  return m;
+}
+
+// A box of side kProp centred on the origin, each face n x n quads.
+Mesh make_box(uint32_t n) {
+  Mesh m;
+  m.name = "prop";
+  const double h = kProp / 2;
+  // Each face: a corner and two edge directions (outward by the right-hand rule).
+  struct Face {
+    Vec3 o, u, v;
+  };
+  const Face faces[] = {
+      {{h, -h, h}, {0, 0, -1}, {0, 1, 0}}, {{-h, -h, -h}, {0, 0, 1}, {0, 1, 0}},
+      {{-h, h, h}, {1, 0, 0}, {0, 0, -1}}, {{-h, -h, -h}, {1, 0, 0}, {0, 0, 1}},
+      {{-h, -h, h}, {1, 0, 0}, {0, 1, 0}}, {{h, -h, -h}, {-1, 0, 0}, {0, 1, 0}},
+  };
+  for (const Face& f : faces) {
+    const uint32_t first = m.vertex_count();
+    for (uint32_t iv = 0; iv <= n; ++iv) {
+      for (uint32_t iu = 0; iu <= n; ++iu) {
+        const double a = kProp * iu / n, b = kProp * iv / n;
+        m.positions.insert(m.positions.end(), {float(f.o.x + a * f.u.x + b * f.v.x),
+                                               float(f.o.y + a * f.u.y + b * f.v.y),
+                                               float(f.o.z + a * f.u.z + b * f.v.z)});
+      }
+    }
+    for (uint32_t iv = 0; iv < n; ++iv) {
+      for (uint32_t iu = 0; iu < n; ++iu) {
+        const uint32_t a = first + iv * (n + 1) + iu, b = a + 1, d = a + n + 1, e = d + 1;
+        m.indices.insert(m.indices.end(), {a, b, e, a, e, d});
+      }
+    }
+  }
+  return m;
+}
+
 }  // namespace
 
 Model make_procedural_model(const ProceduralConfig& c) {
   if (c.grid < 1 || c.grid > 2048 || c.joints < 2 || c.joints > 64 || c.torus_ring < 3 ||
-      c.torus_tube < 3 || !(c.duration > 0)) {
+      c.torus_tube < 3 || c.ground_grid > 1024 || c.props > 64 ||
+      (c.props > 0 && (c.prop_grid < 1 || c.prop_grid > 64)) || !(c.duration > 0)) {
     throw pathkd::Error(pathkd::ErrorCode::kInvalidArgument,
                         "procedural scene: grid 1..2048, joints 2..64, torus segments >= 3, "
-                        "duration > 0");
+                        "ground grid 0..1024, props 0..64 with prop grid 1..64, duration > 0");
   }
   Model model;
   model.meshes.push_back(make_ribbon(c));
@@ -124,6 +183,30 @@ Model make_procedural_model(const ProceduralConfig& c) {
   torus.translation = {2.8, 0.4, 0};
   model.nodes.push_back(torus);
   model.roots = {0, 1, pivot};
+  // The ground: a mesh node no channel moves (static); then the props, one box mesh drawn
+  // by every prop node, each moved by its own channels (rigid).
+  if (c.ground_grid > 0) {
+    model.meshes.push_back(make_ground(c.ground_grid));
+    Node ground;
+    ground.name = "ground";
+    ground.mesh = static_cast<int32_t>(model.meshes.size() - 1);
+    model.roots.push_back(static_cast<uint32_t>(model.nodes.size()));
+    model.nodes.push_back(ground);
+  }
+  const uint32_t first_prop = static_cast<uint32_t>(model.nodes.size());
+  if (c.props > 0) {
+    model.meshes.push_back(make_box(c.prop_grid));
+    for (uint32_t k = 0; k < c.props; ++k) {
+      Node prop;
+      prop.name = "prop" + std::to_string(k);
+      prop.mesh = static_cast<int32_t>(model.meshes.size() - 1);
+      // The rest pose: where the clip starts it.
+      const double a = 2 * kPi * k / c.props;
+      prop.translation = {kPropOrbit * std::cos(a), kGroundY + kProp / 2, kPropOrbit * std::sin(a)};
+      model.roots.push_back(static_cast<uint32_t>(model.nodes.size()));
+      model.nodes.push_back(prop);
+    }
+  }
 
   Animation anim;
   anim.name = "twist";
@@ -171,6 +254,34 @@ Model make_procedural_model(const ProceduralConfig& c) {
   pulse.output = {1, 1, 1, 1.3f, 1.3f, 1.3f};
   anim.samplers.push_back(pulse);
   anim.channels.push_back({4, pivot + 1, ChannelPath::kScale});
+  // Props: each circles the scene once per clip against the torus's orbit, spread evenly,
+  // hopping twice per turn (LINEAR translation keys), and turns about y as it goes.
+  for (uint32_t k = 0; k < c.props; ++k) {
+    constexpr int kKeys = 16;
+    Sampler path;
+    path.components = 3;
+    path.interpolation = Interpolation::kLinear;
+    Sampler turn;
+    turn.components = 4;
+    turn.interpolation = Interpolation::kLinear;
+    for (int key = 0; key <= kKeys; ++key) {
+      const double f = double(key) / kKeys;
+      const double a = 2 * kPi * (double(k) / c.props - f);
+      const double hop = 0.3 * std::fabs(std::sin(2 * kPi * f));
+      path.input.push_back(float(d * f));
+      path.output.insert(path.output.end(),
+                         {float(kPropOrbit * std::cos(a)), float(kGroundY + kProp / 2 + hop),
+                          float(kPropOrbit * std::sin(a))});
+      turn.input.push_back(float(d * f));
+      push(turn.output, axis_angle({0, 1, 0}, -360.0 * f));
+    }
+    anim.samplers.push_back(std::move(path));
+    anim.channels.push_back({static_cast<uint32_t>(anim.samplers.size() - 1), first_prop + k,
+                             ChannelPath::kTranslation});
+    anim.samplers.push_back(std::move(turn));
+    anim.channels.push_back(
+        {static_cast<uint32_t>(anim.samplers.size() - 1), first_prop + k, ChannelPath::kRotation});
+  }
   model.animations.push_back(std::move(anim));
   finalize_model(model);
   return model;
