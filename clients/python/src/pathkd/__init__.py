@@ -42,6 +42,7 @@ from ._errors import (
 from ._types import (
     HIT_DTYPE,
     INVALID_ID,
+    MOTIONS,
     CastResult,
     FrameBuilt,
     Limits,
@@ -68,6 +69,7 @@ __all__ = [
     "ServerStats",
     "INVALID_ID",
     "HIT_DTYPE",
+    "MOTIONS",
     "Error",
     "ERROR_CLASSES",
     "InvalidArgument",

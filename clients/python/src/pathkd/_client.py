@@ -12,7 +12,7 @@ import numpy as np
 from . import _codec, _errors
 from ._codec import Reply
 from ._connection import Address, Connection
-from ._types import CastResult, FrameBuilt, Mesh, ServerStats, TraceReply, Welcome
+from ._types import MOTIONS, CastResult, FrameBuilt, Mesh, ServerStats, TraceReply, Welcome
 from .wire.TraceMode import TraceMode
 
 __all__ = ["connect", "Client", "Scene"]
@@ -54,30 +54,70 @@ def _transform12(transform: Any, what: str) -> np.ndarray:
     return np.ascontiguousarray(t, dtype="<f4").reshape(-1)
 
 
-def _mesh_fields(mesh: Any) -> Tuple[Any, Any, Any]:
+_MOTION_CODES = {name: code for code, name in enumerate(MOTIONS)}  # the schema's numbers
+_I32_MAX = 0x7FFFFFFF
+
+
+def _is_instance(instance_of: Any) -> bool:
+    """Whether a mesh's instance_of names a mesh (None and -1 do not)."""
+    return instance_of is not None and operator.index(instance_of) != -1
+
+
+def _mesh_fields(mesh: Any) -> Tuple[Any, Any, Any, Any, Any]:
+    """(vertices, triangles, transform, motion, instance_of) of any accepted mesh form."""
     if isinstance(mesh, Mesh):
-        return mesh.vertices, mesh.triangles, mesh.transform
+        return mesh.vertices, mesh.triangles, mesh.transform, mesh.motion, mesh.instance_of
     if isinstance(mesh, Mapping):
         tris = next((mesh[k] for k in ("triangles", "faces", "indices") if k in mesh), None)
-        if "vertices" not in mesh or tris is None:
-            raise ValueError("a mesh dict needs 'vertices' and 'triangles'")
-        return mesh["vertices"], tris, mesh.get("transform")
+        instance_of = mesh.get("instance_of")
+        # An instance has no geometry of its own (any it is given goes to the server,
+        # which refuses it).
+        if not _is_instance(instance_of) and ("vertices" not in mesh or tris is None):
+            raise ValueError("a mesh dict needs 'vertices' and 'triangles' (or 'instance_of')")
+        return (
+            mesh.get("vertices"),
+            tris,
+            mesh.get("transform"),
+            mesh.get("motion", "deforming"),
+            instance_of,
+        )
     if isinstance(mesh, (tuple, list)):
         if len(mesh) not in (2, 3):
             raise ValueError("a mesh tuple is (vertices, triangles[, transform])")
-        return mesh[0], mesh[1], mesh[2] if len(mesh) == 3 else None
+        return mesh[0], mesh[1], mesh[2] if len(mesh) == 3 else None, "deforming", None
     if hasattr(mesh, "vertices") and (hasattr(mesh, "triangles") or hasattr(mesh, "faces")):
         tris = mesh.triangles if hasattr(mesh, "triangles") else mesh.faces  # trimesh: faces
-        return mesh.vertices, tris, getattr(mesh, "transform", None)
+        return mesh.vertices, tris, getattr(mesh, "transform", None), "deforming", None
     raise TypeError(f"not a mesh: {type(mesh).__name__}")
 
 
 def _mesh_arrays(mesh: Any, index: int) -> _codec.MeshArrays:
-    vertices, triangles, transform = _mesh_fields(mesh)
-    positions = _flat(vertices, "<f4", f"mesh {index} vertices", 3)
-    indices = _flat(triangles, "<u4", f"mesh {index} triangles", 3)
+    vertices, triangles, transform, motion, instance_of = _mesh_fields(mesh)
+    if vertices is None and triangles is None and not _is_instance(instance_of):
+        raise ValueError(f"mesh {index}: no vertices and triangles, and not an instance")
+    positions = _flat(
+        () if vertices is None else vertices, "<f4", f"mesh {index} vertices", 3
+    )
+    indices = _flat(
+        np.zeros(0, np.uint32) if triangles is None else triangles,
+        "<u4",
+        f"mesh {index} triangles",
+        3,
+    )
     t = None if transform is None else _transform12(transform, f"mesh {index} transform")
-    return positions, indices, t
+    code = _MOTION_CODES.get(motion) if isinstance(motion, str) else None
+    if code is None:
+        raise ValueError(
+            f"mesh {index}: motion must be one of {', '.join(map(repr, MOTIONS))}, "
+            f"not {motion!r}"
+        )
+    if _is_instance(instance_of):
+        of = operator.index(instance_of)
+        if not 0 <= of <= _I32_MAX:
+            raise ValueError(f"mesh {index}: instance_of {of} is not a mesh index (or -1)")
+    else:
+        of = -1
+    return positions, indices, t, code, of
 
 
 def _uint(value: Any, limit: int, what: str) -> int:
@@ -256,11 +296,15 @@ class Client:
 
         Args:
             meshes: each a :class:`Mesh`, a ``(vertices, triangles[, transform])`` tuple, a
-                dict with those keys, or an object with ``vertices`` and ``triangles`` (or
-                ``faces``, as trimesh has) attributes. vertices: ``(N, 3)`` floats; triangles:
-                ``(M, 3)`` integer indices into this mesh's vertices; transform: ``(3, 4)``
-                (or ``(4, 4)``) affine matrix. A mesh's position in the list is its geometry
-                id in the hits.
+                dict with those keys (and optionally ``motion`` and ``instance_of``), or an
+                object with ``vertices`` and ``triangles`` (or ``faces``, as trimesh has)
+                attributes. vertices: ``(N, 3)`` floats; triangles: ``(M, 3)`` integer
+                indices into this mesh's vertices; transform: ``(3, 4)`` (or ``(4, 4)``)
+                affine matrix; motion: ``"deforming"`` (default), ``"rigid"`` (only the
+                transform may change) or ``"static"`` (nothing may); instance_of: the index
+                of an earlier mesh whose geometry this one reuses (then no vertices or
+                triangles of its own). A mesh's position in the list is its geometry id in
+                the hits.
             frame: the number of the first frame.
             structure: ``"kd"`` (the paper's kd-tree, the default) or ``"bvh"`` (a BVH from
                 the same construction, faster to build and to trace).
@@ -274,10 +318,14 @@ class Client:
         code = 1 if structure == "bvh" else 0
         arrays = [_mesh_arrays(m, i) for i, m in enumerate(meshes)]
         first = _uint(frame, _U64_MAX, "frame")
-        vertex_counts = [int(p.size // 3) for p, _, _ in arrays]
+        vertex_counts = [int(m[0].size // 3) for m in arrays]
+        motions = [MOTIONS[m[3]] for m in arrays]
+        instance_of = [m[4] for m in arrays]
 
         def decode(reply: Reply) -> Scene:
-            return Scene(self, _codec.decode_scene_created(reply), vertex_counts)
+            return Scene(
+                self, _codec.decode_scene_created(reply), vertex_counts, motions, instance_of
+            )
 
         return self.submit(
             lambda rid: _codec.encode_create_scene(rid, arrays, first, code, refit), decode
@@ -364,10 +412,21 @@ class Scene:
     queries wait for the frames before it.
     """
 
-    def __init__(self, client: Client, created: FrameBuilt, vertex_counts: List[int]) -> None:
+    def __init__(
+        self,
+        client: Client,
+        created: FrameBuilt,
+        vertex_counts: List[int],
+        motions: Optional[List[str]] = None,
+        instance_of: Optional[List[int]] = None,
+    ) -> None:
         self.client = client
         self.id: int = created.scene_id
         self.vertex_counts: Tuple[int, ...] = tuple(vertex_counts)
+        #: Each mesh's motion (``"deforming"``, ``"rigid"`` or ``"static"``), as created.
+        self.motions: Tuple[str, ...] = tuple(motions or ["deforming"] * len(vertex_counts))
+        #: Each mesh's ``instance_of`` (-1: not an instance), as created.
+        self.instance_of: Tuple[int, ...] = tuple(instance_of or [-1] * len(vertex_counts))
         #: The newest FrameBuilt (or the creation) this object has seen.
         self.last_built: FrameBuilt = created
         self._lock = threading.Lock()  # frame bookkeeping only; never held during I/O
@@ -400,8 +459,10 @@ class Scene:
         rebuilds the tree. Queries sent after it trace the new frame.
 
         Args:
-            positions: ``{geometry id: (N, 3) array}``, the mesh's full new vertex positions.
-            transforms: ``{geometry id: (3, 4) or (4, 4) array}``, the mesh's new transform.
+            positions: ``{geometry id: (N, 3) array}``, the mesh's full new vertex positions
+                (deforming meshes that are not instances only).
+            transforms: ``{geometry id: (3, 4) or (4, 4) array}``, the mesh's new transform
+                (any mesh but a static one).
             frame: the frame's number (it must exceed every number the scene accepted);
                 default one past the highest this object sent.
         """

@@ -103,18 +103,21 @@ def encode_hello(
     return _output(b, request_id, Message.Hello, _Hello.HelloEnd(b))
 
 
-MeshArrays = Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]  # positions, indices, transform
+# positions, indices, transform (12 floats or None), motion (the schema's Motion number),
+# instance_of (-1: not an instance)
+MeshArrays = Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], int, int]
 
 
 def encode_create_scene(
     request_id: int, meshes: Sequence[MeshArrays], frame: int, structure: int = 0, refit: bool = False
 ) -> Buffers:
-    """meshes: (float32 positions, uint32 indices, 12 float32 or None), any length;
-    structure: 0 kd-tree, 1 BVH (the schema's Structure)."""
-    size = 512 + sum(p.nbytes + i.nbytes + 128 for p, i, _ in meshes)
+    """meshes: (float32 positions, uint32 indices, 12 float32 or None, motion, instance_of),
+    any length; structure: 0 kd-tree, 1 BVH (the schema's Structure). motion 0 and
+    instance_of -1 (the schema's defaults) are not written, as FlatBuffers leaves defaults."""
+    size = 512 + sum(m[0].nbytes + m[1].nbytes + 128 for m in meshes)
     b = flatbuffers.Builder(size)
     offsets = []
-    for positions, indices, transform in meshes:
+    for positions, indices, transform, motion, instance_of in meshes:
         iv = _vector(b, indices, _U32)
         pv = _vector(b, positions, _F32)
         tv = _vector(b, transform, _F32) if transform is not None else None
@@ -123,6 +126,8 @@ def encode_create_scene(
         _Mesh.MeshAddPositions(b, pv)
         if tv is not None:
             _Mesh.MeshAddTransform(b, tv)
+        _Mesh.MeshAddMotion(b, motion)
+        _Mesh.MeshAddInstanceOf(b, instance_of)
         offsets.append(_Mesh.MeshEnd(b))
     _CreateScene.CreateSceneStartMeshesVector(b, len(offsets))
     for off in reversed(offsets):
@@ -300,6 +305,8 @@ def _tree_stats(s) -> TreeStats:
         build_ms=s.BuildMs(),
         structure="bvh" if s.Structure() == 1 else "kd",
         refitted=bool(s.Refitted()),
+        rebuilt_triangles=s.RebuiltTriangles(),
+        instances=s.Instances(),
     )
 
 
@@ -325,6 +332,7 @@ def decode_welcome(reply: Reply) -> Welcome:
             max_scenes_per_connection=lim.MaxScenesPerConnection(),
             max_pipelined_requests=lim.MaxPipelinedRequests(),
             max_memory_bytes=lim.MaxMemoryBytes(),
+            max_instances_per_scene=lim.MaxInstancesPerScene(),
         ),
     )
 

@@ -17,21 +17,35 @@ HIT_DTYPE = np.dtype(
 assert HIT_DTYPE.itemsize == 20
 
 
+#: A mesh's motion (the wire's ``Motion``): what :meth:`Scene.update` may change of it.
+MOTIONS: Tuple[str, ...] = ("deforming", "rigid", "static")
+
+
 @dataclass(frozen=True)
 class Mesh:
     """One mesh of a scene.
 
     Attributes:
-        vertices: ``(N, 3)`` positions (converted to float32).
-        triangles: ``(M, 3)`` vertex indices into this mesh (converted to uint32).
+        vertices: ``(N, 3)`` positions (converted to float32); ``None`` for an instance.
+        triangles: ``(M, 3)`` vertex indices into this mesh (converted to uint32); ``None``
+            for an instance.
         transform: ``None`` (identity), or a ``(3, 4)`` row-major affine matrix applied on
             the server (``p' = M[:, :3] @ p + M[:, 3]``); a ``(4, 4)`` matrix whose last
             row is ``0 0 0 1`` is accepted too.
+        motion: ``"deforming"`` (the default: positions and transform may change each
+            frame), ``"rigid"`` (the positions are fixed, the transform may change) or
+            ``"static"`` (neither changes). The server refuses an update that breaks it.
+        instance_of: ``None`` (or -1), or the index of an earlier mesh of the same scene,
+            not itself an instance, whose geometry this one reuses, placed by its own
+            transform; an instance has no vertices or triangles of its own, and hits on it
+            report its own geometry id.
     """
 
-    vertices: Any
-    triangles: Any
+    vertices: Any = None
+    triangles: Any = None
     transform: Any = None
+    motion: str = "deforming"
+    instance_of: Optional[int] = None
 
 
 @dataclass(frozen=True)
@@ -46,6 +60,8 @@ class Limits:
     max_pipelined_requests: int
     #: The server-wide memory budget (0 from servers that do not send it).
     max_memory_bytes: int = 0
+    #: Instances per scene (meshes with ``instance_of``; 0 from servers before them).
+    max_instances_per_scene: int = 0
 
 
 @dataclass(frozen=True)
@@ -75,6 +91,12 @@ class TreeStats:
     build_ms: float
     structure: str = "kd"  #: ``"kd"`` or ``"bvh"``
     refitted: bool = False  #: BVH: boxes refitted from the previous frame, not rebuilt
+    #: Triangles whose structure this frame built or refitted: all of them in a scene of
+    #: deforming meshes only, only the deforming meshes' in a two-level scene (0 from
+    #: servers before it).
+    rebuilt_triangles: int = 0
+    #: Two-level scenes: meshes traced through the top level.
+    instances: int = 0
 
 
 @dataclass(frozen=True)
