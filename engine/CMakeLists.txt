@@ -18,6 +18,9 @@ add_library(pathkd_engine
   src/build_kd.cpp
   src/build_bvh.cpp
   src/frame.cpp
+  src/top_level.cpp
+  src/two_level_scene.cpp
+  src/two_level_trace.cpp
 )
 target_include_directories(pathkd_engine
   PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"

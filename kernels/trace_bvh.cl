@@ -60,47 +60,40 @@ inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 inv, f
     c##b = ch;                     \
   } while (0)
 
-__kernel void trace_bvh(__global const float* rays, uint ray_count, __global const Bvh4Node* nodes,
-                        __global const uint* leaf_home, __global const float* tris,
-                        __global const uint* sorted_ids, uint root,
-                        __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
-                        uint any_hit, uint bytes, __global uint* out_words) {
-  uint ray = get_global_id(0);
-  if (ray >= ray_count) return;
-  float3 o, d;
-  float tmin, tmax;
-  load_ray(rays, ray, &o, &d, &tmin, &tmax);
-  float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
+// Traverses the BVH for the ray (o, d) over [tmin, *t_best]. Returns the
+// sorted position of the closest hit found (kNoChild if none) and narrows
+// *t_best to its distance; with any_hit it stops at the first hit. The
+// two-level trace (trace_instances.cl) calls it once per instance, in the
+// instance's own space.
+inline uint bvh_traverse(float3 o, float3 d, float tmin, float* t_best, float* best_u,
+                         float* best_v, uint any_hit, __global const Bvh4Node* nodes,
+                         __global const uint* leaf_home, __global const float* tris,
+                         __global const uint* sorted_ids, uint root) {
+  float best_t = INFINITY;
   uint best = kNoChild;
-  RayFrame frame = make_ray_frame(o, d, tmin, tmax);
+  RayFrame frame = make_ray_frame(o, d, tmin, *t_best);
   float3 inv = (float3)(safe_reciprocal(d.x), safe_reciprocal(d.y), safe_reciprocal(d.z));
-  float t_best = tmax;
   BvhEntry stack[kStackSize * 3 + 4];
-  uint top = 0;
-  if (tri_count > 0 && tmin <= tmax) {
-    stack[0].ref = root;
-    stack[0].t = tmin;
-    top = 1;
-  }
-  bool done = false;
-  while (top > 0 && !done) {
+  stack[0].ref = root;
+  stack[0].t = tmin;
+  uint top = tmin <= *t_best ? 1 : 0;
+  while (top > 0) {
     BvhEntry e = stack[--top];
-    if (e.t > t_best) continue;
+    if (e.t > *t_best) continue;
     if (ref_is_leaf(e.ref)) {
       uint leaf = ref_index(e.ref);
       uint end = leaf_home[leaf + 1];
       for (uint r = leaf_home[leaf]; r < end; ++r) {
-        if (consider_triangle(&frame, tris, sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
+        if (consider_triangle(&frame, tris, sorted_ids, r, t_best, &best_t, best_u, best_v,
                               &best) &&
             any_hit) {
-          done = true;
-          break;
+          return best;
         }
       }
       continue;
     }
     __global const Bvh4Node* node = nodes + ref_index(e.ref);
-    float4 enter = enter_boxes(node, o, inv, tmin, t_best);
+    float4 enter = enter_boxes(node, o, inv, tmin, *t_best);
     uint4 child = node->child;
     // Sort the four by entry distance (a sorting network), then push the
     // hit ones far to near, so that the nearest is taken next.
@@ -128,6 +121,25 @@ __kernel void trace_bvh(__global const float* rays, uint ray_count, __global con
       stack[top++].t = t0;
     }
   }
-  write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,
+  return best;
+}
+
+__kernel void trace_bvh(__global const float* rays, uint ray_count, __global const Bvh4Node* nodes,
+                        __global const uint* leaf_home, __global const float* tris,
+                        __global const uint* sorted_ids, uint root,
+                        __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
+                        uint any_hit, uint bytes, __global uint* out_words) {
+  uint ray = get_global_id(0);
+  if (ray >= ray_count) return;
+  float3 o, d;
+  float tmin, tmax;
+  load_ray(rays, ray, &o, &d, &tmin, &tmax);
+  float t_best = tmax, best_u = 0.0f, best_v = 0.0f;
+  uint best = kNoChild;
+  if (tri_count > 0) {
+    best = bvh_traverse(o, d, tmin, &t_best, &best_u, &best_v, any_hit, nodes, leaf_home, tris,
+                        sorted_ids, root);
+  }
+  write_hit(ray, best, t_best, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,
             out_words);
 }

@@ -191,6 +191,7 @@ void BuildRun::finish_stats() {
   stats.max_depth = head[kHeaderMaxDepth];
   for (int a = 0; a < 3; ++a) stats.code_bits[a] = frame->grid.bits[a];
   stats.triangle_bytes = uint64_t(n) * 40;
+  stats.rebuilt_triangles = n;  // one tree over every triangle, rebuilt or refitted
   stats.peak_build_bytes = s.persistent_bytes + frame_bytes;
   stats.build_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

@@ -64,6 +64,16 @@ struct Engine::Impl {
 /// A frame's device buffers. Every buffer here belongs to this frame alone,
 /// so later builds never touch it (double buffering is the caller's
 /// shared_ptr).
+namespace detail {
+struct TwoLevelFrame;
+
+/// Lets the engine's own parts make frames and read another frame's buffers.
+struct FrameAccess {
+  static std::shared_ptr<const Frame> make(std::unique_ptr<Frame::Impl> impl);
+  static const Frame::Impl& impl(const Frame& frame);
+};
+}  // namespace detail
+
 struct Frame::Impl {
   Engine::Impl* engine = nullptr;
   TreeStats stats;
@@ -89,6 +99,8 @@ struct Frame::Impl {
   // BVH only.
   cl::Buffer wide_nodes;  // Bvh4Node[wide_count]
   uint32_t wide_count = 0;
+  // A two-level scene's frame traces these parts instead (two_level_scene.hpp).
+  std::shared_ptr<const detail::TwoLevelFrame> two_level;
 };
 
 namespace detail {

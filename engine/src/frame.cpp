@@ -3,6 +3,7 @@
 #include <string>
 
 #include "engine_impl.hpp"
+#include "two_level_scene.hpp"
 
 namespace pathkd {
 
@@ -58,6 +59,14 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
   if (rays.size() > 0xFFFFFFFFull / detail::kHitWords) {
     throw Error(ErrorCode::kLimitExceeded, "trace: too many rays in one call");
   }
+  if (f.two_level) {
+    if (!bytes) return detail::trace_two_level(f, rays, mode, static_cast<Hit*>(out));
+    std::vector<Hit> hits(rays.size());
+    detail::trace_two_level(f, rays, mode, hits.data());
+    auto* occluded = static_cast<uint8_t*>(out);
+    for (size_t i = 0; i < hits.size(); ++i) occluded[i] = hits[i].prim != kInvalidId ? 1 : 0;
+    return;
+  }
   Engine::Impl& engine = *f.engine;
   try {
     // A kernel object per call: setting arguments is not thread-safe on a
@@ -97,6 +106,12 @@ void check_sizes(size_t rays, size_t results, const char* what) {
 }
 
 }  // namespace
+
+std::shared_ptr<const Frame> detail::FrameAccess::make(std::unique_ptr<Frame::Impl> impl) {
+  return std::shared_ptr<const Frame>(new Frame(std::move(impl)));
+}
+
+const Frame::Impl& detail::FrameAccess::impl(const Frame& frame) { return *frame.impl_; }
 
 Frame::Frame(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Frame::~Frame() = default;

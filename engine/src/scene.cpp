@@ -5,6 +5,7 @@
 
 #include "pathkd/engine.hpp"
 #include "scene_impl.hpp"
+#include "two_level_scene.hpp"
 #include "validate.hpp"
 
 namespace pathkd {
@@ -181,8 +182,18 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
   }
 }
 
-Scene::Scene(Engine& engine, std::span<const MeshView> meshes, const BuildConfig& config)
-    : impl_(std::make_unique<Impl>(*engine.impl_, meshes, config)) {}
+Scene::Scene(Engine& engine, std::span<const MeshView> meshes, const BuildConfig& config) {
+  if (!detail::needs_two_levels(meshes)) {
+    impl_ = std::make_unique<Impl>(*engine.impl_, meshes, config);
+    return;
+  }
+  check_config(config);
+  if (meshes.size() > 65536) {
+    throw Error(ErrorCode::kLimitExceeded,
+                "scene: " + std::to_string(meshes.size()) + " meshes exceed the limit of 65536");
+  }
+  layered_ = std::make_unique<detail::TwoLevelScene>(engine, *engine.impl_, meshes, config);
+}
 
 namespace {
 std::vector<MeshView> views_of(const std::vector<MeshData>& meshes) {
@@ -194,22 +205,26 @@ Scene::Scene(Engine& engine, const std::vector<MeshData>& meshes, const BuildCon
     : Scene(engine, views_of(meshes), config) {}
 Scene::~Scene() = default;
 
-uint32_t Scene::mesh_count() const { return impl_->mesh_count; }
-uint32_t Scene::triangle_count() const { return impl_->tri_count; }
+uint32_t Scene::mesh_count() const { return layered_ ? layered_->mesh_count() : impl_->mesh_count; }
+uint32_t Scene::triangle_count() const {
+  return layered_ ? layered_->triangle_count() : impl_->tri_count;
+}
+uint32_t Scene::instance_count() const { return layered_ ? layered_->instance_count() : 0; }
 
 Motion Scene::motion(uint32_t mesh) const {
+  if (layered_) return layered_->motion(mesh);
   vertex_count(mesh);  // checks the mesh exists
   return Motion::kDeforming;
 }
 
 int32_t Scene::instance_of(uint32_t mesh) const {
+  if (layered_) return layered_->instance_of(mesh);
   vertex_count(mesh);  // checks the mesh exists
   return kNotInstance;
 }
 
-uint32_t Scene::instance_count() const { return 0; }
-
 uint32_t Scene::vertex_count(uint32_t mesh) const {
+  if (layered_) return layered_->vertex_count(mesh);
   if (mesh >= impl_->mesh_count) {
     throw Error(ErrorCode::kInvalidArgument,
                 "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
@@ -220,6 +235,7 @@ uint32_t Scene::vertex_count(uint32_t mesh) const {
 }
 
 void Scene::set_positions(uint32_t mesh, std::span<const float> positions) {
+  if (layered_) return layered_->set_positions(mesh, positions);
   const uint32_t count = vertex_count(mesh);
   validate_positions(positions, mesh);
   if (positions.size() != size_t(count) * 3) {
@@ -239,12 +255,15 @@ void Scene::set_positions(uint32_t mesh, std::span<const float> positions) {
 }
 
 void Scene::set_transform(uint32_t mesh, const Transform& transform) {
+  if (layered_) return layered_->set_transform(mesh, transform);
   vertex_count(mesh);  // checks the mesh exists
   validate_transform(transform, mesh);
   std::copy(transform.begin(), transform.end(), impl_->transforms.begin() + size_t(mesh) * 12);
   impl_->transforms_dirty = true;
 }
 
-std::shared_ptr<const Frame> Scene::build() { return impl_->build(); }
+std::shared_ptr<const Frame> Scene::build() {
+  return layered_ ? layered_->build() : impl_->build();
+}
 
 }  // namespace pathkd

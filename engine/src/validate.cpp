@@ -41,6 +41,15 @@ void validate_positions(std::span<const float> positions, uint32_t mesh_index) {
   }
 }
 
+void validate_motion(Motion motion, uint32_t mesh_index) {
+  if (motion != Motion::kDeforming && motion != Motion::kRigid && motion != Motion::kStatic) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "mesh " + std::to_string(mesh_index) + ": motion " + std::to_string(int(motion)) +
+                    " is unknown (0 deforming, 1 rigid, 2 static)",
+                mesh_index);
+  }
+}
+
 void validate_transform(const Transform& transform, uint32_t mesh_index) {
   for (size_t i = 0; i < transform.size(); ++i) {
     if (!std::isfinite(transform[i])) {

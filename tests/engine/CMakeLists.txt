@@ -22,7 +22,8 @@ else()
   target_link_libraries(pathkd_engine_testlib PRIVATE ZLIB::ZLIB)
 endif()
 
-set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision bvh)
+set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision bvh
+    two_level)
 # Suites that test the kd-tree's own stages run once; the others (oracle scenes, adversarial
 # scenes, watertightness, the API) run again with every scene built as a BVH.
 set(PATHKD_KD_ONLY_TESTS checks stages bvh)

@@ -38,7 +38,9 @@ struct EngineOptions {
 };
 
 namespace detail {
-struct Inspect;  // read access to a frame's device buffers (engine/inspect)
+struct Inspect;      // read access to a frame's device buffers (engine/inspect)
+struct FrameAccess;  // the engine's own parts make and read frames (engine/src)
+class TwoLevelScene;
 }  // namespace detail
 
 /// One OpenCL context, device and set of compiled programs. Programs are built
@@ -86,6 +88,7 @@ class Frame {
  private:
   friend class Scene;
   friend struct detail::Inspect;
+  friend struct detail::FrameAccess;
   explicit Frame(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
@@ -129,7 +132,8 @@ class Scene {
 
  private:
   friend struct detail::Inspect;
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Impl> impl_;                      // one tree over every mesh, or
+  std::unique_ptr<detail::TwoLevelScene> layered_;  // a two-level scene
 };
 
 /// Checks one mesh as a Scene would; throws Error naming the first bad element.

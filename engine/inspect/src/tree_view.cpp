@@ -11,8 +11,19 @@ namespace pathkd {
 namespace detail {
 
 struct Inspect {
-  static const Frame::Impl& frame(const Frame& f) { return *f.impl_; }
-  static Scene::Impl& scene(Scene& s) { return *s.impl_; }
+  // A two-level scene has no single tree to read: its parts are inspected as scenes of their own.
+  static const Frame::Impl& frame(const Frame& f) {
+    if (f.impl_->two_level) {
+      throw Error(ErrorCode::kInvalidArgument, "inspect: the frame is of a two-level scene");
+    }
+    return *f.impl_;
+  }
+  static Scene::Impl& scene(Scene& s) {
+    if (!s.impl_) {
+      throw Error(ErrorCode::kInvalidArgument, "inspect: the scene is a two-level scene");
+    }
+    return *s.impl_;
+  }
 };
 
 }  // namespace detail
