@@ -46,3 +46,11 @@ target_compile_definitions(pathkd-bench PRIVATE
   PATHKD_BENCH_PYTHON="${PATHKD_BENCH_PYTHON}"
   PATHKD_BENCH_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_results.py"
   PATHKD_BENCH_HAVE_MESHIO)
+
+# pathkd-bench-two-level: two-level scenes against the same scenes flattened and against
+# Embree's instances (prints figures, asserts nothing).
+add_executable(pathkd-bench-two-level two_level/two_level.cpp)
+target_link_libraries(pathkd-bench-two-level PRIVATE
+  pathkd_engine pathkd_meshio pathkd_stats embree CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(pathkd-bench-two-level PRIVATE
+  PATHKD_BENCH_SHARED_DATA="${PATHKD_SHARED_DATA}")
