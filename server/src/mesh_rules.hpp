@@ -14,6 +14,9 @@ struct MeshRules {
   uint32_t vertices = 0;               ///< vertex count (0 for an instance)
   Motion motion = Motion::kDeforming;  ///< positions only for kDeforming; transforms not kStatic
   int32_t instance_of = kNotInstance;  ///< an instance never takes positions
+  /// Traced in its own space (rigid, an instance, or the geometry of one): a transform that
+  /// flattens it onto a plane is refused (the engine's rule, engine/README.md).
+  bool placed = false;
 };
 
 }  // namespace pathkd::server

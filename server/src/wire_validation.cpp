@@ -35,8 +35,8 @@ int64_t first_out_of_range(std::span<const float> v) {
   return -1;
 }
 
-// Mesh i's instance_of: -1, or an earlier mesh that is not an instance itself, with no
-// geometry of its own and within the instance limit (`instances` counts them so far).
+// Mesh i's instance_of: -1, or an earlier mesh, with no geometry of its own and within the
+// instance limit (`instances` counts them so far).
 std::optional<Failure> check_instance(
     const flatbuffers::Vector<flatbuffers::Offset<wire::Mesh>>& meshes, uint32_t i,
     const ServiceLimits& limits, uint32_t& instances) {
@@ -47,12 +47,6 @@ std::optional<Failure> check_instance(
     return invalid(fmt::format("mesh {}: instance_of {} is not an earlier mesh of the scene "
                                "(-1, or 0 to {})",
                                i, of, int64_t(i) - 1),
-                   i);
-  }
-  if (const int32_t chain = meshes.Get(uint32_t(of))->instance_of(); chain != kNotInstance) {
-    return invalid(fmt::format("mesh {}: instance_of {} is itself an instance (of mesh {}); "
-                               "name the mesh whose geometry it reuses",
-                               i, of, chain),
                    i);
   }
   const uint64_t indices = mesh.indices() ? mesh.indices()->size() : 0;
@@ -147,9 +141,43 @@ std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes) {
   std::vector<MeshRules> rules;
   rules.reserve(meshes.size());
   for (const MeshView& m : meshes) {
-    rules.push_back({uint32_t(m.positions.size() / 3), m.motion, m.instance_of});
+    rules.push_back({uint32_t(m.positions.size() / 3), m.motion, m.instance_of,
+                     m.motion == Motion::kRigid || m.instance_of != kNotInstance});
+    // An instance's geometry (its source's, down the chain) is traced in its own space too.
+    for (int32_t k = m.instance_of; k != kNotInstance; k = rules[size_t(k)].instance_of) {
+      rules[size_t(k)].placed = true;
+    }
   }
   return rules;
+}
+
+bool flattening_transform(std::span<const float> t) {
+  // As the engine computes it: the cofactors of the 3x3 part in double, its determinant
+  // against the largest entry cubed (below 1e-30 of it the inverse means nothing), and
+  // whether any 2x2 minor survives (then the image is a plane, not a line or a point).
+  double m[3][3];
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) m[r][k] = t[size_t(4 * r + k)];
+  }
+  const double cof[3][3] = {
+      {m[1][1] * m[2][2] - m[1][2] * m[2][1], m[0][2] * m[2][1] - m[0][1] * m[2][2],
+       m[0][1] * m[1][2] - m[0][2] * m[1][1]},
+      {m[1][2] * m[2][0] - m[1][0] * m[2][2], m[0][0] * m[2][2] - m[0][2] * m[2][0],
+       m[0][2] * m[1][0] - m[0][0] * m[1][2]},
+      {m[1][0] * m[2][1] - m[1][1] * m[2][0], m[0][1] * m[2][0] - m[0][0] * m[2][1],
+       m[0][0] * m[1][1] - m[0][1] * m[1][0]}};
+  const double det = m[0][0] * cof[0][0] + m[0][1] * cof[1][0] + m[0][2] * cof[2][0];
+  double scale = 0;
+  for (const auto& row : m) {
+    for (double x : row) scale = std::max(scale, std::fabs(x));
+  }
+  if (std::isfinite(det) && std::fabs(det) > 1e-30 * scale * scale * scale) return false;
+  for (const auto& row : cof) {
+    for (double x : row) {
+      if (x != 0.0) return true;
+    }
+  }
+  return false;
 }
 
 namespace {
@@ -239,6 +267,15 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m, std::span<const 
     // The element is the transform's entry, as CreateScene reports it (the engine's check).
     if (const int64_t bad = first_non_finite(values); bad >= 0) {
       return invalid(fmt::format("mesh {}: transform element {} is not finite", mesh, bad), bad);
+    }
+    // The engine would refuse it only while applying the update, after the entries before it.
+    if (rules[mesh].placed && flattening_transform(values)) {
+      return invalid(fmt::format("mesh {}: its transform is singular (it flattens the mesh onto "
+                                 "a plane); a rigid or instanced mesh is traced in its own "
+                                 "space, which needs an invertible transform (or one that "
+                                 "collapses the mesh to a point or line)",
+                                 mesh),
+                     mesh);
     }
     return std::nullopt;
   };

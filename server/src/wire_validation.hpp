@@ -23,8 +23,9 @@ std::span<const float> as_span(const flatbuffers::Vector<float>* v);
 /// after checking the wire's structure: at least one mesh and at most the mesh
 /// limit, index and position counts multiples of 3, the triangle and vertex
 /// limits, transforms of 0 or 12 floats, a known motion; an instance names an
-/// earlier mesh that is not an instance, has no indices or positions of its own,
-/// and the scene's instances are within their limit. The triangle limit counts
+/// earlier mesh (an instance of an instance reuses the same geometry), has no
+/// indices or positions of its own, and the scene's instances are within their
+/// limit. The triangle limit counts
 /// the triangles the scene stores: an instance adds none. Coordinates and
 /// indices are checked once, by the engine's Scene constructor, with the same
 /// codes and messages.
@@ -34,11 +35,19 @@ std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimit
 /// The rules of each mesh of `meshes` (views mesh_views accepted).
 std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes);
 
+/// Whether a finite transform maps space onto a plane (rank 2): one the engine refuses for
+/// a mesh traced in its own space, as rays cannot be carried there. Invertible transforms,
+/// and those collapsing a mesh to a line or point (never hit), pass. The engine's test
+/// (top_level.cpp, classify_transform), repeated here so that an update is refused before
+/// any of it is applied; two_level_test pins the two together.
+bool flattening_transform(std::span<const float> transform);
+
 /// Checks UpdateFrame against a scene of `meshes`: mesh indices in range and
 /// named once per kind, positions only for deforming meshes that are not
-/// instances, transforms only for meshes that are not static (InvalidArgument
-/// naming the mesh, element: the mesh), position counts equal to the mesh's,
-/// transforms of 12 floats, everything finite, coordinates within +-1e18.
+/// instances, transforms only for meshes that are not static and, for placed
+/// meshes, do not flatten them (InvalidArgument naming the mesh, element: the
+/// mesh), position counts equal to the mesh's, transforms of 12 floats,
+/// everything finite, coordinates within +-1e18.
 std::optional<Failure> check_update(const wire::UpdateFrame& m, std::span<const MeshRules> meshes);
 /// The same for a scene of deforming meshes of `vertex_counts` (no instances).
 std::optional<Failure> check_update(const wire::UpdateFrame& m,

@@ -82,7 +82,8 @@ def test_bad_meshes_are_refused(client):
 
     expect_invalid(create([SPHERE, {"instance_of": 5}]), 1)  # out of range
     expect_invalid(create([{"instance_of": 1}, SPHERE]), 0)  # a forward reference
-    expect_invalid(create([SPHERE, {"instance_of": 0}, {"instance_of": 1}]), 2)  # a chain
+    with client.create_scene([SMALL, {"instance_of": 0}, {"instance_of": 1}]):
+        pass  # an instance of an instance: mesh 0's geometry again
     expect_invalid(create([SPHERE, pathkd.Mesh(SMALL[0], SMALL[1], instance_of=0)]), 1)
     with pytest.raises(ValueError, match="motion"):
         client.create_scene([pathkd.Mesh(SMALL[0], SMALL[1], motion="wobbly")])

@@ -20,6 +20,7 @@
 #include "pathkd/wire/envelope.hpp"
 #include "pathkd/wire/values.hpp"
 #include "test_support.hpp"
+#include "wire_validation.hpp"
 
 namespace pathkd::test {
 namespace {
@@ -82,7 +83,9 @@ std::vector<float> transformed(std::span<const float> positions, const Transform
 std::vector<MeshData> flattened(const std::vector<MeshData>& meshes) {
   std::vector<MeshData> flat;
   for (const MeshData& m : meshes) {
-    const MeshData& geometry = m.instance_of == kNotInstance ? m : meshes[m.instance_of];
+    const MeshData* source = &m;  // an instance of an instance reuses the same geometry
+    while (source->instance_of != kNotInstance) source = &meshes[source->instance_of];
+    const MeshData& geometry = *source;
     MeshData f;
     f.positions = transformed(geometry.positions, m.transform);
     f.indices = geometry.indices;
@@ -134,7 +137,8 @@ MeshData instance_of(int32_t source, const Transform& t, Motion motion = Motion:
 }
 
 // Mesh 0 a deforming sphere, 1 a static grid, 2 a rigid small sphere, 3 a rigid instance
-// of mesh 2 (rotated and scaled), 4 a static instance of mesh 2 (mirrored).
+// of mesh 2 (rotated and scaled), 4 a static instance of mesh 2 (mirrored), 5 a rigid
+// instance of the instance 3 (mesh 2's geometry again).
 std::vector<MeshData> mixed_scene() {
   std::vector<MeshData> meshes = test_scene(8, 12);
   meshes[1].motion = Motion::kStatic;
@@ -149,6 +153,8 @@ std::vector<MeshData> mixed_scene() {
   meshes.push_back(instance_of(2, affine(35, z, squash, at3)));
   const double mirror[3] = {-1, 1, 1}, at4[3] = {0.2, -0.4, -1.4};
   meshes.push_back(instance_of(2, affine(-60, y, mirror, at4), Motion::kStatic));
+  const double shrink[3] = {0.5, 0.5, 0.5}, at5[3] = {1.6, -0.6, -0.5};
+  meshes.push_back(instance_of(3, affine(80, z, shrink, at5)));
   return meshes;
 }
 
@@ -237,6 +243,28 @@ TEST_F(TwoLevelRefusals, NothingOfARefusedUpdateIsApplied) {
   EXPECT_GT(changed, 0u) << "the accepted update changed no hit";
 }
 
+TEST_F(TwoLevelRefusals, AFlatteningTransformOfAPlacedMesh) {
+  // Rigid meshes and instances are traced in their own space: a transform that flattens
+  // them onto a plane cannot carry rays there. Refused on the connection like the rest, so
+  // the valid transform before it is not applied and the frame number stays free.
+  const double y[3] = {0, 1, 0}, flat[3] = {1, 1, 0}, at[3] = {0.5, 0, 0};
+  const Transform flattening = affine(30, y, flat, at);
+  for (const uint32_t mesh : {2u, 3u}) {
+    FrameUpdate update;
+    update.transforms.push_back({mesh == 2 ? 3u : 2u, slide(1)});
+    update.transforms.push_back({mesh, flattening});
+    expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, mesh);
+  }
+  // Rebuilt without changes, the scene traces exactly as before.
+  EXPECT_EQ(conn_.update_frame(scene_, 1, {}).frame, 1u);
+  expect_same_hits(baseline_.hits(), conn_.trace(scene_, rays_, TraceMode::kClosest, 1).hits());
+  // A deforming mesh without instances is flattened in world space: its transform may be
+  // singular (as before two-level scenes).
+  FrameUpdate squash;
+  squash.transforms.push_back({0, flattening});
+  EXPECT_EQ(conn_.update_frame(scene_, 2, squash).frame, 2u);
+}
+
 TEST_F(TwoLevelRefusals, AllowedUpdatesBuild) {
   FrameUpdate update;
   const auto rippled = ripple(meshes_[0], 1);
@@ -267,8 +295,8 @@ TEST_F(TwoLevelRefusals, BadInstanceOfAtCreation) {
   refused(meshes, 0);
   meshes = base;
   meshes.push_back(instance_of(0, kIdentityTransform));
-  meshes.push_back(instance_of(2, kIdentityTransform));  // an instance of an instance
-  refused(meshes, 3);
+  meshes.push_back(instance_of(2, kIdentityTransform));  // an instance of an instance: fine
+  EXPECT_NO_THROW(conn_.create_scene(meshes));
   // An instance with geometry of its own: positions, indices, or both.
   meshes = base;
   meshes.push_back(instance_of(0, kIdentityTransform));
@@ -381,6 +409,42 @@ TEST(TwoLevelWire, MotionAndInstanceOfTravelInCreateScene) {
   EXPECT_EQ(list->Get(2)->positions()->size(), 0u);
 }
 
+// The server refuses a placed mesh's transform exactly when the engine would: the same
+// transforms, through the server's check and an in-process scene's set_transform.
+TEST(TwoLevelWire, FlatteningTransformsAsTheEngineRefusesThem) {
+  std::vector<MeshData> meshes = test_scene(4, 6);
+  meshes[1].motion = Motion::kRigid;
+  Scene scene(engine(), meshes);
+  const double y[3] = {0, 1, 0}, d[3] = {0.3, 0.4, 0.866}, at[3] = {0.5, -1, 2};
+  struct Case {
+    const char* name;
+    double degrees, axis_scale[3];
+    bool flattens;
+  };
+  const Case cases[] = {
+      {"identity", 0, {1, 1, 1}, false},
+      {"mirrored and scaled", 25, {-1, 2, 0.5}, false},
+      {"tiny but invertible", 40, {1e-11, 1e-11, 1e-11}, false},
+      {"onto a plane", 30, {1, 1, 0}, true},
+      {"onto a tilted plane", 30, {0, 3, 1}, true},
+      {"nearly a plane", 10, {1, 1, 1e-35}, true},
+      {"onto a line", 45, {0, 2, 0}, false},
+      {"onto a point", 0, {0, 0, 0}, false},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const Transform t = affine(c.degrees, c.name[0] == 'o' ? y : d, c.axis_scale, at);
+    EXPECT_EQ(server::flattening_transform(t), c.flattens);
+    bool refused = false;
+    try {
+      scene.set_transform(1, t);
+    } catch (const Error& e) {
+      refused = e.code() == pathkd::ErrorCode::kInvalidArgument;
+    }
+    EXPECT_EQ(refused, c.flattens);
+  }
+}
+
 TEST(TwoLevelWire, StatsAndLimitsRoundTrip) {
   TreeStats stats;
   stats.triangles = 1000;
@@ -452,10 +516,12 @@ TEST_F(TwoLevelEndToEnd, MixedMotionsAndInstancesTraceLikeTheFlattenedScene) {
       const double at2[3] = {1.3, 0.1 * f, 0.9}, at3[3] = {-1.2, 0.3, 1.0 - 0.2 * f};
       meshes[2].transform = affine(20.0 * f, axis, scale, at2);
       meshes[3].transform = affine(-15.0 * f, axis, scale, at3);
+      meshes[5].transform = affine(10.0 * f, axis, scale, at2);
       FrameUpdate update;
       update.positions.push_back({0, meshes[0].positions});
       update.transforms.push_back({2, meshes[2].transform});
       update.transforms.push_back({3, meshes[3].transform});
+      update.transforms.push_back({5, meshes[5].transform});
       conn_.update_frame(scene, f, update);
       const auto world = flattened(meshes);
       FrameUpdate flat_update;

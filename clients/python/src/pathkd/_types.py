@@ -36,9 +36,9 @@ class Mesh:
             frame), ``"rigid"`` (the positions are fixed, the transform may change) or
             ``"static"`` (neither changes). The server refuses an update that breaks it.
         instance_of: ``None`` (or -1), or the index of an earlier mesh of the same scene,
-            not itself an instance, whose geometry this one reuses, placed by its own
-            transform; an instance has no vertices or triangles of its own, and hits on it
-            report its own geometry id.
+            whose geometry this one reuses (its source's, if that is an instance), placed
+            by its own transform; an instance has no vertices or triangles of its own, and
+            hits on it report its own geometry id.
     """
 
     vertices: Any = None
