@@ -48,18 +48,18 @@ TEST(Procedural, GroundIsStillAndPropsCircleOnIt) {
     a.evaluate(0);
     return a.bounds();
   }();
-  // The ground spans 10 x 10 at y = -1.6, under everything.
+  // The ground spans 7.2 x 7.2 at y = -1.6, under everything.
   EXPECT_NEAR(rest.lo.y, -1.6, 1e-6);
-  EXPECT_NEAR(rest.lo.x, -5, 1e-6);
-  EXPECT_NEAR(rest.hi.z, 5, 1e-6);
+  EXPECT_NEAR(rest.lo.x, -3.6, 1e-6);
+  EXPECT_NEAR(rest.hi.z, 3.6, 1e-6);
   const pathkd::Transform ground = a.transform(2);
   for (double t : {0.0, 0.7, 1.9, 3.3}) {
     a.evaluate(t);
     EXPECT_EQ(a.transform(2), ground) << "t " << t;  // static
     for (size_t k = 3; k < 6; ++k) {
       const pathkd::Transform& p = a.transform(k);
-      // Each prop's center stays 4.2 from the y axis, resting on the ground or hopping.
-      EXPECT_GT(std::hypot(p[3], p[11]), 4.0) << "t " << t << " prop " << k;
+      // Each prop's center stays 3 from the y axis, resting on the ground or hopping.
+      EXPECT_GT(std::hypot(p[3], p[11]), 2.9) << "t " << t << " prop " << k;
       EXPECT_GE(p[7], -1.6 + 0.25 - 1e-5);
       EXPECT_LE(p[7], -1.6 + 0.25 + 0.3 + 1e-5);
     }

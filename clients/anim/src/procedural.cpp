@@ -10,10 +10,10 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kLength = 4.0;     // ribbon extent in x, centered on 0
 constexpr double kWidth = 2.0;      // ribbon extent in y
-constexpr double kGround = 10.0;    // ground extent in x and z, centered on 0
+constexpr double kGround = 7.2;     // ground extent in x and z, centered on 0: the torus's orbit
 constexpr double kGroundY = -1.6;   // below the ribbon (|y| <= 1) and the torus (y >= -0.4)
 constexpr double kProp = 0.5;       // box side
-constexpr double kPropOrbit = 4.2;  // outside the torus's orbit (2.8 + 0.78)
+constexpr double kPropOrbit = 3.0;  // around the ribbon, under the torus (its y >= -0.38)
 
 Quat axis_angle(const Vec3& axis, double degrees) {
   const double h = degrees * kPi / 360;

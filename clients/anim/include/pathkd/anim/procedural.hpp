@@ -32,9 +32,9 @@ struct ProceduralConfig {
 /// A 4 x 2 ribbon in the z = 0 plane, skinned to a chain of joints along x that
 /// twist about x (LINEAR rotation keys), with one morph target, a travelling
 /// wave in z, whose weight follows a CUBICSPLINE curve; a torus that orbits
-/// it rigidly (LINEAR rotations of two nodes, STEP scale); a 10 x 10 ground in
+/// it rigidly (LINEAR rotations of two nodes, STEP scale); a 7.2 x 7.2 ground in
 /// the y = -1.6 plane that nothing moves; and boxes that circle on the ground
-/// around everything (LINEAR translation and rotation keys), one mesh drawn by
+/// around the ribbon (LINEAR translation and rotation keys), one mesh drawn by
 /// every prop node. One clip, "twist". Instance 0 is the ribbon (deforming),
 /// instance 1 the torus (rigid), then the ground (static) and the props (rigid):
 /// a scene of all three motions.
