@@ -273,6 +273,62 @@ TEST(GeneratedMotion, DeformingRigidAndStaticInstances) {
   for (size_t i = 0; i < 5; ++i) EXPECT_EQ(rest.motion(i), pathkd::Motion::kStatic) << i;
 }
 
+// Repeated rigid drawings of one mesh become instances of the first (mesh_data(true)), unless
+// their baked morph weights differ; a moving node whose scale reaches zero on an axis keeps
+// its mesh deforming (it cannot be traced in its own space).
+TEST(GeneratedMotion, InstancesOfRepeatedMeshesAndVanishingScales) {
+  GltfWriter w;
+  const int pos = w.add_floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");
+  const int target = w.add_floats({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3");
+  const int times = w.add_floats({0, 1}, "SCALAR");
+  const int moves = w.add_floats({0, 0, 0, 0, 3, 0}, "VEC3");
+  const int squash = w.add_floats({1, 1, 1, 1, 0, 1}, "VEC3");
+  json& d = w.doc();
+  const json plain = O({{"attributes", O({{"POSITION", pos}})}});
+  const json morphed =
+      O({{"attributes", O({{"POSITION", pos}})}, {"targets", A({O({{"POSITION", target}})})}});
+  d["meshes"] = A({O({{"primitives", A({plain})}}), O({{"primitives", A({morphed})}})});
+  // 0, 1, 2 draw mesh 0 (1 moved); 3 and 4 draw mesh 1 with other weights, 5 with 3's;
+  // 6 draws mesh 0 squashed flat at t = 1.
+  d["nodes"] = A({
+      O({{"mesh", 0}}),
+      O({{"mesh", 0}, {"translation", {2, 0, 0}}}),
+      O({{"mesh", 0}, {"translation", {4, 0, 0}}}),
+      O({{"mesh", 1}, {"weights", A({0.5})}}),
+      O({{"mesh", 1}, {"weights", A({0.25})}}),
+      O({{"mesh", 1}, {"weights", A({0.5})}}),
+      O({{"mesh", 0}, {"translation", {0, 4, 0}}}),
+  });
+  d["animations"] =
+      A({O({{"samplers", A({sampler(times, moves, "LINEAR"), sampler(times, squash, "LINEAR")})},
+            {"channels", A({channel(0, 1, "translation"), channel(1, 6, "scale")})}})});
+  d["scenes"] = A({O({{"nodes", {0, 1, 2, 3, 4, 5, 6}}})});
+  const Model m = load_gltf(w.write(pathkd::test::temp_path("instances.gltf")));
+  ASSERT_EQ(m.instances.size(), 7u);
+  for (uint32_t i = 0; i < 7; ++i) ASSERT_EQ(m.instances[i].node, i);
+  Animator a(m, 0u);
+  EXPECT_EQ(a.motion(1), pathkd::Motion::kRigid);
+  EXPECT_EQ(a.motion(6), pathkd::Motion::kDeforming);  // its scale reaches y = 0
+  const auto separate = a.mesh_data();
+  const auto shared = a.mesh_data(true);
+  ASSERT_EQ(shared.size(), 7u);
+  const int32_t expected[] = {-1, 0, 0, -1, -1, 3, -1};
+  for (size_t i = 0; i < 7; ++i) {
+    SCOPED_TRACE("instance " + std::to_string(i));
+    EXPECT_EQ(separate[i].instance_of, pathkd::kNotInstance);
+    EXPECT_EQ(shared[i].instance_of, expected[i]);
+    EXPECT_EQ(shared[i].motion, separate[i].motion);
+    EXPECT_EQ(shared[i].transform, separate[i].transform);
+    if (expected[i] >= 0) {
+      EXPECT_TRUE(shared[i].positions.empty());
+      EXPECT_TRUE(shared[i].indices.empty());
+      EXPECT_EQ(separate[i].positions, separate[size_t(expected[i])].positions);
+    } else {
+      EXPECT_EQ(shared[i].positions, separate[i].positions);
+    }
+  }
+}
+
 TEST(GeneratedMorph, SparseTargetsReplaceOnlyTheirElements) {
   GltfWriter w;
   const int pos = w.add_floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");

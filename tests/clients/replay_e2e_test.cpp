@@ -56,8 +56,9 @@ TEST(ReplayEndToEnd, ProceduralTwoClientsWritesTheSummary) {
   EXPECT_GT(j["rays_per_second"].get<double>(), 0);
   EXPECT_GT(j["hit_fraction"].get<double>(), 0.01);
   EXPECT_EQ(j["deformed_meshes"], 1);
-  EXPECT_EQ(j["rigid_meshes"], 4);   // the torus and three props
-  EXPECT_EQ(j["static_meshes"], 1);  // the ground
+  EXPECT_EQ(j["rigid_meshes"], 4);     // the torus and three props
+  EXPECT_EQ(j["static_meshes"], 1);    // the ground
+  EXPECT_EQ(j["instance_meshes"], 2);  // the second and third prop, of the first
   // Rebuilt triangles per frame, client 0's, and their mean: never more than the scene.
   ASSERT_EQ(j["rebuilt_triangles"].size(), 6u);
   const uint64_t triangles = j["triangles"];

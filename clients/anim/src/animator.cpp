@@ -6,6 +6,25 @@
 
 namespace pathkd::anim {
 
+namespace {
+
+// Whether a scale sampler's values reach zero on an axis or change sign between keys (for
+// CUBICSPLINE, the values between the tangents).
+bool scale_may_vanish(const Sampler& s) {
+  const size_t stride = s.interpolation == Interpolation::kCubicSpline ? 9 : 3;
+  const size_t first = s.interpolation == Interpolation::kCubicSpline ? 3 : 0;
+  for (size_t k = first; k + 3 <= s.output.size(); k += stride) {
+    for (size_t a = 0; a < 3; ++a) {
+      const float v = s.output[k + a];
+      if (v == 0) return true;
+      if (k >= first + stride && (v < 0) != (s.output[k - stride + a] < 0)) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
 void Bounds::add(const Vec3& p) {
   lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
   hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
@@ -45,9 +64,33 @@ Animator::Animator(const Model& model, std::optional<uint32_t> animation) : mode
       }
     }
   }
+  // Nodes whose world transform may flatten space onto a plane (a zero scale on an axis,
+  // at rest or at a key, or crossing zero between keys; a singular matrix): a mesh under
+  // one cannot be traced in its own space, so it is never rigid nor an instance.
+  std::vector<bool> singular(n, false);
+  for (size_t i = 0; i < n; ++i) {
+    const Node& node = model.nodes[i];
+    if (node.matrix) {
+      const Mat4& m = *node.matrix;
+      const double det = m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1)) -
+                         m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0)) +
+                         m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0));
+      singular[i] = det == 0;
+    } else {
+      singular[i] = node.scale.x == 0 || node.scale.y == 0 || node.scale.z == 0;
+    }
+  }
+  if (animation_) {
+    for (const Channel& ch : animation_->channels) {
+      if (ch.path == ChannelPath::kScale && scale_may_vanish(animation_->samplers[ch.sampler])) {
+        singular[ch.node] = true;
+      }
+    }
+  }
   for (uint32_t i : order_) {  // parents before children
     const int32_t parent = model.nodes[i].parent;
     if (parent >= 0 && moves[parent]) moves[i] = true;
+    if (parent >= 0 && singular[parent]) singular[i] = true;
   }
   for (const Instance& inst : model.instances) {
     InstanceState s;
@@ -57,9 +100,10 @@ Animator::Animator(const Model& model, std::optional<uint32_t> animation) : mode
     const Mesh& mesh = model.meshes[inst.mesh];
     s.skin = node.skin >= 0 && mesh.influences > 0 ? node.skin : -1;
     s.weights_animated = weights_animated[inst.node] && !mesh.targets.empty();
-    s.rigid = s.skin < 0 && !s.weights_animated;
+    s.rigid = s.skin < 0 && !s.weights_animated && !(moves[inst.node] && singular[inst.node]);
     s.motion = !s.rigid ? pathkd::Motion::kDeforming
                         : (moves[inst.node] ? pathkd::Motion::kRigid : pathkd::Motion::kStatic);
+    s.placeable = !singular[inst.node];
     const std::vector<float>& w = node.weights.empty() ? mesh.default_weights : node.weights;
     s.weights.assign(w.begin(), w.end());
     s.positions = mesh.positions;
@@ -191,16 +235,30 @@ void Animator::deform(InstanceState& inst) {
   }
 }
 
-std::vector<pathkd::MeshData> Animator::mesh_data() const {
+std::vector<pathkd::MeshData> Animator::mesh_data(bool instances) const {
   std::vector<pathkd::MeshData> out;
   out.reserve(instances_.size());
   for (size_t i = 0; i < instances_.size(); ++i) {
     pathkd::MeshData m;
+    m.transform = instances_[i].transform;
+    m.motion = instances_[i].motion;
+    if (instances && instances_[i].rigid && instances_[i].placeable) {
+      // The first earlier rigid drawing of the same geometry: same mesh, same baked weights.
+      size_t j = 0;
+      while (j < i && !(instances_[j].rigid && instances_[j].placeable &&
+                        instances_[j].mesh == instances_[i].mesh &&
+                        instances_[j].weights == instances_[i].weights)) {
+        ++j;
+      }
+      if (j < i) {
+        m.instance_of = static_cast<int32_t>(j);
+        out.push_back(std::move(m));
+        continue;
+      }
+    }
     m.positions = instances_[i].positions;
     const auto idx = indices(i);
     m.indices.assign(idx.begin(), idx.end());
-    m.transform = instances_[i].transform;
-    m.motion = instances_[i].motion;
     out.push_back(std::move(m));
   }
   return out;

@@ -135,7 +135,8 @@ int main(int argc, char** argv) {
     }
     const auto [host, port] = pathkd::client::split_endpoint(server);
     pathkd::client::Connection conn(host, port);
-    conn.hello("pathkd-render");
+    const uint32_t max_instances = conn.hello("pathkd-render").limits.max_instances_per_scene;
+    const bool instances = max_instances > 0;
 
     // The camera frames the first image's pose, and stays (a sequence does not jitter).
     animator.evaluate(t0);
@@ -146,7 +147,12 @@ int main(int argc, char** argv) {
       const double t = animated ? std::fmod(t0 + duration * k / frames, duration) : t0;
       animator.evaluate(t);
       if (k == 0) {
-        scene = conn.create_scene(animator.mesh_data(), 0).scene_id;
+        // Repeated rigid drawings of a mesh as instances, when the server takes them.
+        std::vector<pathkd::MeshData> meshes = animator.mesh_data(instances);
+        size_t count = 0;
+        for (const auto& m : meshes) count += m.instance_of != pathkd::kNotInstance;
+        if (count > max_instances) meshes = animator.mesh_data(false);
+        scene = conn.create_scene(meshes, 0).scene_id;
       } else if (animated) {
         pathkd::client::FrameUpdate update;
         // Static meshes never change (and the server refuses an update of one).

@@ -35,6 +35,16 @@ uint64_t hits_digest(uint64_t digest, uint64_t frame, std::span<const uint8_t> b
   return digest;
 }
 
+std::vector<MeshData> replay_meshes(const anim::Animator& animator, const client::Limits& limits) {
+  if (limits.max_instances_per_scene > 0) {
+    std::vector<MeshData> meshes = animator.mesh_data(true);
+    uint32_t instances = 0;
+    for (const MeshData& m : meshes) instances += m.instance_of != kNotInstance;
+    if (instances <= limits.max_instances_per_scene) return meshes;
+  }
+  return animator.mesh_data(false);
+}
+
 double paced_time(const anim::Animator& animator, const ReplayConfig& c, uint64_t frame) {
   double t = double(frame) / c.fps;
   if (animator.duration() > 0) t = std::fmod(t, animator.duration());
@@ -62,10 +72,11 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
   ClientResult result;
   try {
     client::Connection conn(c.host, c.port);
-    conn.hello("pathkd-replay/" + std::to_string(client_index));
+    const client::Welcome welcome = conn.hello("pathkd-replay/" + std::to_string(client_index));
     anim::Animator animator(model, c.animation);
     const double duration = animator.duration();
-    const std::vector<MeshData> meshes = animator.mesh_data();
+    const std::vector<MeshData> meshes = replay_meshes(animator, welcome.limits);
+    for (const MeshData& m : meshes) result.instances += m.instance_of != kNotInstance;
     const std::vector<Ray> rays = replay_rays(animator, c, client_index);
     const TraceMode mode = c.any_hit ? TraceMode::kAny : TraceMode::kClosest;
     const auto created_at = Clock::now();

@@ -14,6 +14,7 @@
 
 #include "pathkd/anim/animator.hpp"
 #include "pathkd/anim/model.hpp"
+#include "pathkd/client/replies.hpp"
 #include "pathkd/client/requests.hpp"
 
 namespace pathkd::replay {
@@ -61,7 +62,8 @@ struct ClientResult {
   /// FrameBuilt.stats.rebuilt_triangles per frame: what the frame's build rebuilt or
   /// refitted (all triangles unless the scene is two-level).
   std::vector<uint32_t> rebuilt_triangles;
-  std::string error;  ///< why the client stopped early, if it did
+  uint32_t instances = 0;  ///< meshes sent as instances of an earlier one (replay_meshes)
+  std::string error;       ///< why the client stopped early, if it did
   /// hits_digest over every Hits reply in order (the frame traced and its hits or
   /// occlusion bytes): equal digests mean equal answers (the tests compare it with
   /// the same frames traced in process).
@@ -76,6 +78,11 @@ uint64_t hits_digest(uint64_t digest, uint64_t frame, std::span<const uint8_t> b
 /// the first pose, then the random rays.
 std::vector<Ray> replay_rays(const anim::Animator& animator, const ReplayConfig& config,
                              uint32_t client);
+
+/// The scene's meshes for a server of `limits`: repeated rigid and static drawings of one
+/// mesh as instances of the first (Animator::mesh_data(true)) when the server takes that
+/// many instances, else every mesh with its own geometry (an older server knows none).
+std::vector<MeshData> replay_meshes(const anim::Animator& animator, const client::Limits& limits);
 
 /// The animation time of frame `frame` (1, 2, ...) for a paced run (config.fps > 0),
 /// wrapped to the clip's duration.

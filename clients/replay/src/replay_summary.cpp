@@ -52,6 +52,7 @@ Summary summarize(const std::vector<ClientResult>& results) {
     s.refs_per_triangle = results[0].last_tree.refs_per_triangle();
     s.tree_max_depth = results[0].last_tree.max_depth;
     s.rebuilt_triangles = results[0].rebuilt_triangles;
+    s.instance_meshes = results[0].instances;
   }
   return s;
 }
@@ -61,7 +62,8 @@ void print_summary(const Summary& s, std::ostream& out) {
   out << "pathkd-replay summary\n";
   out << "  scene            " << s.scene << (s.animation.empty() ? "" : " / " + s.animation)
       << ", " << s.triangles << " triangles (" << s.deformed_meshes << " deformed, "
-      << s.rigid_meshes << " rigid, " << s.static_meshes << " static meshes)\n";
+      << s.rigid_meshes << " rigid, " << s.static_meshes << " static meshes; " << s.instance_meshes
+      << " sent as instances)\n";
   std::snprintf(line, sizeof line, "  clients          %u, %u rays per frame\n", s.clients,
                 s.rays_per_frame);
   out << line;
@@ -104,6 +106,7 @@ nlohmann::json summary_json(const Summary& s) {
       {"deformed_meshes", s.deformed_meshes},
       {"rigid_meshes", s.rigid_meshes},
       {"static_meshes", s.static_meshes},
+      {"instance_meshes", s.instance_meshes},
       {"clients", s.clients},
       {"rays_per_frame", s.rays_per_frame},
       {"frames", s.frames},

@@ -18,6 +18,7 @@ struct Summary {
   uint32_t deformed_meshes = 0;  ///< meshes sent as positions each frame
   uint32_t rigid_meshes = 0;     ///< meshes sent as transforms each frame
   uint32_t static_meshes = 0;    ///< meshes never sent again after CreateScene
+  uint32_t instance_meshes = 0;  ///< of the rigid and static ones, those sent as instances
   uint32_t clients = 0;
   uint32_t rays_per_frame = 0;
   uint64_t frames = 0;        ///< frames built, all clients

@@ -24,8 +24,11 @@ struct Bounds {
 /// skin and whose morph weights the clip does not animate is rigid: its
 /// vertices never change and only its transform moves. A rigid instance whose
 /// node and ancestors the clip does not move either is static (Motion::kStatic):
-/// nothing of it ever changes. Every other instance is deformed: its positions
-/// are recomputed in world space each evaluate().
+/// nothing of it ever changes. A moving instance whose node transform may flatten
+/// it onto a plane (a scale reaching zero on one axis) is deformed instead: the
+/// server traces rigid meshes in their own space, which such a transform cannot
+/// carry rays into. Every other instance is deformed: its positions are
+/// recomputed in world space each evaluate().
 class Animator {
  public:
   /// `animation` indexes model.animations; nullopt holds the rest pose. The
@@ -57,8 +60,11 @@ class Animator {
   /// World matrix of every node at the last evaluate().
   const std::vector<Mat4>& world_matrices() const { return world_; }
   /// The current state as engine meshes (positions, indices, transform, and motion(i) as
-  /// each mesh's motion; none is an instance).
-  std::vector<pathkd::MeshData> mesh_data() const;
+  /// each mesh's motion). With `instances`, a rigid or static instance that draws the same
+  /// mesh with the same morph weights as an earlier rigid or static one becomes an instance
+  /// of it (instance_of, no positions or indices of its own): for servers that take
+  /// instances (Limits.max_instances_per_scene > 0). Either way mesh i is instance i.
+  std::vector<pathkd::MeshData> mesh_data(bool instances = false) const;
   /// World-space bounds of every instance at the last evaluate().
   Bounds bounds() const;
 
@@ -69,6 +75,7 @@ class Animator {
     int32_t skin = -1;  ///< -1: not skinned
     bool rigid = true;
     pathkd::Motion motion = pathkd::Motion::kRigid;
+    bool placeable = true;  ///< its world transform never flattens it onto a plane
     bool weights_animated = false;
     std::vector<double> weights;
     std::vector<float> positions;
