@@ -54,11 +54,12 @@ void request(const wire::MessageBuffer& message) {
       // A scene of three meshes of 3, 4 and 8 vertices.
       const uint32_t counts[] = {3, 4, 8};
       (void)server::check_update(*envelope->message_as_UpdateFrame(), counts);
-      // And a two-level scene: deforming, rigid, static, and an instance of mesh 1.
-      const server::MeshRules rules[] = {{3, Motion::kDeforming, kNotInstance},
-                                         {4, Motion::kRigid, kNotInstance},
-                                         {8, Motion::kStatic, kNotInstance},
-                                         {0, Motion::kRigid, 1}};
+      // And a two-level scene: deforming, rigid, static, and a rigid instance of mesh 1
+      // (mesh 1 and 3 are traced in their own space).
+      const server::MeshRules rules[] = {{3, Motion::kDeforming, kNotInstance, false},
+                                         {4, Motion::kRigid, kNotInstance, true},
+                                         {8, Motion::kStatic, kNotInstance, false},
+                                         {0, Motion::kRigid, 1, true}};
       (void)server::check_update(*envelope->message_as_UpdateFrame(), rules);
       break;
     }

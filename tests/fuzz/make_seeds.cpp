@@ -69,12 +69,29 @@ void messages(const fs::path& dir) {
   seed("stats", bytes_of(client::encode_stats(6)));
   seed("drop_scene", bytes_of(client::encode_drop_scene(7, 1)));
   seed("session", hello + create + frame + trace + any);
+  // A two-level scene: a static cube, a rigid one and a rigid instance of it; an update
+  // moving the instance, and one the motions refuse (positions for the rigid cube).
+  std::vector<MeshData> two_level = {cube(), cube(), MeshData{}};
+  two_level[0].motion = Motion::kStatic;
+  two_level[1].motion = Motion::kRigid;
+  two_level[2].motion = Motion::kRigid;
+  two_level[2].instance_of = 1;
+  two_level[2].transform = {0, -1, 0, 2, 1, 0, 0, 0, 0, 0, 1, 0};
+  client::FrameUpdate moves;
+  moves.transforms.push_back({2, {1, 0, 0, 3, 0, 1, 0, 0, 0, 0, 1, 0}});
+  client::FrameUpdate refused;
+  refused.positions.push_back({1, moved});
+  seed("create_scene_two_level", bytes_of(client::encode_create_scene(8, two_level, 0)));
+  seed("update_frame_two_level", bytes_of(client::encode_update_frame(9, 1, 1, moves)) +
+                                     bytes_of(client::encode_update_frame(10, 1, 2, refused)));
   // Replies, which the client library decodes.
   server::ServiceLimits limits;
   limits.max_memory_bytes = 1ull << 30;
   TreeStats stats;
   stats.triangles = 12;
   stats.code_bits[0] = stats.code_bits[1] = stats.code_bits[2] = 21;
+  stats.rebuilt_triangles = 12;
+  stats.instances = 1;
   server::StatsSnapshot snapshot;
   snapshot.errors[2] = 3;
   seed("welcome", bytes_of(server::make_welcome(1, "seed device", limits)));
