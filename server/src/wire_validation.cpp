@@ -220,10 +220,12 @@ std::optional<Failure> check_update(const wire::UpdateFrame& m, std::span<const 
   auto positions = [&](const wire::MeshPositions& p, uint32_t mesh) -> std::optional<Failure> {
     // Named before anything else about the entry: the mesh takes no positions at all.
     if (rules[mesh].instance_of != kNotInstance) {
-      return invalid(fmt::format("mesh {}: an instance (of mesh {}) has no positions of its own "
-                                 "to replace; send its transform",
-                                 mesh, rules[mesh].instance_of),
-                     mesh);
+      return invalid(
+          fmt::format("mesh {}: an instance (of mesh {}) has no positions of its own "
+                      "to replace{}",
+                      mesh, rules[mesh].instance_of,
+                      rules[mesh].motion == Motion::kStatic ? "" : "; send its transform"),
+          mesh);
     }
     if (rules[mesh].motion != Motion::kDeforming) {
       return invalid(
