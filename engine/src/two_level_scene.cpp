@@ -29,7 +29,7 @@ void add_part_stats(const TreeStats& part, TreeStats& total) {
 // A mesh traced in its own space needs rays carried there: its transform must be invertible,
 // or collapse it to a line or point (it is then never hit, as in a flat scene).
 void check_placeable(const Transform& transform, uint32_t mesh) {
-  if (classify_transform(transform) == TransformKind::kFlattening) {
+  if (transform_flattens(transform)) {
     throw Error(ErrorCode::kInvalidArgument,
                 mesh_name(mesh) +
                     ": its transform is singular (it flattens the mesh onto a plane); a rigid "
@@ -40,6 +40,14 @@ void check_placeable(const Transform& transform, uint32_t mesh) {
 }
 
 }  // namespace
+
+}  // namespace pathkd::detail
+
+bool pathkd::transform_flattens(const Transform& transform) {
+  return detail::classify_transform(transform) == detail::TransformKind::kFlattening;
+}
+
+namespace pathkd::detail {
 
 bool needs_two_levels(std::span<const MeshView> meshes) {
   return std::any_of(meshes.begin(), meshes.end(), [](const MeshView& m) {

@@ -152,32 +152,9 @@ std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes) {
 }
 
 bool flattening_transform(std::span<const float> t) {
-  // As the engine computes it: the cofactors of the 3x3 part in double, its determinant
-  // against the largest entry cubed (below 1e-30 of it the inverse means nothing), and
-  // whether any 2x2 minor survives (then the image is a plane, not a line or a point).
-  double m[3][3];
-  for (int r = 0; r < 3; ++r) {
-    for (int k = 0; k < 3; ++k) m[r][k] = t[size_t(4 * r + k)];
-  }
-  const double cof[3][3] = {
-      {m[1][1] * m[2][2] - m[1][2] * m[2][1], m[0][2] * m[2][1] - m[0][1] * m[2][2],
-       m[0][1] * m[1][2] - m[0][2] * m[1][1]},
-      {m[1][2] * m[2][0] - m[1][0] * m[2][2], m[0][0] * m[2][2] - m[0][2] * m[2][0],
-       m[0][2] * m[1][0] - m[0][0] * m[1][2]},
-      {m[1][0] * m[2][1] - m[1][1] * m[2][0], m[0][1] * m[2][0] - m[0][0] * m[2][1],
-       m[0][0] * m[1][1] - m[0][1] * m[1][0]}};
-  const double det = m[0][0] * cof[0][0] + m[0][1] * cof[1][0] + m[0][2] * cof[2][0];
-  double scale = 0;
-  for (const auto& row : m) {
-    for (double x : row) scale = std::max(scale, std::fabs(x));
-  }
-  if (std::isfinite(det) && std::fabs(det) > 1e-30 * scale * scale * scale) return false;
-  for (const auto& row : cof) {
-    for (double x : row) {
-      if (x != 0.0) return true;
-    }
-  }
-  return false;
+  Transform transform;
+  std::copy(t.begin(), t.begin() + transform.size(), transform.begin());
+  return pathkd::transform_flattens(transform);
 }
 
 namespace {

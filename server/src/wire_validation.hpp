@@ -35,11 +35,9 @@ std::optional<Failure> mesh_views(const wire::CreateScene& m, const ServiceLimit
 /// The rules of each mesh of `meshes` (views mesh_views accepted).
 std::vector<MeshRules> mesh_rules(std::span<const MeshView> meshes);
 
-/// Whether a finite transform maps space onto a plane (rank 2): one the engine refuses for
-/// a mesh traced in its own space, as rays cannot be carried there. Invertible transforms,
-/// and those collapsing a mesh to a line or point (never hit), pass. The engine's test
-/// (top_level.cpp, classify_transform), repeated here so that an update is refused before
-/// any of it is applied; two_level_test pins the two together.
+/// Whether a finite transform (12 floats) maps space onto a plane: one the engine refuses for
+/// a mesh traced in its own space (pathkd::transform_flattens), asked here so that an update
+/// is refused before any of it is applied.
 bool flattening_transform(std::span<const float> transform);
 
 /// Checks UpdateFrame against a scene of `meshes`: mesh indices in range and

@@ -140,4 +140,10 @@ class Scene {
 /// `mesh` is the mesh's index, used in messages.
 void validate_mesh(const MeshView& mesh, uint32_t mesh_index);
 
+/// Whether a (finite) transform maps space onto a plane: one a two-level scene refuses for a
+/// mesh traced in its own space (rigid, instanced or an instance), as rays cannot be carried
+/// there. Invertible transforms, and those collapsing a mesh to a line or a point (never hit),
+/// pass. Lets a caller refuse a whole update before applying any of it.
+bool transform_flattens(const Transform& transform);
+
 }  // namespace pathkd
