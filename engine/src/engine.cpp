@@ -22,7 +22,8 @@ Engine::Impl::Impl(const EngineOptions& options) {
     programs->get(file);
   }
   programs->get("radix_sort.cl", "-DRADIX_BITS=8");
-  trace_program = programs->get({"triangle_test.cl", "trace_kd.cl", "trace_bvh.cl", "trace_instances.cl"});
+  trace_program =
+      programs->get({"triangle_test.cl", "trace_kd.cl", "trace_bvh.cl", "trace_instances.cl"});
   programs->get("bvh.cl");
 }
 
