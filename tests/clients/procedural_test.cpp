@@ -32,7 +32,7 @@ TEST(Procedural, SizesAndKinds) {
   const auto meshes = a.mesh_data(true);
   const int32_t instance_of[] = {-1, -1, -1, -1, 3, 3};
   for (size_t i = 0; i < 6; ++i) EXPECT_EQ(meshes[i].instance_of, instance_of[i]) << i;
-  for (const auto& m : a.mesh_data()) EXPECT_EQ(m.instance_of, pathkd::kNotInstance);
+  for (const auto& mesh : a.mesh_data()) EXPECT_EQ(mesh.instance_of, pathkd::kNotInstance);
   EXPECT_DOUBLE_EQ(a.duration(), 4.0);
 }
 
