@@ -87,11 +87,8 @@ sanitizer_tests() {
     -DPATHKD_FUZZ_SECONDS="${PATHKD_FUZZ_SECONDS:-30}" >/dev/null
   cmake --build "$BUILD_DIR-asan" -j "$jobs" --target pathkd_sanitized_tests
   log "address,undefined: server, client, io, animation, engine and soak tests; then the fuzzers"
-  # engine.validation is left out: built with clang its oracle comparison excuses one ray
-  # more than the test allows (48 of 900, limit 47), with no sanitizer report; it passes
-  # in the gcc build above.
   ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" \
-    -L '^(server|server-concurrency|clients|io|anim|engine|soak)$' -E '^engine\.validation(\.bvh)?$'
+    -L '^(server|server-concurrency|clients|io|anim|engine|soak)$'
   ctest --test-dir "$BUILD_DIR-asan" --output-on-failure -j "$jobs" -L '^fuzz$'
 
   log "thread: configuring and building in $BUILD_DIR-tsan/ (clang-14)"

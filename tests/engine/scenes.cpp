@@ -75,7 +75,10 @@ TestScene random_soup(uint64_t seed, uint32_t triangles, const SoupConfig& confi
                uniform(rng, 0, config.extent)};
     const double size = config.extent * std::exp(uniform(rng, lmin, lmax));
     V3 v[3];
-    for (V3& p : v) p = c + (size * uniform(rng, 0.3, 1.0)) * random_unit(rng);
+    for (V3& p : v) {
+      const double r = size * uniform(rng, 0.3, 1.0);  // drawn before the direction: one order
+      p = c + r * random_unit(rng);                    // on every compiler
+    }
     if (config.shared_vertices && k > 0 && uniform(rng) < 0.5) {
       // Reuse an edge of the previous triangle: a connected strip, shared indices.
       const size_t base = m.indices.size() - 3;
@@ -117,8 +120,10 @@ TestScene one_finest_cell(uint64_t seed, uint32_t count) {
   for (uint32_t k = 0; k < count; ++k) {
     // a + b + (-(a + b)) around the centre: the centroid is the centre up to float rounding,
     // while sizes and orientations vary (triangles cross each other).
-    const V3 a = (uniform(rng, 0.001, 0.2)) * random_unit(rng);
-    const V3 b = (uniform(rng, 0.001, 0.2)) * random_unit(rng);
+    const double la = uniform(rng, 0.001, 0.2);
+    const V3 a = la * random_unit(rng);
+    const double lb = uniform(rng, 0.001, 0.2);
+    const V3 b = lb * random_unit(rng);
     push_triangle(m, centre + a, centre + b, centre - (a + b));
   }
   // Two small triangles at the corners of [0, 1]^3 stretch the grid.
@@ -214,7 +219,8 @@ TestScene degenerate_triangles(uint64_t seed, uint32_t count, bool points) {
   MeshData& m = s.meshes[0];
   for (uint32_t k = 0; k < count; ++k) {
     const V3 a{uniform(rng), uniform(rng), uniform(rng)};
-    const V3 b = a + uniform(rng, 0.01, 0.2) * random_unit(rng);
+    const double len = uniform(rng, 0.01, 0.2);
+    const V3 b = a + len * random_unit(rng);
     const V3 e = b - a;
     switch (k % 6) {
       case 0:
@@ -241,9 +247,10 @@ TestScene degenerate_triangles(uint64_t seed, uint32_t count, bool points) {
         push_triangle(m, a, b, a + 0.5 * e + w);
         break;
       }
-      default:
-        push_triangle(m, a, b, a + uniform(rng, 0.01, 0.2) * random_unit(rng));
-        break;
+      default: {
+        const double side = uniform(rng, 0.01, 0.2);
+        push_triangle(m, a, b, a + side * random_unit(rng));
+      } break;
     }
   }
   return s;
@@ -356,7 +363,8 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
   std::vector<Ray> rays;
   rays.reserve(count);
   auto outside_origin = [&] {
-    return centre + (diag * uniform(rng, 0.75, 2.0)) * random_unit(rng);
+    const double r = diag * uniform(rng, 0.75, 2.0);
+    return centre + r * random_unit(rng);
   };
   for (size_t i = 0; i < count; ++i) {
     switch (kind) {
@@ -367,7 +375,8 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
           big.lo[a] -= 0.5 * w;
           big.hi[a] += 0.5 * w;
         }
-        rays.push_back(make_ray(point_in(rng, big), random_unit(rng)));
+        const V3 o = point_in(rng, big);
+        rays.push_back(make_ray(o, random_unit(rng)));
         break;
       }
       case RayKind::kAimed:
@@ -384,9 +393,10 @@ std::vector<Ray> make_rays(RayKind kind, uint64_t seed, size_t count, const Test
         rays.push_back(make_ray(o, d));
         break;
       }
-      case RayKind::kInside:
-        rays.push_back(make_ray(point_in(rng, box), random_unit(rng)));
-        break;
+      case RayKind::kInside: {
+        const V3 o = point_in(rng, box);
+        rays.push_back(make_ray(o, random_unit(rng)));
+      } break;
       case RayKind::kAxisParallel: {
         V3 d = random_unit(rng);
         const int zero = std::uniform_int_distribution<int>(0, 2)(rng);
@@ -469,7 +479,8 @@ std::vector<Ray> rays_on_planes(uint64_t seed, size_t count,
   if (planes.empty()) return rays;
   for (size_t i = 0; i < count; ++i) {
     const auto& [axis, value] = planes[i % planes.size()];
-    Ray r = make_ray(point_in(rng, box), random_unit(rng));
+    const V3 o = point_in(rng, box);
+    Ray r = make_ray(o, random_unit(rng));
     r.org[axis] = value;
     if (i % 2 == 0) r.dir[axis] = (i % 4 == 0) ? 0.0f : -0.0f;
     if (r.dir[0] == 0 && r.dir[1] == 0 && r.dir[2] == 0) r.dir[(axis + 1) % 3] = 1;

@@ -111,7 +111,8 @@ V3 apply_xf(const Transform& m, V3 p) {
 
 V3 sphere_origin(Rng& rng, const void* c) {
   const auto& s = *static_cast<const SphereCtx*>(c);
-  const V3 p = s.centre + (s.inner * std::cbrt(uni(rng, 0, 1))) * unit(rng);
+  const double r = s.inner * std::cbrt(uni(rng, 0, 1));  // before the direction, on any compiler
+  const V3 p = s.centre + r * unit(rng);
   return apply_xf(s.xf, p);
 }
 

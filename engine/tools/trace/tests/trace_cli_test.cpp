@@ -92,8 +92,8 @@ Scene make_scene(uint32_t seed, int soup_triangles) {
   for (int k = 0; k < soup_triangles; ++k) {
     const double c[3] = {unit(rng), unit(rng), unit(rng)};
     for (int v = 0; v < 3; ++v) {
-      add_vertex(c[0] + 0.15 * (unit(rng) - 0.5), c[1] + 0.15 * (unit(rng) - 0.5),
-                 c[2] + 0.15 * (unit(rng) - 0.5));
+      const double x = unit(rng), y = unit(rng), z = unit(rng);  // in this order everywhere
+      add_vertex(c[0] + 0.15 * (x - 0.5), c[1] + 0.15 * (y - 0.5), c[2] + 0.15 * (z - 0.5));
     }
     obj << "f -3 -2 -1\n";
   }
