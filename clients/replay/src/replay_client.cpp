@@ -35,6 +35,16 @@ uint64_t hits_digest(uint64_t digest, uint64_t frame, std::span<const uint8_t> b
   return digest;
 }
 
+std::vector<MeshData> replay_meshes(const anim::Animator& animator, const client::Limits& limits) {
+  if (limits.max_instances_per_scene > 0) {
+    std::vector<MeshData> meshes = animator.mesh_data(true);
+    uint32_t instances = 0;
+    for (const MeshData& m : meshes) instances += m.instance_of != kNotInstance;
+    if (instances <= limits.max_instances_per_scene) return meshes;
+  }
+  return animator.mesh_data(false);
+}
+
 double paced_time(const anim::Animator& animator, const ReplayConfig& c, uint64_t frame) {
   double t = double(frame) / c.fps;
   if (animator.duration() > 0) t = std::fmod(t, animator.duration());
@@ -62,10 +72,11 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
   ClientResult result;
   try {
     client::Connection conn(c.host, c.port);
-    conn.hello("pathkd-replay/" + std::to_string(client_index));
+    const client::Welcome welcome = conn.hello("pathkd-replay/" + std::to_string(client_index));
     anim::Animator animator(model, c.animation);
     const double duration = animator.duration();
-    const std::vector<MeshData> meshes = animator.mesh_data();
+    const std::vector<MeshData> meshes = replay_meshes(animator, welcome.limits);
+    for (const MeshData& m : meshes) result.instances += m.instance_of != kNotInstance;
     const std::vector<Ray> rays = replay_rays(animator, c, client_index);
     const TraceMode mode = c.any_hit ? TraceMode::kAny : TraceMode::kClosest;
     const auto created_at = Clock::now();
@@ -103,10 +114,11 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
         animator.evaluate(t);
         update.positions.clear();
         update.transforms.clear();
+        // Static meshes are never sent: the server refuses an update of one.
         for (size_t i = 0; i < animator.instance_count(); ++i) {
-          if (animator.rigid(i)) {
+          if (animator.motion(i) == Motion::kRigid) {
             update.transforms.push_back({static_cast<uint32_t>(i), animator.transform(i)});
-          } else {
+          } else if (animator.motion(i) == Motion::kDeforming) {
             update.positions.push_back({static_cast<uint32_t>(i), animator.positions(i)});
           }
         }
@@ -154,6 +166,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       const double query_ms = ms_between(f.trace_sent, hits_at);
       result.build_ms.push_back(fb.build_ms);
       result.last_tree = fb.stats;
+      result.rebuilt_triangles.push_back(fb.stats.rebuilt_triangles);
       result.frame_ms.push_back(frame_ms);
       result.query_ms.push_back(query_ms);
       std::lock_guard lock(progress.mutex);
@@ -162,6 +175,7 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       progress.build_ms_sum += fb.build_ms;
       progress.frame_ms_sum += frame_ms;
       progress.query_ms_sum += query_ms;
+      progress.rebuilt_triangles_sum += fb.stats.rebuilt_triangles;
     }
     result.elapsed_s = elapsed_s();
     conn.drop_scene(scene);

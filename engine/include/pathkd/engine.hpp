@@ -38,7 +38,9 @@ struct EngineOptions {
 };
 
 namespace detail {
-struct Inspect;  // read access to a frame's device buffers (engine/inspect)
+struct Inspect;      // read access to a frame's device buffers (engine/inspect)
+struct FrameAccess;  // the engine's own parts make and read frames (engine/src)
+class TwoLevelScene;
 }  // namespace detail
 
 /// One OpenCL context, device and set of compiled programs. Programs are built
@@ -86,6 +88,7 @@ class Frame {
  private:
   friend class Scene;
   friend struct detail::Inspect;
+  friend struct detail::FrameAccess;
   explicit Frame(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
@@ -105,24 +108,42 @@ class Scene {
 
   uint32_t mesh_count() const;
   uint32_t triangle_count() const;
-  /// Vertex count of mesh `mesh`.
+  /// Vertex count of mesh `mesh` (0 for an instance: it has no positions of its own).
   uint32_t vertex_count(uint32_t mesh) const;
-  /// Replaces mesh `mesh`'s positions (3 floats per vertex, count unchanged).
+  /// How mesh `mesh` may change (MeshView::motion).
+  Motion motion(uint32_t mesh) const;
+  /// The mesh whose geometry mesh `mesh` reuses, or kNotInstance.
+  int32_t instance_of(uint32_t mesh) const;
+  /// Instances in the scene (meshes with instance_of >= 0).
+  uint32_t instance_count() const;
+  /// Replaces mesh `mesh`'s positions (3 floats per vertex, count unchanged). Refused
+  /// (InvalidArgument naming the mesh) for a rigid, static or instance mesh.
   void set_positions(uint32_t mesh, std::span<const float> positions);
-  /// Replaces mesh `mesh`'s transform.
+  /// Replaces mesh `mesh`'s transform. Refused (InvalidArgument naming the mesh) for a
+  /// static mesh.
   void set_transform(uint32_t mesh, const Transform& transform);
-  /// Builds the kd-tree from scratch on the device for the current positions.
+  /// Builds the frame's structure on the device for the current positions. A scene of
+  /// deforming meshes only rebuilds one tree over all of them from scratch; a two-level scene
+  /// (any rigid, static or instance mesh) rebuilds only what changed and a top level over its
+  /// instances (README, "Two-level scenes").
   std::shared_ptr<const Frame> build();
 
   struct Impl;
 
  private:
   friend struct detail::Inspect;
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Impl> impl_;                      // one tree over every mesh, or
+  std::unique_ptr<detail::TwoLevelScene> layered_;  // a two-level scene
 };
 
 /// Checks one mesh as a Scene would; throws Error naming the first bad element.
 /// `mesh` is the mesh's index, used in messages.
 void validate_mesh(const MeshView& mesh, uint32_t mesh_index);
+
+/// Whether a (finite) transform maps space onto a plane: one a two-level scene refuses for a
+/// mesh traced in its own space (rigid, instanced or an instance), as rays cannot be carried
+/// there. Invertible transforms, and those collapsing a mesh to a line or a point (never hit),
+/// pass. Lets a caller refuse a whole update before applying any of it.
+bool transform_flattens(const Transform& transform);
 
 }  // namespace pathkd
