@@ -41,27 +41,9 @@ bool closed_by_server(client::Connection& c) {
   return false;
 }
 
-class ErrorPaths : public ::testing::Test {
+class ErrorPaths : public ServedSceneTest {
  protected:
-  void SetUp() override {
-    meshes_ = test_scene(8, 12);
-    scene_ = conn_.create_scene(meshes_).scene_id;
-    rays_ = random_rays(256, 21);
-    baseline_ = conn_.trace(scene_, rays_);
-  }
-  // The scene still answers exactly as before, from frame 0.
-  void expect_previous_frame_serves() {
-    const auto hits = conn_.trace(scene_, rays_);
-    EXPECT_EQ(hits.frame(), 0u);
-    expect_same_hits(baseline_.hits(), hits.hits());
-  }
-
-  TestServer server_{test_config()};
-  client::Connection conn_ = server_.connect_and_hello("errors");
-  std::vector<MeshData> meshes_;
-  uint64_t scene_ = 0;
-  std::vector<Ray> rays_;
-  client::Hits baseline_;
+  std::vector<MeshData> meshes() const override { return test_scene(8, 12); }
 };
 
 TEST_F(ErrorPaths, PositionsCountMismatch) {
@@ -71,7 +53,7 @@ TEST_F(ErrorPaths, PositionsCountMismatch) {
   const auto e =
       expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
   EXPECT_EQ(e.element(), 0);  // the mesh
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
   // The refused frame number was not consumed.
   update.positions[0].positions = meshes_[0].positions;
   EXPECT_EQ(conn_.update_frame(scene_, 1, update).frame, 1u);
@@ -88,7 +70,7 @@ TEST_F(ErrorPaths, NaNAndInfPositions) {
   bad[3 * 5] = std::numeric_limits<float>::infinity();
   e = expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
   EXPECT_EQ(e.element(), 5);
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, MeshIndexOutOfRangeAndNamedTwice) {
@@ -101,7 +83,7 @@ TEST_F(ErrorPaths, MeshIndexOutOfRangeAndNamedTwice) {
   update.positions.clear();
   update.transforms.push_back({2, kIdentityTransform});
   expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, NaNTransform) {
@@ -117,7 +99,7 @@ TEST_F(ErrorPaths, NaNTransform) {
   e = expect_error([&] { conn_.create_scene(meshes); }, ErrorCode::InvalidArgument);
   EXPECT_EQ(e.element(), 7);
   EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 // Finite coordinates beyond +-1e18 are refused before the update is accepted: the frame
@@ -132,7 +114,7 @@ TEST_F(ErrorPaths, CoordinatesBeyondRange) {
   auto e = expect_error([&] { conn_.update_frame(scene_, 1, update); }, ErrorCode::InvalidArgument);
   EXPECT_EQ(e.element(), 4);  // the vertex
   EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
   // Frame 1 is still free, and building it without mesh 0 keeps mesh 0 where it was.
   FrameUpdate same;
   same.transforms.push_back({1, kIdentityTransform});
@@ -157,7 +139,7 @@ TEST_F(ErrorPaths, TransformOfWrongSize) {
   EXPECT_EQ(reply.request_id, 77u);
   ASSERT_TRUE(reply.is_error());
   EXPECT_EQ(std::get<ErrorReply>(reply.body).code, uint32_t(ErrorCode::InvalidArgument));
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, FrameNumbersMustIncrease) {
@@ -175,7 +157,7 @@ TEST_F(ErrorPaths, CreateSceneIndexOutOfRange) {
   meshes[1].indices[4] = uint32_t(meshes[1].positions.size() / 3);
   const auto e = expect_error([&] { conn_.create_scene(meshes); }, ErrorCode::InvalidArgument);
   EXPECT_NE(e.server_message().find("mesh 1"), std::string::npos) << e.what();
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, CreateSceneNaNAndCountErrors) {
@@ -212,7 +194,7 @@ TEST_F(ErrorPaths, BadRays) {
   auto reply = conn_.read_reply();
   ASSERT_TRUE(reply.is_error());
   EXPECT_EQ(std::get<ErrorReply>(reply.body).code, uint32_t(ErrorCode::InvalidArgument));
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, UnknownTraceMode) {
@@ -236,7 +218,7 @@ TEST_F(ErrorPaths, UnknownSceneAndUnreachableFrame) {
   auto e = expect_error([&] { conn_.trace(scene_, rays_, TraceMode::kClosest, 3); },
                         ErrorCode::FrameUnavailable);
   EXPECT_EQ(e.element(), 3);
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, GarbageBodyKeepsTheConnection) {
@@ -246,7 +228,7 @@ TEST_F(ErrorPaths, GarbageBodyKeepsTheConnection) {
   auto reply = conn_.read_reply();
   ASSERT_TRUE(reply.is_error());
   EXPECT_EQ(std::get<ErrorReply>(reply.body).code, uint32_t(ErrorCode::MalformedMessage));
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, UnknownMessageTypeKeepsTheConnection) {
@@ -259,7 +241,7 @@ TEST_F(ErrorPaths, UnknownMessageTypeKeepsTheConnection) {
   EXPECT_EQ(reply.request_id, 31u);
   ASSERT_TRUE(reply.is_error());
   EXPECT_EQ(std::get<ErrorReply>(reply.body).code, uint32_t(ErrorCode::UnknownMessage));
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST_F(ErrorPaths, OversizePrefixGetsErrorThenClose) {
@@ -286,7 +268,7 @@ TEST_F(ErrorPaths, TinyPrefixGetsErrorThenClose) {
 
 TEST_F(ErrorPaths, SecondHelloIsRefused) {
   expect_error([&] { conn_.hello("again"); }, ErrorCode::InvalidArgument);
-  expect_previous_frame_serves();
+  expect_first_frame_serves();
 }
 
 TEST(ErrorPathsHello, RequestBeforeHelloCloses) {

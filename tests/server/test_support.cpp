@@ -154,4 +154,17 @@ client::Connection TestServer::connect_and_hello(const std::string& name) const 
   return c;
 }
 
+void ServedSceneTest::SetUp() {
+  meshes_ = meshes();
+  scene_ = conn_.create_scene(meshes_).scene_id;
+  rays_ = random_rays(ray_count(), ray_seed());
+  baseline_ = conn_.trace(scene_, rays_);
+}
+
+void ServedSceneTest::expect_first_frame_serves() {
+  const auto hits = conn_.trace(scene_, rays_);
+  EXPECT_EQ(hits.frame(), 0u);
+  expect_same_hits(baseline_.hits(), hits.hits());
+}
+
 }  // namespace pathkd::test

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "pathkd/client/connection.hpp"
 #include "pathkd/engine.hpp"
 #include "server.hpp"
@@ -55,5 +57,25 @@ class TestServer {
 
 /// A default configuration with quiet logs and short timeouts for tests.
 server::ServerConfig test_config();
+
+/// A server, one connection, a scene made from meshes() and its first frame's hits on seeded
+/// rays: the fixture of tests that send a bad request and check the scene still serves.
+class ServedSceneTest : public ::testing::Test {
+ protected:
+  /// The scene's meshes, the count of rays and their seed.
+  virtual std::vector<MeshData> meshes() const = 0;
+  virtual uint32_t ray_count() const { return 256; }
+  virtual uint32_t ray_seed() const { return 21; }
+  void SetUp() override;
+  /// The scene traces exactly as its first frame did (frame 0, identical hits).
+  void expect_first_frame_serves();
+
+  TestServer server_{test_config()};
+  client::Connection conn_ = server_.connect_and_hello("served-scene");
+  std::vector<MeshData> meshes_;
+  uint64_t scene_ = 0;
+  std::vector<Ray> rays_;
+  client::Hits baseline_;
+};
 
 }  // namespace pathkd::test

@@ -158,41 +158,25 @@ std::vector<MeshData> mixed_scene() {
   return meshes;
 }
 
-class TwoLevelRefusals : public ::testing::Test {
+class TwoLevelRefusals : public ServedSceneTest {
  protected:
-  void SetUp() override {
-    meshes_ = mixed_scene();
-    scene_ = conn_.create_scene(meshes_).scene_id;
-    rays_ = random_rays(512, 12);
-    baseline_ = conn_.trace(scene_, rays_);
-  }
-  // The scene traces exactly as before the refused update, from frame 0.
-  void expect_unchanged() {
-    const auto hits = conn_.trace(scene_, rays_);
-    EXPECT_EQ(hits.frame(), 0u);
-    expect_same_hits(baseline_.hits(), hits.hits());
-  }
-
-  TestServer server_{test_config()};
-  client::Connection conn_ = server_.connect_and_hello("two-level");
-  std::vector<MeshData> meshes_;
-  uint64_t scene_ = 0;
-  std::vector<Ray> rays_;
-  client::Hits baseline_;
+  std::vector<MeshData> meshes() const override { return mixed_scene(); }
+  uint32_t ray_count() const override { return 512; }
+  uint32_t ray_seed() const override { return 12; }
 };
 
 TEST_F(TwoLevelRefusals, PositionsOfARigidMesh) {
   FrameUpdate update;
   update.positions.push_back({2, meshes_[2].positions});
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 2);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, PositionsOfAStaticMesh) {
   FrameUpdate update;
   update.positions.push_back({1, meshes_[1].positions});
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 1);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, PositionsOfAnInstance) {
@@ -203,21 +187,21 @@ TEST_F(TwoLevelRefusals, PositionsOfAnInstance) {
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 3);
   update.positions[0].positions = meshes_[2].positions;
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 3);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, TransformOfAStaticMesh) {
   FrameUpdate update;
   update.transforms.push_back({1, slide(1)});
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 1);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, TransformOfAStaticInstance) {
   FrameUpdate update;
   update.transforms.push_back({4, slide(1)});
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 4);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, NothingOfARefusedUpdateIsApplied) {
@@ -229,7 +213,7 @@ TEST_F(TwoLevelRefusals, NothingOfARefusedUpdateIsApplied) {
   update.transforms.push_back({3, slide(2)});
   update.transforms.push_back({1, slide(3)});  // static
   expect_refused_naming([&] { conn_.update_frame(scene_, 1, update); }, 1);
-  expect_unchanged();
+  expect_first_frame_serves();
   // The frame number was not taken, and the same update without the static mesh builds.
   update.transforms.pop_back();
   const auto built = conn_.update_frame(scene_, 1, update);
@@ -308,7 +292,7 @@ TEST_F(TwoLevelRefusals, BadInstanceOfAtCreation) {
   meshes[2].positions = base[0].positions;
   meshes[2].indices = base[0].indices;
   refused(meshes, 2);
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST_F(TwoLevelRefusals, UnknownMotion) {
@@ -327,7 +311,7 @@ TEST_F(TwoLevelRefusals, UnknownMotion) {
   EXPECT_EQ(e.code, uint32_t(ErrorCode::InvalidArgument));
   EXPECT_EQ(e.element, 0);
   EXPECT_NE(e.message.find("motion 3"), std::string::npos) << e.message;
-  expect_unchanged();
+  expect_first_frame_serves();
 }
 
 TEST(TwoLevelLimits, WelcomeCarriesTheInstanceLimit) {
