@@ -110,20 +110,24 @@ typedef struct {
   uint mesh_count;
 } SceneInput;
 
-inline float3 transform_point(__global const float* m, float3 p) {
-  return (float3)(fma(m[0], p.x, fma(m[1], p.y, fma(m[2], p.z, m[3]))),
-                  fma(m[4], p.x, fma(m[5], p.y, fma(m[6], p.z, m[7]))),
-                  fma(m[8], p.x, fma(m[9], p.y, fma(m[10], p.z, m[11]))));
+// One row of the transform per float4: loaded once per triangle into private
+// memory (from __global the compiler reloads all twelve for every vertex, as
+// the output may alias them: a third of a refit's time on the dragon).
+inline float3 transform_point(float4 r0, float4 r1, float4 r2, float3 p) {
+  return (float3)(fma(r0.x, p.x, fma(r0.y, p.y, fma(r0.z, p.z, r0.w))),
+                  fma(r1.x, p.x, fma(r1.y, p.y, fma(r1.z, p.z, r1.w))),
+                  fma(r2.x, p.x, fma(r2.y, p.y, fma(r2.z, p.z, r2.w))));
 }
 
 // World-space vertices of global triangle t.
 inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
   __global const float* m =
       in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x;
+  float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
   uint3 idx = vload3(t, in.tri_vertices);
-  *a = transform_point(m, vload3(idx.x, in.local_pos));
-  *b = transform_point(m, vload3(idx.y, in.local_pos));
-  *c = transform_point(m, vload3(idx.z, in.local_pos));
+  *a = transform_point(r0, r1, r2, vload3(idx.x, in.local_pos));
+  *b = transform_point(r0, r1, r2, vload3(idx.y, in.local_pos));
+  *c = transform_point(r0, r1, r2, vload3(idx.z, in.local_pos));
 }
 
 inline float get_axis(float3 v, uint a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
