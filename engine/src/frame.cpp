@@ -32,7 +32,8 @@ TraceBuffers TraceBufferPool::acquire(size_t rays) {
   TraceBuffers b;
   b.ray_capacity = capacity;
   b.rays = cl::Buffer(context_, CL_MEM_READ_ONLY, capacity * sizeof(Ray));
-  b.results = cl::Buffer(context_, CL_MEM_WRITE_ONLY, capacity * sizeof(Hit));
+  // Read and written: a two-level trace's instance kernels continue from the hits before.
+  b.results = cl::Buffer(context_, CL_MEM_READ_WRITE, capacity * sizeof(Hit));
   return b;
 }
 
