@@ -4,6 +4,7 @@
 // rebuilds; refused updates leaving the scene as it was; a thousand instances.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -320,6 +321,52 @@ TEST(TwoLevel, SingularTransforms) {
   meshes[2].transform = plane;
   EXPECT_NO_THROW(make_scene(meshes)->build());
 }
+
+// Every adversarial scene in two levels: its meshes static, plus a rigid instance of each
+// mesh under a rotating, scaling and mirroring transform next to it; judged against the
+// flattened scene (the same rays the flat tests use, over the flattened scene).
+class TwoLevelAdversarial : public ::testing::TestWithParam<NamedScene> {};
+
+TEST_P(TwoLevelAdversarial, MatchesTheFlattenedScene) {
+  const TestScene base = GetParam().make();
+  if (base.triangles() == 0) GTEST_SKIP() << "no geometry to place";
+  Rng rng(77);
+  std::vector<MeshData> meshes = base.meshes;
+  const Box box = scene_bounds(base);
+  const double diag = box.diagonal();
+  const uint32_t originals = uint32_t(meshes.size());
+  // Far from the origin a float rotation moves every vertex by its rounding at that distance
+  // (a scene offset by 1e6 has 0.06 between floats, more than its triangles' size): any float
+  // engine's instances would be a different, degenerate scene. There, shift by a multiple of
+  // 1/16 instead, which adds without rounding.
+  const bool far = std::max(std::fabs(box.lo.x), std::fabs(box.hi.x)) > 1e3 * diag;
+  for (uint32_t m = 0; m < originals; ++m) {
+    meshes[m].motion = Motion::kStatic;
+    Transform t = far ? kIdentityTransform : random_transform(rng, 0.0f, m % 2 == 0);
+    // Beside the original, overlapping it in part.
+    for (int row = 0; row < 3; ++row) {
+      const double shift = 0.5 * diag * (row == 0 ? 1.0 : 0.2);
+      t[4 * row + 3] = far ? float(std::round(shift * 16.0) / 16.0) : float(box.lo[row] + shift);
+    }
+    meshes.push_back(instance_of(int32_t(m), t));
+  }
+  auto scene = make_scene(meshes);
+  auto frame = scene->build();
+  const std::string what = base.name + " in two levels";
+  const TestScene flat = flatten(what, meshes);
+  Oracle oracle(make_oracle_scene(flat.meshes));
+  const size_t per_kind = flat.triangles() > 5000 ? 100 : 200;
+  const std::vector<Ray> rays = mixed_rays(78, per_kind, flat);
+  // The instances are transformed copies: edge cases scale with them, as the flat suite's do.
+  // Far out, the oracle allows a transformed mesh 1e-6 of its transform's magnitude of float
+  // error (about 1 at 1e6, the size of these triangles): most rays on the instances are then
+  // its edge cases, though the shift adds exactly; no definite hit may still be missed.
+  const double excusable = far ? 0.5 : std::max(GetParam().max_excused, 0.08);
+  expect_hits_match_both(*frame, oracle, rays, what, excusable);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, TwoLevelAdversarial, ::testing::ValuesIn(adversarial_scenes()),
+                         named_scene_name);
 
 TEST(TwoLevel, AllDeformingScenesKeepOneTree) {
   std::vector<MeshData> meshes{soup_mesh(71, 300, 1.0f), soup_mesh(72, 200, 1.0f)};
