@@ -294,7 +294,7 @@ int main(int argc, char** argv) {
       "deforming meshes and instances) against the same scenes flattened into one tree and "
       "against Embree 3 with instances, in one run"};
   std::string data = PATHKD_BENCH_SHARED_DATA;
-  uint32_t frames = 30, width = 256, instances = 1000;
+  uint32_t frames = 30, width = 256, instances = 1000, props = 100;
   std::string json_path, structure = "kd";
   app.add_option("--data", data, "folder of the shared meshes (../shared/data)")
       ->capture_default_str();
@@ -307,6 +307,9 @@ int main(int argc, char** argv) {
   app.add_option("--instances", instances, "bunny instances of the third scene")
       ->capture_default_str()
       ->check(CLI::Range(1u, pathkd::kMaxInstances));
+  app.add_option("--props", props, "distinct rigid meshes of the fourth scene")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1000u));
   app.add_option("--structure", structure, "what pathkd builds: kd or bvh")
       ->capture_default_str()
       ->check(CLI::IsMember({"kd", "bvh"}));
@@ -366,6 +369,41 @@ int main(int argc, char** argv) {
       c.update = [instances, where](uint32_t f) {
         Case::Update u;
         for (uint32_t i = 0; i < instances; ++i) u.transforms.emplace_back(i, where(i, f));
+        return u;
+      };
+      cases.push_back(std::move(c));
+    }
+    {
+      // Many distinct rigid meshes (not instances): each is a bottom level of its own, and a
+      // trace runs one top-level pass per bottom level.
+      Case c{std::to_string(props) + " distinct rigid props (bunny pieces)", {}, {}};
+      const uint32_t side = uint32_t(std::ceil(std::sqrt(double(props))));
+      const uint32_t piece = uint32_t(bunny.indices.size() / 3) / props;
+      auto where = [side](uint32_t i, uint32_t f) {
+        const float s = 4.0f / float(side);
+        return place(s, -1.2f + 0.6f * s * float(i % side), -1.2f + 0.6f * s * float(i / side),
+                     0.0f, 0.1f * float(f) + 0.37f * float(i));
+      };
+      for (uint32_t i = 0; i < props; ++i) {
+        // A run of the bunny's triangles with only the vertices they use.
+        MeshData m;
+        std::vector<int64_t> remap(bunny.positions.size() / 3, -1);
+        for (size_t k = size_t(3) * piece * i; k < size_t(3) * piece * (i + 1); ++k) {
+          const uint32_t v = bunny.indices[k];
+          if (remap[v] < 0) {
+            remap[v] = int64_t(m.positions.size() / 3);
+            m.positions.insert(m.positions.end(), bunny.positions.begin() + 3 * v,
+                               bunny.positions.begin() + 3 * v + 3);
+          }
+          m.indices.push_back(uint32_t(remap[v]));
+        }
+        m.motion = Motion::kRigid;
+        m.transform = where(i, 0);
+        c.meshes.push_back(std::move(m));
+      }
+      c.update = [props, where](uint32_t f) {
+        Case::Update u;
+        for (uint32_t i = 0; i < props; ++i) u.transforms.emplace_back(i, where(i, f));
         return u;
       };
       cases.push_back(std::move(c));
