@@ -1,8 +1,10 @@
-// The top level of a two-level scene: instances of one bottom-level BVH
+// The top level of a two-level scene: instances of bottom-level BVHs
 // (trace_bvh.cl), each placed in the world by its own transform.
 //
-// One ray per work-item. The top level is a small binary BVH over the
-// instances' world boxes, built on the host each frame (engine/src/top_level.cpp).
+// One ray per work-item. The top level is a small binary BVH over every
+// instance's world box, built on the host each frame (engine/src/top_level.cpp).
+// The bottom levels lie one after another in one pool of buffers; an instance
+// record says where its own starts.
 // At each instance whose box the ray enters, the ray is carried into the
 // instance's own space by the inverse transform (an affine map keeps t: the
 // direction is not renormalized) and the bottom level is traversed there. The
@@ -18,8 +20,10 @@ typedef struct {
   uint count;  // instances in a leaf; 0 for an internal node
 } TopNode;
 
-// An instance: world-to-object rows (12 floats), then its mesh index.
-#define kInstanceWords 16
+// An instance: world-to-object rows (12 floats), its mesh index, then its
+// bottom level's first node, leaf-table entry and triangle in the pool, and
+// its root reference.
+#define kInstanceWords 20
 
 inline bool top_box_entered(__global const TopNode* node, float3 o, float3 inv, float tmin,
                             float t_far) {
@@ -38,8 +42,7 @@ __kernel void trace_instances(__global const float* rays, uint ray_count,
                               __global const TopNode* top, uint top_nodes,
                               __global const float* instances, __global const Bvh4Node* nodes,
                               __global const uint* leaf_home, __global const float* tris,
-                              __global const uint* sorted_ids, uint root, uint any_hit,
-                              __global uint* hits) {
+                              __global const uint* sorted_ids, uint any_hit, __global uint* hits) {
   uint ray = get_global_id(0);
   if (ray >= ray_count || top_nodes == 0) return;
   __global uint* out = hits + 5 * ray;
@@ -70,13 +73,16 @@ __kernel void trace_instances(__global const float* rays, uint ray_count,
       __global const float* m = instances + kInstanceWords * i;
       float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
       uint mesh = as_uint(m[12]);
+      uint node_base = as_uint(m[13]), leaf_base = as_uint(m[14]), tri_base = as_uint(m[15]);
+      uint root = as_uint(m[16]);
+      __global const uint* ids = sorted_ids + tri_base;
       float3 lo = (float3)(dot(r0.xyz, o) + r0.w, dot(r1.xyz, o) + r1.w, dot(r2.xyz, o) + r2.w);
       float3 ld = (float3)(dot(r0.xyz, d), dot(r1.xyz, d), dot(r2.xyz, d));
       float t = t_far, u = 0.0f, v = 0.0f;
-      uint r =
-          bvh_traverse(lo, ld, tmin, &t, &u, &v, any_hit, nodes, leaf_home, tris, sorted_ids, root);
+      uint r = bvh_traverse(lo, ld, tmin, &t, &u, &v, any_hit, nodes + node_base,
+                            leaf_home + leaf_base, tris + 9 * (size_t)tri_base, ids, root);
       if (r == kNoChild) continue;
-      uint prim = sorted_ids[r];  // a bottom level holds one mesh: its id is the prim
+      uint prim = ids[r];  // a bottom level holds one mesh: its id is the prim
       bool better = best_prim == kNoChild || t < best_t ||
                     (t == best_t && (mesh < best_mesh || (mesh == best_mesh && prim < best_prim)));
       if (!better) continue;

@@ -167,6 +167,10 @@ struct Builder {
     uint32_t words[kInstanceWords] = {};
     std::memcpy(words, inverse.data(), sizeof(inverse));
     words[12] = item.mesh;
+    words[13] = item.bottom.node_base;
+    words[14] = item.bottom.leaf_base;
+    words[15] = item.bottom.tri_base;
+    words[16] = item.bottom.root;
     out.instance_words.insert(out.instance_words.end(), words, words + kInstanceWords);
   }
 };

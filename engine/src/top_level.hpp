@@ -1,7 +1,7 @@
 // The top level of a two-level scene: a small binary BVH over the world boxes
-// of the instances of one bottom-level structure, built on the host every frame
-// (a few thousand boxes at most per bottom level: microseconds), and the
-// instances' world-to-object transforms, in the layout trace_instances.cl reads.
+// of every instance of every bottom-level structure, built on the host every
+// frame (a thousand instances: a fraction of a millisecond), and the instances'
+// world-to-object transforms and bottom levels, in the layout trace_instances.cl reads.
 #pragma once
 
 #include <array>
@@ -36,11 +36,19 @@ TransformKind classify_transform(const Transform& transform);
 /// transform is invertible.
 bool invert_transform(const Transform& transform, Transform* inverse);
 
+/// Where a bottom-level BVH lies in the pool of all of a frame's bottom levels
+/// (TwoLevelFrame::Pool): the first of its nodes, leaf-table entries and triangles, and the
+/// reference of its root.
+struct BottomPlace {
+  uint32_t node_base = 0, leaf_base = 0, tri_base = 0, root = 0;
+};
+
 /// One placed instance as the top level sees it.
 struct TopInstance {
   uint32_t mesh;       ///< the scene's index of the instance (what hits name)
   Transform to_world;  ///< object to world
   HostBox world_box;
+  BottomPlace bottom;  ///< its geometry's bottom level
 };
 
 /// Node of the top level, as trace_instances.cl's TopNode.
@@ -52,8 +60,9 @@ struct TopNode {
 };
 static_assert(sizeof(TopNode) == 32);
 
-/// Words per instance record: world-to-object rows, then the mesh index, then padding.
-inline constexpr uint32_t kInstanceWords = 16;
+/// Words per instance record: world-to-object rows, the mesh index, the bottom level's
+/// node, leaf and triangle bases and root, then padding (trace_instances.cl).
+inline constexpr uint32_t kInstanceWords = 20;
 
 /// A built top level: nodes (root first) and instance records in leaf order.
 struct TopLevel {

@@ -265,44 +265,52 @@ std::shared_ptr<const Frame> TwoLevelScene::build() {
     parts->flats.push_back({g->frame, g->mesh_ids});
   }
 
-  // Bottom levels that changed, then a top level over each one's instances.
-  std::vector<std::vector<TopInstance>> placed(bottoms_.size());
-  for (uint32_t m = 0; m < meshes_.size(); ++m) {
-    const MeshEntry& e = meshes_[m];
-    if (e.part != Part::kPlaced) continue;
-    placed[e.index].push_back(
-        {m, e.transform, transformed_box(bottoms_[e.index].box, e.transform)});
-  }
+  // Bottom levels that changed, the pool of all of them, then one top level over every
+  // instance.
   try {
-    for (uint32_t b = 0; b < bottoms_.size(); ++b) {
-      Bottom& bottom = bottoms_[b];
-      if (bottom.scene && (bottom.dirty || !bottom.frame)) {
+    bool any_rebuilt = !pool_;
+    for (Bottom& bottom : bottoms_) {
+      if (bottom.scene && (bottom.dirty || !bottom.built)) {
         bottom.frame = bottom.scene->build();
+        bottom.stats = bottom.frame->stats();
+        bottom.built = true;
         stats.rebuilt_triangles += bottom.triangles;
         profile_prefix("bottom", *bottom.frame);
         bottom.dirty = false;
+        any_rebuilt = true;
         // Only a deforming mesh's bottom level is ever rebuilt: the others free their scratch.
         if (meshes_[bottom.source].motion != Motion::kDeforming) bottom.scene.reset();
       }
-      const TreeStats& bs = bottom.frame->stats();
-      add_part_stats(bs, stats);
-      take_code_bits(bs);
-      const TopLevel top = build_top_level(std::move(placed[b]));
-      stats.instances += top.instance_count();
-      if (top.nodes.empty()) continue;  // every instance singular or empty
-      stats.max_depth = std::max(stats.max_depth, top.depth + bs.max_depth);
+      add_part_stats(bottom.stats, stats);
+      take_code_bits(bottom.stats);
+    }
+    if (any_rebuilt && !bottoms_.empty()) pool_bottoms();
+    std::vector<TopInstance> placed;
+    for (uint32_t m = 0; m < meshes_.size(); ++m) {
+      const MeshEntry& e = meshes_[m];
+      if (e.part != Part::kPlaced) continue;
+      const Bottom& bottom = bottoms_[e.index];
+      placed.push_back({m, e.transform, transformed_box(bottom.box, e.transform), bottom.place});
+    }
+    uint32_t deepest_bottom = 0;
+    for (const Bottom& bottom : bottoms_) {
+      deepest_bottom = std::max(deepest_bottom, bottom.stats.max_depth);
+    }
+    const TopLevel top = build_top_level(std::move(placed));
+    stats.instances = top.instance_count();
+    if (!top.nodes.empty()) {
+      stats.max_depth = std::max(stats.max_depth, top.depth + deepest_bottom);
       stats.nodes += uint32_t(top.nodes.size());
       const size_t node_bytes = top.nodes.size() * sizeof(TopNode);
       const size_t instance_bytes = top.instance_words.size() * 4;
       stats.tree_bytes += node_bytes + instance_bytes;
-      TwoLevelFrame::Placed p;
-      p.bottom = bottom.frame;
-      p.top_node_count = uint32_t(top.nodes.size());
-      p.top_nodes = cl::Buffer(engine_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, node_bytes,
-                               const_cast<TopNode*>(top.nodes.data()));
-      p.instances = cl::Buffer(engine_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                               instance_bytes, const_cast<uint32_t*>(top.instance_words.data()));
-      parts->placed.push_back(std::move(p));
+      parts->pool = pool_;
+      parts->top_node_count = uint32_t(top.nodes.size());
+      parts->top_nodes = cl::Buffer(engine_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                    node_bytes, const_cast<TopNode*>(top.nodes.data()));
+      parts->instances =
+          cl::Buffer(engine_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, instance_bytes,
+                     const_cast<uint32_t*>(top.instance_words.data()));
     }
   } catch (const cl::Error& e) {
     rethrow_cl_error(e, "building the top level of a two-level scene");
@@ -311,6 +319,72 @@ std::shared_ptr<const Frame> TwoLevelScene::build() {
   stats.build_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return FrameAccess::make(std::move(frame));
+}
+
+void TwoLevelScene::pool_bottoms() {
+  // Each bottom level's nodes, leaf table and triangles go one after another. One just
+  // rebuilt is copied from its frame; the others from the previous pool.
+  std::vector<BottomPlace> before(bottoms_.size());
+  size_t nodes = 0, leaves = 0, tris = 0;
+  for (size_t i = 0; i < bottoms_.size(); ++i) {
+    Bottom& b = bottoms_[i];
+    before[i] = b.place;
+    b.place = {uint32_t(nodes), uint32_t(leaves), uint32_t(tris), b.place.root};
+    if (b.triangles == 0) continue;  // its instances have empty boxes and are left out
+    if (b.frame) {
+      const Frame::Impl& f = FrameAccess::impl(*b.frame);
+      b.place.root = f.root;
+      b.node_count = f.wide_count;
+    }
+    nodes += b.node_count;
+    leaves += size_t(b.stats.leaves) + 1;
+    tris += b.triangles;
+  }
+  auto pool = std::make_shared<TwoLevelFrame::Pool>();
+  constexpr size_t kNode = sizeof(DeviceBvh4Node);
+  const size_t node_bytes = std::max<size_t>(nodes, 1) * kNode;
+  pool->nodes = cl::Buffer(engine_.context, CL_MEM_READ_ONLY, node_bytes);
+  pool->leaf_home = cl::Buffer(engine_.context, CL_MEM_READ_ONLY, std::max<size_t>(leaves, 1) * 4);
+  pool->tris = cl::Buffer(engine_.context, CL_MEM_READ_ONLY, std::max<size_t>(tris, 1) * 36);
+  pool->ids = cl::Buffer(engine_.context, CL_MEM_READ_ONLY, std::max<size_t>(tris, 1) * 4);
+  pool->bytes = node_bytes + leaves * 4 + tris * 40;
+  cl::CommandQueue& queue = engine_.queue;
+  for (size_t i = 0; i < bottoms_.size(); ++i) {
+    const Bottom& b = bottoms_[i];
+    if (b.triangles == 0) continue;
+    const BottomPlace& to = b.place;
+    BottomPlace from{};
+    const cl::Buffer *src_nodes, *src_leaves, *src_tris, *src_ids;
+    if (b.frame) {
+      const Frame::Impl& f = FrameAccess::impl(*b.frame);
+      src_nodes = &f.wide_nodes;
+      src_leaves = &f.leaf_home;
+      src_tris = &f.sorted_tris;
+      src_ids = &f.sorted_ids;
+    } else {
+      from = before[i];
+      src_nodes = &pool_->nodes;
+      src_leaves = &pool_->leaf_home;
+      src_tris = &pool_->tris;
+      src_ids = &pool_->ids;
+    }
+    // A bottom level of one leaf has no nodes (its root is the leaf): nothing to copy there.
+    if (b.node_count > 0) {
+      queue.enqueueCopyBuffer(*src_nodes, pool->nodes, size_t(from.node_base) * kNode,
+                              size_t(to.node_base) * kNode, size_t(b.node_count) * kNode);
+    }
+    queue.enqueueCopyBuffer(*src_leaves, pool->leaf_home, size_t(from.leaf_base) * 4,
+                            size_t(to.leaf_base) * 4, (size_t(b.stats.leaves) + 1) * 4);
+    queue.enqueueCopyBuffer(*src_tris, pool->tris, size_t(from.tri_base) * 36,
+                            size_t(to.tri_base) * 36, size_t(b.triangles) * 36);
+    queue.enqueueCopyBuffer(*src_ids, pool->ids, size_t(from.tri_base) * 4, size_t(to.tri_base) * 4,
+                            size_t(b.triangles) * 4);
+  }
+  // The copies are queued before any later trace (one in-order queue), and a buffer released
+  // while a copy still reads it lives until the copy is done: the bottom levels' own frames
+  // and the previous pool (if no frame still holds it) can go.
+  for (Bottom& b : bottoms_) b.frame.reset();
+  pool_ = std::move(pool);
 }
 
 }  // namespace pathkd::detail

@@ -26,14 +26,16 @@ struct TwoLevelFrame {
     std::shared_ptr<const Frame> frame;
     std::vector<uint32_t> mesh_ids;  ///< the group's mesh index -> the scene's
   };
-  /// A bottom-level BVH and the top level over its instances.
-  struct Placed {
-    std::shared_ptr<const Frame> bottom;
-    cl::Buffer top_nodes, instances;
-    uint32_t top_node_count = 0;
+  /// Every bottom-level BVH, one after another in four buffers (each instance record says
+  /// where its own starts), so one top level and one kernel launch serve them all.
+  struct Pool {
+    cl::Buffer nodes, leaf_home, tris, ids;
+    uint64_t bytes = 0;
   };
   std::vector<Flat> flats;
-  std::vector<Placed> placed;
+  std::shared_ptr<const Pool> pool;  ///< shared by frames until a bottom level changes
+  cl::Buffer top_nodes, instances;
+  uint32_t top_node_count = 0;  ///< 0: nothing placed
 };
 
 /// Traces a two-level frame: the flat parts, then every bottom level's instances, each part
@@ -85,8 +87,14 @@ class TwoLevelScene {
     uint32_t triangles = 0;
     HostBox box;  // of its positions, in its own space
     bool dirty = true;
-    std::shared_ptr<const Frame> frame;
+    bool built = false;
+    std::shared_ptr<const Frame> frame;  // from its build until copied into the pool
+    TreeStats stats;                     // of its latest build
+    BottomPlace place;                   // in the pool
+    uint32_t node_count = 0;             // its 4-wide nodes
   };
+  /// Copies every bottom level into a new pool (after any of them was rebuilt).
+  void pool_bottoms();
 
   const MeshEntry& entry(uint32_t mesh) const;
   Group& group_of(const MeshEntry& e) { return e.part == Part::kStatic ? static_ : deforming_; }
@@ -96,6 +104,7 @@ class TwoLevelScene {
   std::vector<MeshEntry> meshes_;
   Group deforming_, static_;
   std::vector<Bottom> bottoms_;
+  std::shared_ptr<const TwoLevelFrame::Pool> pool_;
   uint32_t stored_triangles_ = 0, instance_count_ = 0;
 };
 

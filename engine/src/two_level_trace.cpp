@@ -53,7 +53,7 @@ void trace_two_level(const Frame::Impl& f, std::span<const Ray> rays, TraceMode 
       if (mode == TraceMode::kAny ? !is_hit(hits[i]) : better(h, hits[i])) hits[i] = h;
     }
   }
-  if (parts.placed.empty()) return;
+  if (parts.top_node_count == 0) return;
 
   Engine::Impl& engine = *f.engine;
   try {
@@ -61,16 +61,12 @@ void trace_two_level(const Frame::Impl& f, std::span<const Ray> rays, TraceMode 
     cl::CommandQueue& queue = engine.queue;
     queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
     queue.enqueueWriteBuffer(buffers.results, CL_FALSE, 0, n * sizeof(Hit), hits);
-    const uint32_t count = uint32_t(n);
-    const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
-    for (const TwoLevelFrame::Placed& p : parts.placed) {
-      const Frame::Impl& bottom = FrameAccess::impl(*p.bottom);
-      cl::Kernel kernel(engine.trace_program, "trace_instances");
-      set_args(kernel, buffers.rays, count, p.top_nodes, p.top_node_count, p.instances,
-               bottom.wide_nodes, bottom.leaf_home, bottom.sorted_tris, bottom.sorted_ids,
-               bottom.root, any, buffers.results);
-      enqueue(queue, kernel, count);
-    }
+    const TwoLevelFrame::Pool& pool = *parts.pool;
+    cl::Kernel kernel(engine.trace_program, "trace_instances");
+    set_args(kernel, buffers.rays, uint32_t(n), parts.top_nodes, parts.top_node_count,
+             parts.instances, pool.nodes, pool.leaf_home, pool.tris, pool.ids,
+             mode == TraceMode::kAny ? 1u : 0u, buffers.results);
+    enqueue(queue, kernel, n);
     queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, n * sizeof(Hit), hits);
     engine.trace_buffers->release(std::move(buffers));
   } catch (const cl::Error& e) {
