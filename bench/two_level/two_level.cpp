@@ -250,8 +250,8 @@ struct Figures {
 };
 
 template <typename Apply, typename Build, typename Trace>
-Figures measure(const std::string& system, const Case& c, uint32_t frames, Apply apply, Build build,
-                Trace trace) {
+Figures measure(const std::string& system, const Case& c, uint32_t frames, bool trace_each_frame,
+                Apply apply, Build build, Trace trace) {
   std::vector<double> frame_ms, trace_ms, rebuilt;
   Figures out;
   out.system = system;
@@ -262,6 +262,9 @@ Figures measure(const std::string& system, const Case& c, uint32_t frames, Apply
     const double built = build(&out);
     frame_ms.push_back(ms_since(t0));
     rebuilt.push_back(built);
+    // Without traces between builds, every system's build finds the caches as its own last
+    // build left them (a trace through the whole scene evicts the next build's data).
+    if (!trace_each_frame && f < frames) continue;
     const auto t1 = Clock::now();
     trace();
     trace_ms.push_back(ms_since(t1));
@@ -296,6 +299,7 @@ int main(int argc, char** argv) {
   std::string data = PATHKD_BENCH_SHARED_DATA;
   uint32_t frames = 30, width = 256, instances = 1000, props = 100;
   std::string json_path, structure = "kd";
+  bool trace_each_frame = true;
   app.add_option("--data", data, "folder of the shared meshes (../shared/data)")
       ->capture_default_str();
   app.add_option("--frames", frames, "animated frames per scene and system")
@@ -313,6 +317,10 @@ int main(int argc, char** argv) {
   app.add_option("--structure", structure, "what pathkd builds: kd or bvh")
       ->capture_default_str()
       ->check(CLI::IsMember({"kd", "bvh"}));
+  app.add_flag("!--no-trace-between", trace_each_frame,
+               "trace only after the last frame, not between builds (frame times then do not "
+               "include the caches a whole-scene trace leaves to the next build; trace ms is of "
+               "one batch)");
   app.add_option("--json", json_path, "also write the figures as JSON here");
   CLI11_PARSE(app, argc, argv);
 
@@ -456,7 +464,7 @@ int main(int argc, char** argv) {
       std::shared_ptr<const pathkd::Frame> frame = scene.build();
       std::vector<Hit>& hits = flat ? flat_hits : two_level_hits;
       rows.push_back(measure(
-          system, c, frames, apply_to(scene),
+          system, c, frames, trace_each_frame, apply_to(scene),
           [&](Figures* out) {
             frame = scene.build();
             out->tree_bytes = frame->stats().tree_bytes;
@@ -477,7 +485,7 @@ int main(int argc, char** argv) {
       std::shared_ptr<const pathkd::Frame> frame = scene.build();
       std::vector<Hit> hits;
       rows.push_back(measure(
-          "pathkd, the deforming meshes alone", c, frames,
+          "pathkd, the deforming meshes alone", c, frames, trace_each_frame,
           [&](const Case::Update& u) {
             for (const auto& [m, p] : u.positions) scene.set_positions(alone_index[m], p);
             for (const auto& [m, t] : u.transforms) {
@@ -495,7 +503,7 @@ int main(int argc, char** argv) {
     {
       EmbreeTwoLevel embree(device, c.meshes);
       rows.push_back(measure(
-          "Embree 3 instances (LOW top, rebuilt deforming)", c, frames,
+          "Embree 3 instances (LOW top, rebuilt deforming)", c, frames, trace_each_frame,
           [&](const Case::Update& u) {
             for (const auto& [m, p] : u.positions) embree.set_positions(m, p);
             for (const auto& [m, t] : u.transforms) embree.set_transform(m, t);
