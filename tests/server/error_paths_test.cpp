@@ -18,19 +18,6 @@ using client::FrameUpdate;
 using client::ServerError;
 using wire::ErrorCode;
 
-// Runs `call`, expecting a ServerError with `code`; returns it.
-template <class F>
-ServerError expect_error(F&& call, ErrorCode code) {
-  try {
-    call();
-  } catch (const ServerError& e) {
-    EXPECT_EQ(e.code(), uint32_t(code)) << e.what();
-    return e;
-  }
-  ADD_FAILURE() << "no ServerError, expected " << wire::EnumNameErrorCode(code);
-  return ServerError(0, "", 0, -1);
-}
-
 // Whether the server closed the connection (reading gives EOF).
 bool closed_by_server(client::Connection& c) {
   try {

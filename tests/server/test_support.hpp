@@ -13,6 +13,7 @@
 
 #include "pathkd/client/connection.hpp"
 #include "pathkd/engine.hpp"
+#include "pathkd/wire/envelope.hpp"
 #include "server.hpp"
 
 namespace pathkd::test {
@@ -57,6 +58,19 @@ class TestServer {
 
 /// A default configuration with quiet logs and short timeouts for tests.
 server::ServerConfig test_config();
+
+/// Runs `call`, expecting a ServerError with `code`; returns it.
+template <class F>
+client::ServerError expect_error(F&& call, wire::ErrorCode code) {
+  try {
+    call();
+  } catch (const client::ServerError& e) {
+    EXPECT_EQ(e.code(), uint32_t(code)) << e.what();
+    return e;
+  }
+  ADD_FAILURE() << "no ServerError, expected " << wire::EnumNameErrorCode(code);
+  return client::ServerError(0, "", 0, -1);
+}
 
 /// A server, one connection, a scene made from meshes() and its first frame's hits on seeded
 /// rays: the fixture of tests that send a bad request and check the scene still serves.

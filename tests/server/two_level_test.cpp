@@ -29,18 +29,6 @@ using client::FrameUpdate;
 using client::ServerError;
 using wire::ErrorCode;
 
-template <class F>
-ServerError expect_error(F&& call, ErrorCode code) {
-  try {
-    call();
-  } catch (const ServerError& e) {
-    EXPECT_EQ(e.code(), uint32_t(code)) << e.what();
-    return e;
-  }
-  ADD_FAILURE() << "no ServerError, expected " << wire::EnumNameErrorCode(code);
-  return ServerError(0, "", 0, -1);
-}
-
 // Expects an InvalidArgument naming mesh `mesh` in both its message and its element.
 template <class F>
 void expect_refused_naming(F&& call, uint32_t mesh) {
