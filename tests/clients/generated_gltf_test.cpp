@@ -17,22 +17,12 @@
 
 using namespace pathkd::anim;
 using nlohmann::json;
+using pathkd::test::A;
 using pathkd::test::GltfWriter;
+using pathkd::test::O;
 
 namespace {
 
-// Explicit builders: nlohmann's brace initialization cannot tell an array of
-// one object from the object.
-json O(std::initializer_list<std::pair<std::string, json>> items) {
-  json o = json::object();
-  for (const auto& [k, v] : items) o[k] = v;
-  return o;
-}
-json A(std::initializer_list<json> items) {
-  json a = json::array();
-  for (const json& x : items) a.push_back(x);
-  return a;
-}
 json sampler(int input, int output, const char* interpolation) {
   return O({{"input", input}, {"output", output}, {"interpolation", interpolation}});
 }

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <cstdint>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pathkd::test {
@@ -27,6 +29,19 @@ class GltfWriter {
   nlohmann::json doc_;
   std::vector<uint8_t> bin_;
 };
+
+/// Explicit JSON builders: nlohmann's brace initialization cannot tell an array of one object
+/// from the object.
+inline nlohmann::json O(std::initializer_list<std::pair<std::string, nlohmann::json>> items) {
+  nlohmann::json o = nlohmann::json::object();
+  for (const auto& [k, v] : items) o[k] = v;
+  return o;
+}
+inline nlohmann::json A(std::initializer_list<nlohmann::json> items) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const nlohmann::json& x : items) a.push_back(x);
+  return a;
+}
 
 /// A fresh path under the test's temporary folder.
 std::string temp_path(const std::string& name);

@@ -20,6 +20,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace pathkd;
 using nlohmann::json;
+using pathkd::test::A;
+using pathkd::test::O;
 
 void write(const fs::path& path, const std::string& bytes) {
   fs::create_directories(path.parent_path());
@@ -153,19 +155,6 @@ void off(const fs::path& dir) {
         "4 0 1 2 3\n4 4 5 6 7\n4 0 1 5 4\n4 2 3 7 6\n4 0 3 7 4\n4 1 2 6 5\n");
   write(dir / "colored.off",
         "COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2\n");
-}
-
-// Explicit builders: nlohmann's brace initialization cannot tell an array of one
-// object from the object.
-json O(std::initializer_list<std::pair<std::string, json>> items) {
-  json o = json::object();
-  for (const auto& [k, v] : items) o[k] = v;
-  return o;
-}
-json A(std::initializer_list<json> items) {
-  json a = json::array();
-  for (const json& x : items) a.push_back(x);
-  return a;
 }
 
 // A quad mesh under a translated, animated node, and a two-joint skin.
