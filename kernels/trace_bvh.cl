@@ -5,9 +5,11 @@
 // Traversal", 2013): the box's distances are widened by more than the rounding
 // of (bound - origin) * (1 / direction) can move them, so a ray that touches a
 // box is never told it missed. A zero direction component gets a huge finite
-// reciprocal of its sign instead of an infinity: no 0 * inf NaN when the
-// origin lies on a slab plane, and the slab then spans everything between
-// its planes. Children are pushed far to near, so the nearest is taken next;
+// reciprocal of its sign instead of an infinity (no 0 * inf NaN), and a ray
+// with one is tested against that slab directly: inside it everywhere or
+// nowhere. (The huge reciprocal alone put a box whose face holds the origin
+// at t <= 0 or t >= 0 only, and the ray lying in that face missed the
+// triangles meeting it there.) Children are pushed far to near, so the nearest is taken next;
 // a popped entry whose box starts beyond the best hit is skipped. Leaves hold
 // their own triangles, a range of the sorted ones.
 
@@ -33,13 +35,29 @@ inline float4 max4(float4 a, float4 b) { return a > b ? a : b; }
 // Where the ray enters each of the four boxes (+inf when it misses, or enters
 // beyond t_far). An empty slot's box is +inf on every side: every slab then
 // lies at +inf or -inf, so the ray never enters it.
-inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 inv, float t_near,
-                          float t_far) {
+// Near and far ends of a slab for a zero direction component: all t when
+// the origin lies within [lo, hi], none otherwise.
+inline void flat_slab(float4 lo, float4 hi, float o, float4* near, float4* far) {
+  int4 inside = (lo <= o) & (o <= hi);
+  *near = inside ? (float4)(-INFINITY) : (float4)(INFINITY);
+  *far = inside ? (float4)(INFINITY) : (float4)(-INFINITY);
+}
+
+// zero_dir: some component of d is exactly zero.
+inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 d, float3 inv,
+                          bool zero_dir, float t_near, float t_far) {
   float4 tx0 = (node->lo_x - o.x) * inv.x, tx1 = (node->hi_x - o.x) * inv.x;
   float4 ty0 = (node->lo_y - o.y) * inv.y, ty1 = (node->hi_y - o.y) * inv.y;
   float4 tz0 = (node->lo_z - o.z) * inv.z, tz1 = (node->hi_z - o.z) * inv.z;
-  float4 enter = max4(max4(min4(tx0, tx1), min4(ty0, ty1)), max4(min4(tz0, tz1), (float4)(t_near)));
-  float4 leave = min4(min4(max4(tx0, tx1), max4(ty0, ty1)), min4(max4(tz0, tz1), (float4)(t_far)));
+  float4 nx = min4(tx0, tx1), ny = min4(ty0, ty1), nz = min4(tz0, tz1);
+  float4 fx = max4(tx0, tx1), fy = max4(ty0, ty1), fz = max4(tz0, tz1);
+  if (zero_dir) {
+    if (d.x == 0.0f) flat_slab(node->lo_x, node->hi_x, o.x, &nx, &fx);
+    if (d.y == 0.0f) flat_slab(node->lo_y, node->hi_y, o.y, &ny, &fy);
+    if (d.z == 0.0f) flat_slab(node->lo_z, node->hi_z, o.z, &nz, &fz);
+  }
+  float4 enter = max4(max4(nx, ny), max4(nz, (float4)(t_near)));
+  float4 leave = min4(min4(fx, fy), min4(fz, (float4)(t_far)));
   // Widened by magnitude on both ends: windows may lie at negative t.
   leave += fabs(leave) * kWidening;
   enter -= fabs(enter) * kWidening;
@@ -73,6 +91,7 @@ inline uint bvh_traverse(float3 o, float3 d, float tmin, float* t_best, float* b
   uint best = kNoChild;
   RayFrame frame = make_ray_frame(o, d, tmin, *t_best);
   float3 inv = (float3)(safe_reciprocal(d.x), safe_reciprocal(d.y), safe_reciprocal(d.z));
+  bool zero_dir = d.x == 0.0f || d.y == 0.0f || d.z == 0.0f;
   BvhEntry stack[kStackSize * 3 + 4];
   stack[0].ref = root;
   stack[0].t = tmin;
@@ -93,7 +112,7 @@ inline uint bvh_traverse(float3 o, float3 d, float tmin, float* t_best, float* b
       continue;
     }
     __global const Bvh4Node* node = nodes + ref_index(e.ref);
-    float4 enter = enter_boxes(node, o, inv, tmin, *t_best);
+    float4 enter = enter_boxes(node, o, d, inv, zero_dir, tmin, *t_best);
     uint4 child = node->child;
     // Sort the four by entry distance (a sorting network), then push the
     // hit ones far to near, so that the nearest is taken next.

@@ -25,11 +25,16 @@ typedef struct {
 // its root reference.
 #define kInstanceWords 20
 
-inline bool top_box_entered(__global const TopNode* node, float3 o, float3 inv, float tmin,
-                            float t_far) {
+inline bool top_box_entered(__global const TopNode* node, float3 o, float3 d, float3 inv,
+                            float tmin, float t_far) {
   float3 lo = vload3(0, node->lo), hi = vload3(0, node->hi);
   float3 t0 = (lo - o) * inv, t1 = (hi - o) * inv;
   float3 near = t0 < t1 ? t0 : t1, far = t0 > t1 ? t0 : t1;
+  // A zero direction component: inside that slab everywhere or nowhere (trace_bvh.cl).
+  int3 flat = d == (float3)(0.0f);
+  int3 inside = (lo <= o) & (o <= hi);
+  near = flat ? (inside ? (float3)(-INFINITY) : (float3)(INFINITY)) : near;
+  far = flat ? (inside ? (float3)(INFINITY) : (float3)(-INFINITY)) : far;
   float enter = fmax(fmax(near.x, near.y), fmax(near.z, tmin));
   float leave = fmin(fmin(far.x, far.y), fmin(far.z, t_far));
   // Widened as the bottom level's boxes are (trace_bvh.cl).
@@ -63,7 +68,7 @@ __kernel void trace_instances(__global const float* rays, uint ray_count,
   stack[sp++] = 0;
   while (sp > 0) {
     __global const TopNode* node = top + stack[--sp];
-    if (!top_box_entered(node, o, inv, tmin, t_far)) continue;
+    if (!top_box_entered(node, o, d, inv, tmin, t_far)) continue;
     if (node->count == 0) {
       stack[sp++] = node->first + 1;
       stack[sp++] = node->first;

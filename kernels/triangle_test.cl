@@ -91,13 +91,19 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   double3 e1 = convert_double3(v1) - p0, e2 = convert_double3(v2) - p0;
   double3 n = cross(e1, e2);
   double3 a = p0 - o;
-  double num = dot(n, a), den = dot(n, f->dir_d);
+  //
+  // The products are spelled out (not dot()) so that the packet test
+  // (trace_bvh_packet.cl) computes the same bits. The window's far end is
+  // checked on the float t only: a double comparison would let two triangles
+  // at the same float t win by the order they are met in (see consider_triangle).
+  double num = n.x * a.x + n.y * a.y + n.z * a.z;
+  double den = n.x * f->dir_d.x + n.y * f->dir_d.y + n.z * f->dir_d.z;
   if (den == 0.0) return false;  // the ray lies in the plane
   double td = num / den;
   double3 ae1 = fabs(e1), ae2 = fabs(e2), aa = fabs(a);
   double err = (ae1.x + ae1.y + ae1.z) * (ae2.x + ae2.y + ae2.z) * (aa.x + aa.y + aa.z) /
                fabs(den) * 0x1.0p-48;
-  if (!(td >= (double)f->tmin - err && td <= (double)t_best)) return false;
+  if (!(td >= (double)f->tmin - err)) return false;
   float t = (float)fmax(td, (double)f->tmin);
   if (!(t <= t_best)) return false;
 #else
@@ -114,8 +120,10 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
 }
 
 // Tests sorted triangle r and keeps it if it is closer than the best so far.
-// Equal distances resolve to the smaller id, so results do not depend on the
-// order references were written in. Returns whether r became the best.
+// Equal (float) distances resolve to the smaller id, so the closest hit is the
+// smallest (t, id) of the triangles met, whatever the order references were
+// written or met in (a packet meets them in another order than a single ray).
+// Returns whether r became the best.
 inline bool consider_triangle(const RayFrame* f, __global const float* tris,
                               __global const uint* sorted_ids, uint r, float* t_best, float* best_t,
                               float* best_u, float* best_v, uint* best) {

@@ -56,6 +56,7 @@ struct Engine::Impl {
   cl::CommandQueue queue;
   std::unique_ptr<detail::ProgramCache> programs;
   cl::Program trace_program;
+  cl::Program packet8_program, packet16_program;  // trace_bvh_packet.cl at 8 and 16 lanes
   std::unique_ptr<detail::TraceBufferPool> trace_buffers;
 
   explicit Impl(const EngineOptions& options);
@@ -79,8 +80,9 @@ struct Frame::Impl {
   TreeStats stats;
   std::vector<std::pair<std::string, double>> stage_ms;  // with PATHKD_PROFILE=1
   Structure structure = Structure::kKd;
-  uint32_t root = 0;        // child reference of the root (kd: binary; BVH: 4-wide)
-  uint32_t node_slots = 0;  // binary nodes in the tree
+  uint32_t rays_per_work_item = 1;  // BVH: 8 or 16 trace ray packets
+  uint32_t root = 0;                // child reference of the root (kd: binary; BVH: 4-wide)
+  uint32_t node_slots = 0;          // binary nodes in the tree
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;

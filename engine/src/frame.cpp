@@ -73,12 +73,33 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     // A kernel object per call: setting arguments is not thread-safe on a
     // shared one, and creating one from a built program is cheap.
     const uint32_t count = uint32_t(rays.size());
-    detail::TraceBuffers buffers = engine.trace_buffers->acquire(rays.size());
     cl::CommandQueue& queue = engine.queue;
-    queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
+    // On a device that shares the host's memory (PoCL on the CPU), the kernel
+    // reads the caller's rays and writes the caller's results in place: copying
+    // 52 MB in and out of pooled buffers was a sixth of a million-ray trace.
+    const bool in_place = !engine.info.is_gpu;
+    detail::TraceBuffers buffers;
+    if (in_place) {
+      buffers.rays = cl::Buffer(engine.context, CL_MEM_READ_ONLY | CL_MEM_USE_HOST_PTR,
+                                rays.size_bytes(), const_cast<Ray*>(rays.data()));
+      buffers.results =
+          cl::Buffer(engine.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, out_bytes, out);
+    } else {
+      buffers = engine.trace_buffers->acquire(rays.size());
+      queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
+    }
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
     cl::Kernel kernel;
-    if (f.structure == Structure::kBvh) {
+    size_t work_items = count;
+    if (f.structure == Structure::kBvh && f.rays_per_work_item > 1) {
+      const uint32_t lanes = f.rays_per_work_item;
+      kernel = cl::Kernel(lanes == 16 ? engine.packet16_program : engine.packet8_program,
+                          "trace_bvh_packet");
+      detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
+                       f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
+                       bytes ? 1u : 0u, buffers.results);
+      work_items = (size_t(count) + lanes - 1) / lanes;
+    } else if (f.structure == Structure::kBvh) {
       kernel = cl::Kernel(engine.trace_program, "trace_bvh");
       detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
@@ -90,9 +111,16 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
                        f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles,
                        any, bytes ? 1u : 0u, buffers.results);
     }
-    detail::enqueue(queue, kernel, count);
-    queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, out_bytes, out);
-    engine.trace_buffers->release(std::move(buffers));
+    detail::enqueue(queue, kernel, work_items);
+    if (in_place) {
+      // Mapping a host-pointer buffer makes the results visible in `out`.
+      void* mapped = queue.enqueueMapBuffer(buffers.results, CL_TRUE, CL_MAP_READ, 0, out_bytes);
+      queue.enqueueUnmapMemObject(buffers.results, mapped);
+      queue.finish();
+    } else {
+      queue.enqueueReadBuffer(buffers.results, CL_TRUE, 0, out_bytes, out);
+      engine.trace_buffers->release(std::move(buffers));
+    }
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "tracing " + std::to_string(rays.size()) + " rays");
   }

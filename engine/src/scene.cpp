@@ -22,6 +22,12 @@ void check_config(const BuildConfig& config) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.radix_bits must be within 1..12, not " +
                                                  std::to_string(config.radix_bits));
   }
+  if (config.rays_per_work_item != 1 && config.rays_per_work_item != 8 &&
+      config.rays_per_work_item != 16) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "BuildConfig.rays_per_work_item must be 1, 8 or 16, not " +
+                    std::to_string(config.rays_per_work_item));
+  }
   if (config.max_leaf_size < 1) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaf_size must be >= 1");
   }

@@ -23,10 +23,11 @@ else()
 endif()
 
 set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision bvh
-    two_level)
+    two_level packets)
 # Suites that test the kd-tree's own stages run once; the others (oracle scenes, adversarial
 # scenes, watertightness, the API) run again with every scene built as a BVH.
-set(PATHKD_KD_ONLY_TESTS checks stages bvh)
+# (bvh and packets choose their structures themselves.)
+set(PATHKD_KD_ONLY_TESTS checks stages bvh packets)
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)

@@ -21,26 +21,6 @@ std::vector<float> wave(const std::vector<float>& p, float phase, float amplitud
   return out;
 }
 
-/// Closest hits equal bit for bit; any-hit agrees on hit or miss (which triangle is free).
-void expect_same_answers(const Frame& a, const Frame& b, std::span<const Ray> rays,
-                         const std::string& what) {
-  const std::vector<Hit> ca = a.trace(rays, TraceMode::kClosest);
-  const std::vector<Hit> cb = b.trace(rays, TraceMode::kClosest);
-  size_t differ = 0;
-  for (size_t i = 0; i < rays.size(); ++i) {
-    const bool same = std::memcmp(&ca[i], &cb[i], sizeof(Hit)) == 0;
-    if (!same && ++differ <= 3) {
-      ADD_FAILURE() << what << ": ray " << i << " closest " << describe_hit(ca[i]) << " vs "
-                    << describe_hit(cb[i]);
-    }
-  }
-  EXPECT_EQ(differ, 0u) << what;
-  std::vector<uint8_t> oa(rays.size()), ob(rays.size());
-  a.occluded(rays, oa);
-  b.occluded(rays, ob);
-  EXPECT_TRUE(oa == ob) << what << ": occlusion differs";
-}
-
 TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
   const TestScene base = icosphere(5, 1.0f);  // 20,480 triangles, shared vertices
   BuildConfig refit_cfg;

@@ -273,6 +273,25 @@ std::string named_scene_name(const ::testing::TestParamInfo<NamedScene>& info) {
   return n;
 }
 
+void expect_same_answers(const Frame& a, const Frame& b, std::span<const Ray> rays,
+                         const std::string& what) {
+  const std::vector<Hit> ca = a.trace(rays, TraceMode::kClosest);
+  const std::vector<Hit> cb = b.trace(rays, TraceMode::kClosest);
+  size_t differ = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const bool same = std::memcmp(&ca[i], &cb[i], sizeof(Hit)) == 0;
+    if (!same && ++differ <= 3) {
+      ADD_FAILURE() << what << ": ray " << i << " closest " << describe_hit(ca[i]) << " vs "
+                    << describe_hit(cb[i]);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << what;
+  std::vector<uint8_t> oa(rays.size()), ob(rays.size());
+  a.occluded(rays, oa);
+  b.occluded(rays, ob);
+  EXPECT_TRUE(oa == ob) << what << ": occlusion differs";
+}
+
 std::vector<Ray> shorten_to_half(std::span<const Ray> rays, std::span<const Hit> hits) {
   std::vector<Ray> out;
   for (size_t i = 0; i < rays.size(); ++i) {

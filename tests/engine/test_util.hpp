@@ -48,6 +48,10 @@ Comparison expect_hits_match(const Frame& frame, const Oracle& oracle, std::span
 /// Both modes.
 void expect_hits_match_both(const Frame& frame, const Oracle& oracle, std::span<const Ray> rays,
                             const std::string& what, double max_excused = 0.05);
+/// Two frames of one scene answer alike: closest hits equal bit for bit, and any-hit agrees on
+/// hit or miss (which triangle an any-hit reports depends on the traversal order).
+void expect_same_answers(const Frame& a, const Frame& b, std::span<const Ray> rays,
+                         const std::string& what);
 /// Downloads the frame's structure and checks it (check_tree for a kd-tree, check_bvh for a
 /// BVH); failures reported with `what`. Returns the planes the structure decides at (split
 /// planes, or the BVH's box faces), widest first, for rays on planes.
