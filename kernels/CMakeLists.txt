@@ -12,7 +12,9 @@ set(PATHKD_KERNEL_FILES
   triangle_test.cl   # the watertight ray/triangle test both traversals share
   trace_kd.cl        # kd-tree traversal, closest and any hit
   trace_bvh.cl       # BVH traversal, closest and any hit
-  trace_bvh_packet.cl # BVH traversal of 8- or 16-ray packets
+  packet.cl          # ray packets: 8 or 16 rays per work-item, the packet triangle test
+  trace_bvh_packet.cl # BVH traversal of ray packets
+  trace_kd_packet.cl # kd-tree traversal of ray packets
   trace_instances.cl # two-level scenes: a top level over a bottom-level BVH's instances
 )
 set(out "${CMAKE_CURRENT_BINARY_DIR}/embedded_kernels.cpp")

@@ -44,38 +44,43 @@ typedef struct {
   float t1;
 } TraceEntry;
 
-// rays: 8 floats each (org, tmin, dir, tmax). any_hit != 0 stops at the first
-// hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
-// one byte per ray (1 hit, 0 miss).
-__kernel void trace_kd(__global const float* rays, uint ray_count, __global const KdNode* nodes,
-                       __global const uint* leaf_home, __global const uint* leaf_first,
-                       __global const float* leaf_lo, __global const float* leaf_hi,
-                       __global const uint* refs, __global const float* tris,
-                       __global const uint* sorted_ids, __global const uint* node_first,
-                       __global const uint* node_refs, uint root, __global const Grid* grid,
-                       __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
-                       uint any_hit, uint bytes, __global uint* out_words) {
-  uint ray = get_global_id(0);
-  if (ray >= ray_count) return;
-  float3 o, d;
-  float tmin, tmax;
-  load_ray(rays, ray, &o, &d, &tmin, &tmax);
+// The kd-tree's buffers, as the traversals read them.
+typedef struct {
+  __global const KdNode* nodes;
+  __global const uint* leaf_home;
+  __global const uint* leaf_first;
+  __global const float* leaf_lo;
+  __global const float* leaf_hi;
+  __global const uint* refs;
+  __global const float* tris;
+  __global const uint* sorted_ids;
+  __global const uint* node_first;
+  __global const uint* node_refs;
+  __global const Grid* grid;
+  uint root;
+} KdTree;
+
+// Traces the ray (o, d) over [tmin, tmax]: returns the sorted position of the
+// closest hit (kNoChild if none) and its t, u, v; with any_hit the first hit
+// found. trace_kd_packet.cl calls it for packets it does not trace together.
+inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float tmax, uint any_hit,
+                        float* out_t, float* out_u, float* out_v) {
   float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
   uint best = kNoChild;
-  bool done = tri_count == 0 || !(tmin <= tmax);
+  bool done = !(tmin <= tmax);
   RayFrame frame = make_ray_frame(o, d, tmin, tmax);
   float3 inv_d = 1.0f / d;
   float t_best = tmax;
 
   // Clip to the root region.
   float t0 = tmin, t1 = t_best;
-  float3 root_lo = vload3(0, grid->bounds_lo), root_hi = vload3(0, grid->bounds_hi);
+  float3 root_lo = vload3(0, kd->grid->bounds_lo), root_hi = vload3(0, kd->grid->bounds_hi);
   if (!done && !clip_to_box(o, d, inv_d, root_lo, root_hi, &t0, &t1)) done = true;
 
   TraceEntry stack[kStackSize];
   uint top = 0;
   if (!done) {
-    stack[0].ref = root;
+    stack[0].ref = kd->root;
     stack[0].t0 = t0;
     stack[0].t1 = t1;
     top = 1;
@@ -87,14 +92,14 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
     t1 = fmin(stack[top].t1, t_best);
     if (t0 > t1) continue;
     while (!ref_is_leaf(ref)) {
-      KdNode node = nodes[ref_index(ref)];
+      KdNode node = kd->nodes[ref_index(ref)];
       if (node_has_list(node)) {
         // Triangles too big for the leaves, stored at this node: a ray that
         // hits one enters the node's region first.
-        uint end = node_first[ref_index(ref) + 1];
-        for (uint k = node_first[ref_index(ref)]; k < end && !done; ++k) {
-          done = consider_triangle(&frame, tris, sorted_ids, node_refs[k], &t_best, &best_t,
-                                   &best_u, &best_v, &best) &&
+        uint end = kd->node_first[ref_index(ref) + 1];
+        for (uint k = kd->node_first[ref_index(ref)]; k < end && !done; ++k) {
+          done = consider_triangle(&frame, kd->tris, kd->sorted_ids, kd->node_refs[k], &t_best,
+                                   &best_t, &best_u, &best_v, &best) &&
                  any_hit;
         }
         if (done) break;
@@ -141,17 +146,17 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
     // Path compression leaves much empty space in a leaf's region: skip the
     // leaf when the ray's interval misses the box of its contents.
     float b0 = t0, b1 = fmin(t1, t_best);
-    if (!clip_to_box(o, d, inv_d, vload3(leaf, leaf_lo), vload3(leaf, leaf_hi), &b0, &b1)) {
+    if (!clip_to_box(o, d, inv_d, vload3(leaf, kd->leaf_lo), vload3(leaf, kd->leaf_hi), &b0, &b1)) {
       continue;
     }
     // The leaf's own triangles (contiguous in Morton order), then the
     // foreign ones that straddle into it.
-    uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
-    uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+    uint home_end = kd->leaf_home[leaf + 1], foreign_begin = kd->leaf_first[leaf];
+    uint total = home_end - kd->leaf_home[leaf] + kd->leaf_first[leaf + 1] - foreign_begin;
     for (uint i = 0; i < total; ++i) {
-      uint home_i = leaf_home[leaf] + i;
-      uint r = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
-      if (consider_triangle(&frame, tris, sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
+      uint home_i = kd->leaf_home[leaf] + i;
+      uint r = home_i < home_end ? home_i : kd->refs[foreign_begin + (home_i - home_end)];
+      if (consider_triangle(&frame, kd->tris, kd->sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
                             &best) &&
           any_hit) {
         done = true;
@@ -160,6 +165,35 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
     }
   }
 
+  *out_t = best_t;
+  *out_u = best_u;
+  *out_v = best_v;
+  return best;
+}
+
+// rays: 8 floats each (org, tmin, dir, tmax). any_hit != 0 stops at the first
+// hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
+// one byte per ray (1 hit, 0 miss).
+__kernel void trace_kd(__global const float* rays, uint ray_count, __global const KdNode* nodes,
+                       __global const uint* leaf_home, __global const uint* leaf_first,
+                       __global const float* leaf_lo, __global const float* leaf_hi,
+                       __global const uint* refs, __global const float* tris,
+                       __global const uint* sorted_ids, __global const uint* node_first,
+                       __global const uint* node_refs, uint root, __global const Grid* grid,
+                       __global const uint* mesh_tri_first, uint mesh_count, uint tri_count,
+                       uint any_hit, uint bytes, __global uint* out_words) {
+  uint ray = get_global_id(0);
+  if (ray >= ray_count) return;
+  float3 o, d;
+  float tmin, tmax;
+  load_ray(rays, ray, &o, &d, &tmin, &tmax);
+  float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
+  uint best = kNoChild;
+  if (tri_count > 0) {
+    KdTree kd = {nodes, leaf_home,  leaf_first, leaf_lo,   leaf_hi, refs,
+                 tris,  sorted_ids, node_first, node_refs, grid,    root};
+    best = kd_traverse(&kd, o, d, tmin, tmax, any_hit, &best_t, &best_u, &best_v);
+  }
   write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,
             out_words);
 }

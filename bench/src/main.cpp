@@ -123,11 +123,20 @@ BuildConfig bvh_config(bool refit) {
 }
 
 /// The pathkd configurations: the kd default (the recommended row), the BVH rebuilt and
-/// refitted (rows every scene gets), then the kd sweep, one knob at a time.
+/// refitted (rows every scene gets), then the sweep: the BVH's packet widths, and the kd-tree's
+/// knobs one at a time.
 constexpr size_t kRequiredPathkdRows = 3;
 std::vector<BuildConfig> pathkd_configs(bool sweep) {
   std::vector<BuildConfig> out{BuildConfig{}, bvh_config(false), bvh_config(true)};
   if (!sweep) return out;
+  // Both structures' traces one ray per work-item (before packets) and 16 per work-item.
+  for (bool bvh : {false, true}) {
+    for (uint32_t lanes : {1u, 16u}) {
+      BuildConfig c = bvh ? bvh_config(false) : BuildConfig{};
+      c.rays_per_work_item = lanes;
+      out.push_back(c);
+    }
+  }
   for (uint32_t bits : {30u, 45u}) {
     BuildConfig c;
     c.max_code_bits = bits;

@@ -25,10 +25,11 @@ Engine::Impl::Impl(const EngineOptions& options) {
   trace_program =
       programs->get({"triangle_test.cl", "trace_kd.cl", "trace_bvh.cl", "trace_instances.cl"});
   programs->get("bvh.cl");
-  packet8_program = programs->get({"triangle_test.cl", "trace_bvh.cl", "trace_bvh_packet.cl"},
-                                  "-DPATHKD_PACKET=8");
-  packet16_program = programs->get({"triangle_test.cl", "trace_bvh.cl", "trace_bvh_packet.cl"},
-                                   "-DPATHKD_PACKET=16");
+  const std::vector<std::string> packet_files = {"triangle_test.cl",    "trace_kd.cl",
+                                                 "trace_bvh.cl",        "packet.cl",
+                                                 "trace_bvh_packet.cl", "trace_kd_packet.cl"};
+  packet8_program = programs->get(packet_files, "-DPATHKD_PACKET=8");
+  packet16_program = programs->get(packet_files, "-DPATHKD_PACKET=16");
 }
 
 Engine::Engine(const EngineOptions& options) : impl_(std::make_unique<Impl>(options)) {}

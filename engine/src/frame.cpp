@@ -91,21 +91,22 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
     cl::Kernel kernel;
     size_t work_items = count;
-    if (f.structure == Structure::kBvh && f.rays_per_work_item > 1) {
-      const uint32_t lanes = f.rays_per_work_item;
-      kernel = cl::Kernel(lanes == 16 ? engine.packet16_program : engine.packet8_program,
-                          "trace_bvh_packet");
+    const uint32_t lanes = f.rays_per_work_item;
+    const cl::Program& packets = lanes == 16 ? engine.packet16_program : engine.packet8_program;
+    if (lanes > 1) work_items = (size_t(count) + lanes - 1) / lanes;
+    if (f.structure == Structure::kBvh && lanes > 1) {
+      kernel = cl::Kernel(packets, "trace_bvh_packet");
       detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
                        bytes ? 1u : 0u, buffers.results);
-      work_items = (size_t(count) + lanes - 1) / lanes;
     } else if (f.structure == Structure::kBvh) {
       kernel = cl::Kernel(engine.trace_program, "trace_bvh");
       detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
                        bytes ? 1u : 0u, buffers.results);
     } else {
-      kernel = cl::Kernel(engine.trace_program, "trace_kd");
+      kernel = cl::Kernel(lanes > 1 ? packets : engine.trace_program,
+                          lanes > 1 ? "trace_kd_packet" : "trace_kd");
       detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
                        f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.node_first, f.node_refs,
                        f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles,

@@ -1,6 +1,8 @@
-// Ray packets (BuildConfig::rays_per_work_item, kernels/trace_bvh_packet.cl):
-// the same rays traced 1, 8 and 16 to a work-item give the same closest hits
-// bit for bit and the same occlusion, every packet's answers pass the oracle,
+// Ray packets (BuildConfig::rays_per_work_item; kernels/packet.cl,
+// trace_kd_packet.cl, trace_bvh_packet.cl): for both structures the same rays
+// traced 1, 8 and 16 to a work-item give the same closest hits bit for bit and
+// the same occlusion (the kd-tree: the same any hits too), every packet's
+// answers pass the oracle,
 // no ray leaks out of a closed mesh, and batches of any length are written
 // exactly. The other engine suites run the default width; their random rays
 // mostly form packets that diverge (traced one by one), so the rays here are
@@ -24,11 +26,13 @@ struct Widths {
   std::shared_ptr<const Frame> frame[3];
 };
 
-Widths build_widths(const TestScene& s) {
+constexpr Structure kStructures[] = {Structure::kKd, Structure::kBvh};
+
+Widths build_widths(const TestScene& s, Structure structure) {
   Widths w;
   for (int k = 0; k < 3; ++k) {
     BuildConfig config;
-    config.structure = Structure::kBvh;
+    config.structure = structure;
     config.rays_per_work_item = kWidths[k];
     w.scene[k] = std::make_unique<Scene>(engine(), s.meshes, config);
     w.frame[k] = w.scene[k]->build();
@@ -89,19 +93,37 @@ std::vector<Ray> octant_grouped(uint64_t seed, size_t per_kind, const TestScene&
   return rays;
 }
 
+/// Any hits equal bit for bit (the kd packet traversal meets a lane's leaves in its ray's order).
+void expect_same_any_hits(const Frame& a, const Frame& b, std::span<const Ray> rays,
+                          const std::string& what) {
+  const std::vector<Hit> ha = a.trace(rays, TraceMode::kAny), hb = b.trace(rays, TraceMode::kAny);
+  size_t differ = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    if (std::memcmp(&ha[i], &hb[i], sizeof(Hit)) != 0 && ++differ <= 3) {
+      ADD_FAILURE() << what << ": ray " << i << " any hit " << describe_hit(ha[i]) << " vs "
+                    << describe_hit(hb[i]);
+    }
+  }
+  EXPECT_EQ(differ, 0u) << what;
+}
+
 void expect_widths_agree(const TestScene& s, double max_excused, const std::string& what) {
-  Widths w = build_widths(s);
   Oracle oracle(make_oracle_scene(s.meshes));
   std::vector<Ray> rays = coherent_rays(s);
   const std::vector<Ray> grouped = octant_grouped(7, 150, s);
   rays.insert(rays.end(), grouped.begin(), grouped.end());
-  const std::vector<Hit> hits = w.frame[0]->trace(rays, TraceMode::kClosest);
-  const std::vector<Ray> halves = shorten_to_half(rays, hits);
-  for (int k = 1; k < 3; ++k) {
-    const std::string name = what + ", " + std::to_string(kWidths[k]) + " rays per work-item";
-    expect_same_answers(*w.frame[0], *w.frame[k], rays, name);
-    expect_same_answers(*w.frame[0], *w.frame[k], halves, name + ", half windows");
-    expect_hits_match_both(*w.frame[k], oracle, rays, name, max_excused);
+  for (Structure structure : kStructures) {
+    Widths w = build_widths(s, structure);
+    const std::vector<Hit> hits = w.frame[0]->trace(rays, TraceMode::kClosest);
+    const std::vector<Ray> halves = shorten_to_half(rays, hits);
+    for (int k = 1; k < 3; ++k) {
+      const std::string name = what + ", " + structure_name(structure) + ", " +
+                               std::to_string(kWidths[k]) + " rays per work-item";
+      expect_same_answers(*w.frame[0], *w.frame[k], rays, name);
+      expect_same_answers(*w.frame[0], *w.frame[k], halves, name + ", half windows");
+      if (structure == Structure::kKd) expect_same_any_hits(*w.frame[0], *w.frame[k], rays, name);
+      expect_hits_match_both(*w.frame[k], oracle, rays, name, max_excused);
+    }
   }
 }
 
@@ -128,9 +150,7 @@ INSTANTIATE_TEST_SUITE_P(Scenes, AdversarialPackets, ::testing::ValuesIn(adversa
 /// From one point inside a closed sphere, rays through its vertices and edges
 /// in the order of their directions, so that packets gather rays aimed at
 /// neighbouring edges: none may escape.
-TEST(Packets, NoRayLeaksThroughEdgesOfAClosedMesh) {
-  const TestScene s = icosphere(4, 1.0f);
-  Widths w = build_widths(s);
+void expect_no_leaks_through_edges(const TestScene& s, const Widths& w) {
   const MeshData& m = s.meshes[0];
   const V3 origins[] = {{0, 0, 0}, {0.31, -0.22, 0.17}, {0.0, 0.0, 0.5}};
   for (const V3& o : origins) {
@@ -166,19 +186,26 @@ TEST(Packets, NoRayLeaksThroughEdgesOfAClosedMesh) {
   }
 }
 
+TEST(Packets, NoRayLeaksThroughEdgesOfAClosedMesh) {
+  const TestScene s = icosphere(4, 1.0f);
+  for (Structure structure : kStructures) {
+    SCOPED_TRACE(structure_name(structure));
+    expect_no_leaks_through_edges(s, build_widths(s, structure));
+  }
+}
+
 /// Batches whose length is not a multiple of the packet: every ray answered,
 /// nothing written past the batch, and rays with empty or NaN windows inside
 /// a packet miss without disturbing their neighbours.
-TEST(Packets, RaggedBatchesAndEmptyWindows) {
-  const TestScene s = icosphere(3, 1.0f);
-  Widths w = build_widths(s);
+void expect_ragged_batches_exact(const Widths& w) {
   std::vector<Ray> base = camera_rays({0.2, 0.1, 3.0}, {0, 0, 0}, 8, 0.5);
   for (size_t i = 3; i < base.size(); i += 11) {
     base[i].tmin = 1.0f;  // empty windows
     base[i].tmax = -1.0f;
   }
   base[5].tmin = NAN;
-  base[9].tmax = 0.5f;  // ends before the sphere
+  base[9].tmax = 0.5f;     // ends before the sphere
+  base[12].dir[0] = 0.0f;  // a zero component: traced one ray at a time in its packet
   const Hit sentinel{-7.0f, 0xABCDEF01u, 3.0f, 4.0f, 0x12345678u};
   for (size_t count : {size_t(1), size_t(7), size_t(8), size_t(9), size_t(17), size_t(63)}) {
     const std::span<const Ray> rays(base.data(), count);
@@ -205,6 +232,14 @@ TEST(Packets, RaggedBatchesAndEmptyWindows) {
         EXPECT_EQ(single[i].prim, kInvalidId) << "ray " << i << " has no window";
       }
     }
+  }
+}
+
+TEST(Packets, RaggedBatchesAndEmptyWindows) {
+  const TestScene s = icosphere(3, 1.0f);
+  for (Structure structure : kStructures) {
+    SCOPED_TRACE(structure_name(structure));
+    expect_ragged_batches_exact(build_widths(s, structure));
   }
 }
 

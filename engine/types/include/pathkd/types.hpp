@@ -183,11 +183,12 @@ struct BuildConfig {
   uint32_t max_leaf_size = 8;
   /// Radix sort digit width in bits (8 or 11 are sensible).
   uint32_t radix_bits = 8;
-  /// BVH only: consecutive rays of a batch one work-item traces together as a
-  /// packet, one per lane of the device's vectors (1, 8 or 16). Closest hits and
-  /// occlusion are the same at every width (which triangle an any-hit reports
-  /// may differ); a packet whose rays point into different octants is traced one
-  /// ray at a time. 8 was fastest on the 2-core AVX-512 machine (engine/README).
+  /// Consecutive rays of a batch one work-item traces together as a packet, one per
+  /// lane of the device's vectors (1, 8 or 16). Closest hits and occlusion are the
+  /// same at every width, and so are a kd-tree's any hits (a BVH packet may report
+  /// another triangle of the same ray); a packet whose rays point into different
+  /// octants, or with a zero direction component, is traced one ray at a time.
+  /// 8 was fastest on the 2-core AVX-512 machine (engine/README).
   uint32_t rays_per_work_item = 8;
 };
 
