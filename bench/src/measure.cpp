@@ -11,7 +11,12 @@
 namespace pathkd::bench {
 namespace {
 
-constexpr size_t kProbeRays = 128;
+/// Subsamples are made of runs of this many consecutive rays, so that a
+/// subsample keeps the coherence of the batch (a primary batch's neighbouring
+/// pixels: ray packets are formed from consecutive rays).
+constexpr size_t kRun = 256;
+/// The probe: this many runs, spread over the batch, against one run.
+constexpr size_t kProbeRuns = 16;
 /// A subsampled batch still traces at least this many rays.
 constexpr size_t kMinTraced = 64;
 
@@ -30,13 +35,19 @@ std::string format(const char* fmt, double a, double b = 0, double c = 0) {
 }
 
 /// At most about `target` ray indices of [0, count), ascending: the `keep`
-/// rays and every stride-th ray while the keep rays fit, else every few keep rays.
+/// rays and evenly spread runs of kRun consecutive rays while the keep rays
+/// fit, else every few keep rays.
 std::vector<uint32_t> choose_subset(size_t count, size_t target, std::span<const uint32_t> keep) {
   std::vector<uint32_t> out;
   if (keep.size() + kMinTraced <= target) {
-    size_t stride = 1;
-    while (count / stride > target - keep.size()) stride *= 2;
-    for (size_t k = 0; k < count; k += stride) out.push_back(static_cast<uint32_t>(k));
+    const size_t runs = std::max<size_t>(1, (target - keep.size()) / kRun);
+    const size_t run = std::min(kRun, target - keep.size());
+    for (size_t r = 0; r < runs; ++r) {
+      const size_t start = r * (count / runs);
+      for (size_t k = start; k < std::min(count, start + run); ++k) {
+        out.push_back(static_cast<uint32_t>(k));
+      }
+    }
     out.insert(out.end(), keep.begin(), keep.end());
   } else if (!keep.empty()) {
     size_t step = (keep.size() + target - 1) / target;
@@ -49,6 +60,17 @@ std::vector<uint32_t> choose_subset(size_t count, size_t target, std::span<const
   return out;
 }
 
+/// kProbeRuns runs of kRun consecutive rays spread over the batch (the first
+/// `runs` of them).
+std::vector<Ray> probe_rays(std::span<const Ray> rays, size_t runs) {
+  std::vector<Ray> probe;
+  const size_t stride = rays.size() / kProbeRuns;
+  for (size_t r = 0; r < runs; ++r) {
+    for (size_t k = r * stride; k < r * stride + kRun; ++k) probe.push_back(rays[k]);
+  }
+  return probe;
+}
+
 TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode,
                        std::span<const uint32_t> keep, const Protocol& protocol,
                        std::vector<Hit>& hits) {
@@ -57,16 +79,24 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
   uint32_t reps = protocol.trace_reps;
   std::vector<uint32_t> subset;  // empty: all rays
   double budget_s = protocol.batch_budget_s ? protocol.batch_budget_s() : 0.0;
-  if (budget_s > 0 && rays.size() > 2 * kProbeRays) {
-    size_t stride = rays.size() / kProbeRays;
-    std::vector<Ray> probe;
-    for (size_t k = 0; k < rays.size(); k += stride) probe.push_back(rays[k]);
-    std::vector<Hit> probe_hits(probe.size());
-    timing.probe_ms = time_ms([&] { runner.trace(probe, mode, probe_hits); });
-    double ms_per_ray = timing.probe_ms / double(probe.size());
-    double fits = budget_s * 1e3 / (ms_per_ray * (1 + protocol.trace_reps));
+  if (budget_s > 0 && rays.size() > 2 * kProbeRuns * kRun) {
+    // A cost per call and a cost per ray, from one run and kProbeRuns runs:
+    // a per-call cost (an OpenCL launch) read as a cost per ray would shrink
+    // the subsample of a system that has one.
+    const std::vector<Ray> one = probe_rays(rays, 1), all = probe_rays(rays, kProbeRuns);
+    std::vector<Hit> probe_hits(all.size());
+    runner.trace(one, mode, std::span<Hit>(probe_hits.data(), one.size()));  // warm-up
+    const double one_ms =
+        time_ms([&] { runner.trace(one, mode, std::span<Hit>(probe_hits.data(), one.size())); });
+    timing.probe_ms = time_ms([&] { runner.trace(all, mode, probe_hits); });
+    double ms_per_ray = (timing.probe_ms - one_ms) / double(all.size() - one.size());
+    if (!(ms_per_ray > 0)) ms_per_ray = timing.probe_ms / double(all.size());
+    const double call_ms = std::max(0.0, one_ms - ms_per_ray * double(one.size()));
+    const double runs = 1 + protocol.trace_reps;
+    double fits = (budget_s * 1e3 - runs * call_ms) / (ms_per_ray * runs);
     if (fits < double(rays.size()))
-      subset = choose_subset(rays.size(), std::max<size_t>(size_t(fits), kMinTraced), keep);
+      subset = choose_subset(rays.size(), std::max<size_t>(size_t(std::max(fits, 0.0)), kMinTraced),
+                             keep);
     // Even the smallest subsample is too slow: one timed trace after the warm-up.
     if (fits < double(kMinTraced)) reps = 1;
   }
