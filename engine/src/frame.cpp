@@ -123,6 +123,14 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
       engine.trace_buffers->release(std::move(buffers));
     }
   } catch (const cl::Error& e) {
+    // A kernel already enqueued may still be reading and writing the caller's
+    // memory in place: let it finish before the error leaves.
+    if (!engine.info.is_gpu) {
+      try {
+        engine.queue.finish();
+      } catch (const cl::Error&) {
+      }
+    }
     detail::rethrow_cl_error(e, "tracing " + std::to_string(rays.size()) + " rays");
   }
 }
