@@ -18,6 +18,7 @@ add_library(pathkd_engine
   src/build_kd.cpp
   src/build_bvh.cpp
   src/frame.cpp
+  src/ray_order.cpp
   src/top_level.cpp
   src/two_level_scene.cpp
   src/two_level_trace.cpp

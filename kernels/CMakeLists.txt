@@ -15,6 +15,7 @@ set(PATHKD_KERNEL_FILES
   packet.cl          # ray packets: 8 or 16 rays per work-item, the packet triangle test
   trace_bvh_packet.cl # BVH traversal of ray packets
   trace_kd_packet.cl # kd-tree traversal of ray packets
+  ray_order.cl       # incoherent batches sorted by octant and origin before tracing
   trace_instances.cl # two-level scenes: a top level over a bottom-level BVH's instances
 )
 set(out "${CMAKE_CURRENT_BINARY_DIR}/embedded_kernels.cpp")

@@ -129,13 +129,17 @@ constexpr size_t kRequiredPathkdRows = 3;
 std::vector<BuildConfig> pathkd_configs(bool sweep) {
   std::vector<BuildConfig> out{BuildConfig{}, bvh_config(false), bvh_config(true)};
   if (!sweep) return out;
-  // Both structures' traces one ray per work-item (before packets) and 16 per work-item.
+  // Both structures' traces one ray per work-item (before packets), 16 per work-item, and
+  // with every batch traced in the given order (never sorted).
   for (bool bvh : {false, true}) {
     for (uint32_t lanes : {1u, 16u}) {
       BuildConfig c = bvh ? bvh_config(false) : BuildConfig{};
       c.rays_per_work_item = lanes;
       out.push_back(c);
     }
+    BuildConfig c = bvh ? bvh_config(false) : BuildConfig{};
+    c.ray_order = RayOrder::kAsGiven;
+    out.push_back(c);
   }
   for (uint32_t bits : {30u, 45u}) {
     BuildConfig c;

@@ -6,7 +6,10 @@ std::string config_name(const BuildConfig& config) {
   const std::string bits = "bits" + std::to_string(config.max_code_bits);
   const std::string tail = "-leaf" + std::to_string(config.max_leaf_size) + "-radix" +
                            std::to_string(config.radix_bits) + "-pk" +
-                           std::to_string(config.rays_per_work_item);
+                           std::to_string(config.rays_per_work_item) +
+                           (config.ray_order == RayOrder::kAsGiven  ? "-given"
+                            : config.ray_order == RayOrder::kSorted ? "-sorted"
+                                                                    : "");
   if (config.structure == Structure::kBvh) {
     return std::string("bvh") + (config.refit ? "-refit-" : "-") + bits + tail;
   }

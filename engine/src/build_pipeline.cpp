@@ -57,6 +57,7 @@ BuildRun::BuildRun(Scene::Impl& s) : scene(s), frame(std::make_unique<Frame::Imp
   frame->mesh_tri_first = scene.mesh_tri_first_buffer;
   frame->structure = scene.config.structure;
   frame->rays_per_work_item = scene.config.rays_per_work_item;
+  frame->ray_order = scene.config.ray_order;
   frame->stats.structure = scene.config.structure;
   frame->stats.triangles = n = scene.tri_count;
   id_bits = std::max(1u, ceil_log2(n));

@@ -17,8 +17,8 @@ Engine::Impl::Impl(const EngineOptions& options) {
   }
   // Build every program now, once: a first compile costs about a second on
   // PoCL, which must not land on the first frame.
-  for (const char* file :
-       {"bounds.cl", "morton.cl", "scan.cl", "tree.cl", "regions.cl", "references.cl"}) {
+  for (const char* file : {"bounds.cl", "morton.cl", "scan.cl", "tree.cl", "regions.cl",
+                           "references.cl", "ray_order.cl"}) {
     programs->get(file);
   }
   programs->get("radix_sort.cl", "-DRADIX_BITS=8");

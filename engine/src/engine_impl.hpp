@@ -80,9 +80,10 @@ struct Frame::Impl {
   TreeStats stats;
   std::vector<std::pair<std::string, double>> stage_ms;  // with PATHKD_PROFILE=1
   Structure structure = Structure::kKd;
-  uint32_t rays_per_work_item = 1;  // BVH: 8 or 16 trace ray packets
-  uint32_t root = 0;                // child reference of the root (kd: binary; BVH: 4-wide)
-  uint32_t node_slots = 0;          // binary nodes in the tree
+  uint32_t rays_per_work_item = 1;  // 8 or 16: ray packets
+  RayOrder ray_order = RayOrder::kAuto;
+  uint32_t root = 0;        // child reference of the root (kd: binary; BVH: 4-wide)
+  uint32_t node_slots = 0;  // binary nodes in the tree
   uint32_t mesh_count = 0;
   detail::DeviceGrid grid{};
   cl::Buffer grid_buffer;

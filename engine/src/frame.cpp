@@ -3,6 +3,7 @@
 #include <string>
 
 #include "engine_impl.hpp"
+#include "ray_order.hpp"
 #include "two_level_scene.hpp"
 
 namespace pathkd {
@@ -88,6 +89,16 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
       buffers = engine.trace_buffers->acquire(rays.size());
       queue.enqueueWriteBuffer(buffers.rays, CL_FALSE, 0, rays.size_bytes(), rays.data());
     }
+    // An incoherent batch is traced sorted, its hits written back in order (ray_order.cpp).
+    const cl::Buffer* trace_rays = &buffers.rays;
+    const cl::Buffer* trace_out = &buffers.results;
+    detail::OrderedRays ordered;
+    const bool reorder = detail::should_order_rays(rays, f.ray_order);
+    if (reorder) {
+      ordered = detail::order_rays(engine, buffers.rays, count, f.grid);
+      trace_rays = &ordered.rays;
+      trace_out = &ordered.hits;
+    }
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
     cl::Kernel kernel;
     size_t work_items = count;
@@ -96,23 +107,24 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     if (lanes > 1) work_items = (size_t(count) + lanes - 1) / lanes;
     if (f.structure == Structure::kBvh && lanes > 1) {
       kernel = cl::Kernel(packets, "trace_bvh_packet");
-      detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
+      detail::set_args(kernel, *trace_rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
-                       bytes ? 1u : 0u, buffers.results);
+                       bytes ? 1u : 0u, *trace_out);
     } else if (f.structure == Structure::kBvh) {
       kernel = cl::Kernel(engine.trace_program, "trace_bvh");
-      detail::set_args(kernel, buffers.rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
+      detail::set_args(kernel, *trace_rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
-                       bytes ? 1u : 0u, buffers.results);
+                       bytes ? 1u : 0u, *trace_out);
     } else {
       kernel = cl::Kernel(lanes > 1 ? packets : engine.trace_program,
                           lanes > 1 ? "trace_kd_packet" : "trace_kd");
-      detail::set_args(kernel, buffers.rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
+      detail::set_args(kernel, *trace_rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
                        f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.node_first, f.node_refs,
                        f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles,
-                       any, bytes ? 1u : 0u, buffers.results);
+                       any, bytes ? 1u : 0u, *trace_out);
     }
     detail::enqueue(queue, kernel, work_items);
+    if (reorder) detail::scatter_ordered_hits(engine, ordered, count, bytes, buffers.results);
     if (in_place) {
       // Mapping a host-pointer buffer makes the results visible in `out`.
       void* mapped = queue.enqueueMapBuffer(buffers.results, CL_TRUE, CL_MAP_READ, 0, out_bytes);

@@ -28,6 +28,11 @@ void check_config(const BuildConfig& config) {
                 "BuildConfig.rays_per_work_item must be 1, 8 or 16, not " +
                     std::to_string(config.rays_per_work_item));
   }
+  if (static_cast<uint32_t>(config.ray_order) > static_cast<uint32_t>(RayOrder::kSorted)) {
+    throw Error(ErrorCode::kInvalidArgument,
+                "BuildConfig.ray_order must be kAuto, kAsGiven or kSorted, not " +
+                    std::to_string(static_cast<uint32_t>(config.ray_order)));
+  }
   if (config.max_leaf_size < 1) {
     throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaf_size must be >= 1");
   }

@@ -23,11 +23,11 @@ else()
 endif()
 
 set(PATHKD_ENGINE_TESTS checks stages hits meshes watertight validation scene_api precision bvh
-    two_level packets)
+    two_level packets ray_order)
 # Suites that test the kd-tree's own stages run once; the others (oracle scenes, adversarial
 # scenes, watertightness, the API) run again with every scene built as a BVH.
-# (bvh and packets choose their structures themselves.)
-set(PATHKD_KD_ONLY_TESTS checks stages bvh packets)
+# (bvh, packets and ray_order choose their structures themselves.)
+set(PATHKD_KD_ONLY_TESTS checks stages bvh packets ray_order)
 foreach(name ${PATHKD_ENGINE_TESTS})
   add_executable(pathkd_test_${name} test_${name}.cpp)
   target_link_libraries(pathkd_test_${name} PRIVATE pathkd_engine_testlib GTest::gtest_main)

@@ -33,7 +33,8 @@ struct Options {
   std::string mode = "closest";
   std::string structure = "kd";
   bool refit = false;
-  int packet = 1;
+  int packet = 8;
+  std::string ray_order = "auto";
   int leaf_size = 0;   // 0: the engine's default
   int code_bits = 0;   // 0: the engine's default
   int radix_bits = 0;  // 0: the engine's default
@@ -115,6 +116,9 @@ int run(const Options& options) {
   config.structure = options.structure == "bvh" ? Structure::kBvh : Structure::kKd;
   config.refit = options.refit;
   config.rays_per_work_item = uint32_t(options.packet);
+  config.ray_order = options.ray_order == "sorted"  ? RayOrder::kSorted
+                     : options.ray_order == "given" ? RayOrder::kAsGiven
+                                                    : RayOrder::kAuto;
   if (options.leaf_size > 0) config.max_leaf_size = uint32_t(options.leaf_size);
   if (options.code_bits > 0) config.max_code_bits = uint32_t(options.code_bits);
   if (options.radix_bits > 0) config.radix_bits = uint32_t(options.radix_bits);
@@ -199,8 +203,13 @@ int main(int argc, char** argv) {
                "BVH: refit the previous frame's boxes instead of rebuilding (rebuild policy: "
                "BuildConfig::refit_max_frames, refit_max_area_growth)");
   app.add_option("--packet", options.packet,
-                 "BVH: rays a work-item traces together as one packet (1, 8 or 16)")
+                 "rays a work-item traces together as one packet (1, 8 or 16)")
       ->check(CLI::IsMember({1, 8, 16}))
+      ->capture_default_str();
+  app.add_option("--ray-order", options.ray_order,
+                 "trace order: sorted by octant and origin when incoherent (auto), always "
+                 "(sorted), or as in RAYS (given); OUT is in RAYS order either way")
+      ->check(CLI::IsMember({"auto", "sorted", "given"}))
       ->capture_default_str();
   app.add_option("--leaf-size", options.leaf_size,
                  "largest subtree (triangles by centroid) collapsed into one leaf (default 8)")

@@ -150,6 +150,13 @@ struct MeshView {
 inline constexpr uint32_t kMaxInstances = 65536;
 
 /// Knobs of the build pipeline. Defaults are what the README recommends.
+/// The order a batch's rays are traced in (their hits always come back in the batch's order).
+enum class RayOrder : uint8_t {
+  kAuto = 0,     ///< sorted when the batch is large and its neighbouring rays point apart
+  kAsGiven = 1,  ///< the caller's order
+  kSorted = 2,   ///< by direction octant, then by the Morton code of the origin
+};
+
 /// The acceleration structure a scene builds. Both come from the same Morton
 /// keys, sort and path-compressed radix tree (the paper's construction).
 enum class Structure : uint8_t {
@@ -190,6 +197,12 @@ struct BuildConfig {
   /// octants, or with a zero direction component, is traced one ray at a time.
   /// 8 was fastest on the 2-core AVX-512 machine (engine/README).
   uint32_t rays_per_work_item = 8;
+  /// The order rays are traced in. Sorting an incoherent batch (bounce or shadow rays from
+  /// random surface points) by octant and origin lets neighbouring rays share the nodes and
+  /// triangles in cache; results are the same (as for packets: an any-hit may name another
+  /// triangle of the same ray with the BVH). kAuto sorts batches of at least 4,096 rays whose
+  /// sampled neighbours mostly point more than about 18 degrees apart.
+  RayOrder ray_order = RayOrder::kAuto;
 };
 
 /// Figures of one built frame.

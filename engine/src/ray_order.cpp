@@ -1,0 +1,123 @@
+// Reordering incoherent ray batches. Rays given in no particular order (bounces
+// from random surface points, shadow rays of a shuffled batch) make every
+// work-item walk a different part of the structure, so each one waits on
+// memory; sorted by direction octant and origin cell, neighbouring rays share
+// their path's nodes and triangles in cache. On the dragon's incoherent batch
+// the one-ray BVH trace took 0.62 of the unsorted time this way, the kd-tree's
+// 0.61 (engine/README, "Ray packets"). A batch whose neighbours already point
+// alike (camera rays) is left as it is: sorting it would only cost the sort.
+#include "ray_order.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "scene_impl.hpp"
+
+namespace pathkd::detail {
+
+namespace {
+
+constexpr size_t kMinOrdered = 4096;
+constexpr size_t kSamples = 256;
+/// Neighbours with directions closer than this cosine (about 18 degrees) count as coherent.
+constexpr double kCoherentCos = 0.95;
+
+double cosine(const Ray& a, const Ray& b) {
+  double dot = 0, la = 0, lb = 0;
+  for (int k = 0; k < 3; ++k) {
+    dot += double(a.dir[k]) * b.dir[k];
+    la += double(a.dir[k]) * a.dir[k];
+    lb += double(b.dir[k]) * b.dir[k];
+  }
+  return la > 0 && lb > 0 ? dot / std::sqrt(la * lb) : 1.0;
+}
+
+uint32_t ceil_log2(uint32_t n) {
+  uint32_t b = 0;
+  while ((uint64_t(1) << b) < n) ++b;
+  return b;
+}
+
+}  // namespace
+
+bool should_order_rays(std::span<const Ray> rays, RayOrder order) {
+  if (order == RayOrder::kAsGiven || rays.size() < 2) return false;
+  if (order == RayOrder::kSorted) return true;
+  if (rays.size() < kMinOrdered) return false;
+  size_t coherent = 0;
+  const size_t stride = (rays.size() - 1) / kSamples;
+  for (size_t s = 0; s < kSamples; ++s) {
+    const size_t i = s * stride;
+    if (!(cosine(rays[i], rays[i + 1]) < kCoherentCos)) ++coherent;
+  }
+  return coherent < kSamples / 2;
+}
+
+OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
+                       const DeviceGrid& grid) {
+  const cl::Context& context = engine.context;
+  cl::CommandQueue& queue = engine.queue;
+  cl::Program order_program = engine.programs->get("ray_order.cl");
+  cl::Program sort_program = engine.programs->get("radix_sort.cl", "-DRADIX_BITS=8");
+  cl::Program scan_program = engine.programs->get("scan.cl");
+
+  const uint32_t id_bits = std::max(1u, ceil_log2(n));
+  constexpr uint32_t kKeyBits = 33;  // 3 octant bits, 30 Morton bits
+  constexpr uint32_t kRadixBits = 8, kRadix = 1u << kRadixBits;
+  cl::Buffer keys_a(context, CL_MEM_READ_WRITE, size_t(n) * 8);
+  cl::Buffer keys_b(context, CL_MEM_READ_WRITE, size_t(n) * 8);
+  float lo[3], scale[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = grid.bounds_lo[a];
+    const float extent = grid.bounds_hi[a] - grid.bounds_lo[a];
+    scale[a] = std::isfinite(extent) && extent > 0 ? 1023.0f / extent : 0.0f;
+  }
+  cl::Kernel keys(order_program, "ray_order_keys");
+  set_args(keys, rays, n, lo[0], lo[1], lo[2], scale[0], scale[1], scale[2], id_bits, keys_a);
+  enqueue(queue, keys, n);
+
+  // LSD radix sort of the key bits above the index (radix_sort.cl, scan.cl), as the build does.
+  const uint32_t blocks = block_count(n), chunk = chunk_size(n, blocks);
+  const uint32_t digits = kRadix * blocks;
+  const uint32_t scan_blocks = block_count(digits), scan_chunk = chunk_size(digits, scan_blocks);
+  cl::Buffer histogram(context, CL_MEM_READ_WRITE, size_t(digits) * 4);
+  cl::Buffer block_sums(context, CL_MEM_READ_WRITE, size_t(scan_blocks) * 4);
+  cl::Buffer total(context, CL_MEM_READ_WRITE, 4);
+  cl::Kernel hist(sort_program, "radix_histogram"), scatter(sort_program, "radix_scatter");
+  cl::Kernel sums(scan_program, "block_sums"), scan_sums(scan_program, "scan_block_sums"),
+      scan(scan_program, "block_scan");
+  cl::Buffer* in = &keys_a;
+  cl::Buffer* out = &keys_b;
+  for (uint32_t shift = id_bits; shift < id_bits + kKeyBits; shift += kRadixBits) {
+    set_args(hist, *in, n, chunk, shift, blocks, histogram);
+    enqueue(queue, hist, blocks, 1);
+    set_args(sums, histogram, digits, scan_chunk, scan_blocks, block_sums);
+    enqueue(queue, sums, scan_blocks, 1);
+    set_args(scan_sums, block_sums, scan_blocks, total, 0u);
+    enqueue(queue, scan_sums, 1, 1);
+    set_args(scan, histogram, histogram, digits, scan_chunk, scan_blocks, block_sums);
+    enqueue(queue, scan, scan_blocks, 1);
+    set_args(scatter, *in, *out, n, chunk, shift, blocks, histogram);
+    enqueue(queue, scatter, blocks, 1);
+    std::swap(in, out);
+  }
+
+  OrderedRays ordered;
+  ordered.rays = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * sizeof(Ray));
+  ordered.origin_of = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * 4);
+  ordered.hits = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * kHitWords * 4);
+  cl::Kernel gather(order_program, "gather_ordered_rays");
+  set_args(gather, rays, *in, n, id_bits, ordered.rays, ordered.origin_of);
+  enqueue(queue, gather, n);
+  return ordered;
+}
+
+void scatter_ordered_hits(Engine::Impl& engine, const OrderedRays& ordered, uint32_t n, bool bytes,
+                          const cl::Buffer& out) {
+  cl::Program order_program = engine.programs->get("ray_order.cl");
+  cl::Kernel scatter(order_program, "scatter_ordered_hits");
+  set_args(scatter, ordered.hits, ordered.origin_of, n, bytes ? 1u : 0u, out);
+  enqueue(engine.queue, scatter, n);
+}
+
+}  // namespace pathkd::detail
