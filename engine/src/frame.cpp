@@ -93,7 +93,8 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     const cl::Buffer* trace_rays = &buffers.rays;
     const cl::Buffer* trace_out = &buffers.results;
     detail::OrderedRays ordered;
-    const bool reorder = detail::should_order_rays(rays, f.ray_order);
+    const detail::TracePlan plan = detail::plan_trace(rays, f.ray_order, f.rays_per_work_item);
+    const bool reorder = plan.sorted;
     if (reorder) {
       ordered = detail::order_rays(engine, buffers.rays, count, f.grid);
       trace_rays = &ordered.rays;
@@ -102,7 +103,7 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     const uint32_t any = mode == TraceMode::kAny ? 1u : 0u;
     cl::Kernel kernel;
     size_t work_items = count;
-    const uint32_t lanes = f.rays_per_work_item;
+    const uint32_t lanes = plan.lanes;
     const cl::Program& packets = lanes == 16 ? engine.packet16_program : engine.packet8_program;
     if (lanes > 1) work_items = (size_t(count) + lanes - 1) / lanes;
     if (f.structure == Structure::kBvh && lanes > 1) {

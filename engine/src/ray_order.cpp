@@ -40,17 +40,18 @@ uint32_t ceil_log2(uint32_t n) {
 
 }  // namespace
 
-bool should_order_rays(std::span<const Ray> rays, RayOrder order) {
-  if (order == RayOrder::kAsGiven || rays.size() < 2) return false;
-  if (order == RayOrder::kSorted) return true;
-  if (rays.size() < kMinOrdered) return false;
+TracePlan plan_trace(std::span<const Ray> rays, RayOrder order, uint32_t lanes) {
+  if (order == RayOrder::kAsGiven || rays.size() < 2) return {false, lanes};
+  if (order == RayOrder::kSorted) return {true, lanes};
+  if (rays.size() < kMinOrdered) return {false, lanes};
   size_t coherent = 0;
   const size_t stride = (rays.size() - 1) / kSamples;
   for (size_t s = 0; s < kSamples; ++s) {
     const size_t i = s * stride;
     if (!(cosine(rays[i], rays[i + 1]) < kCoherentCos)) ++coherent;
   }
-  return coherent < kSamples / 2;
+  if (coherent >= kSamples / 2) return {false, lanes};
+  return {true, 1};
 }
 
 OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,

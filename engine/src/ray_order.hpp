@@ -8,10 +8,17 @@
 
 namespace pathkd::detail {
 
-/// Whether `rays` are traced in another order: always with RayOrder::kSorted, never with
-/// kAsGiven; with kAuto when the batch has at least 4,096 rays and a sample of neighbouring
-/// rays says it is incoherent (most neighbours' directions more than about 18 degrees apart).
-bool should_order_rays(std::span<const Ray> rays, RayOrder order);
+/// How a batch is traced: in another order or not, and how many rays per work-item.
+struct TracePlan {
+  bool sorted = false;
+  uint32_t lanes = 1;
+};
+
+/// With RayOrder::kSorted: sorted, at `lanes`; with kAsGiven: as given, at `lanes`; with kAuto a
+/// batch of at least 4,096 rays whose sampled neighbours mostly point more than about 18 degrees
+/// apart is sorted and traced one ray per work-item (its packets would diverge: measured slower
+/// than single rays on the sorted incoherent rays of the dragon), any other as given at `lanes`.
+TracePlan plan_trace(std::span<const Ray> rays, RayOrder order, uint32_t lanes);
 
 /// A batch in the order it is traced in: the reordered rays, where each came from, and room
 /// for their hits (5 words a ray).

@@ -201,7 +201,8 @@ struct BuildConfig {
   /// random surface points) by octant and origin lets neighbouring rays share the nodes and
   /// triangles in cache; results are the same (as for packets: an any-hit may name another
   /// triangle of the same ray with the BVH). kAuto sorts batches of at least 4,096 rays whose
-  /// sampled neighbours mostly point more than about 18 degrees apart.
+  /// sampled neighbours mostly point more than about 18 degrees apart, and traces them one ray
+  /// per work-item (their packets would diverge).
   RayOrder ray_order = RayOrder::kAuto;
 };
 
