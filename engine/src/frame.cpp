@@ -106,13 +106,9 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     const uint32_t lanes = plan.lanes;
     const cl::Program& packets = lanes == 16 ? engine.packet16_program : engine.packet8_program;
     if (lanes > 1) work_items = (size_t(count) + lanes - 1) / lanes;
-    if (f.structure == Structure::kBvh && lanes > 1) {
-      kernel = cl::Kernel(packets, "trace_bvh_packet");
-      detail::set_args(kernel, *trace_rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
-                       f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
-                       bytes ? 1u : 0u, *trace_out);
-    } else if (f.structure == Structure::kBvh) {
-      kernel = cl::Kernel(engine.trace_program, "trace_bvh");
+    if (f.structure == Structure::kBvh) {
+      kernel = cl::Kernel(lanes > 1 ? packets : engine.trace_program,
+                          lanes > 1 ? "trace_bvh_packet" : "trace_bvh");
       detail::set_args(kernel, *trace_rays, count, f.wide_nodes, f.leaf_home, f.sorted_tris,
                        f.sorted_ids, f.root, f.mesh_tri_first, f.mesh_count, f.stats.triangles, any,
                        bytes ? 1u : 0u, *trace_out);
