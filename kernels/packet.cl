@@ -18,12 +18,9 @@
 #define floatP PK_CAT(float, PATHKD_PACKET)
 #define intP PK_CAT(int, PATHKD_PACKET)
 #define uintP PK_CAT(uint, PATHKD_PACKET)
-#define vloadP PK_CAT(vload, PATHKD_PACKET)
 #define vstoreP PK_CAT(vstore, PATHKD_PACKET)
-#define convert_uintP PK_CAT(convert_uint, PATHKD_PACKET)
 #ifdef PATHKD_HAS_FP64
 #define doubleP PK_CAT(double, PATHKD_PACKET)
-#define longP PK_CAT(long, PATHKD_PACKET)
 #define convert_doubleP PK_CAT(convert_double, PATHKD_PACKET)
 #define convert_floatP PK_CAT(convert_float, PATHKD_PACKET)
 #define convert_intP PK_CAT(convert_int, PATHKD_PACKET)
@@ -246,7 +243,7 @@ typedef struct {
   uintP id;    // its global id, for the tie-break
 } PacketHits;
 
-inline PacketHits no_packet_hits(const PacketRays* in) {
+inline PacketHits no_packet_hits(void) {
   PacketHits h;
   h.t = (floatP)(INFINITY);
   h.u = h.v = (floatP)(0.0f);

@@ -57,7 +57,7 @@ __kernel void trace_bvh_packet(__global const float* rays, uint ray_count,
   }
 
   RayPacket p = make_packet(&in);
-  PacketHits h = no_packet_hits(&in);
+  PacketHits h = no_packet_hits();
   floatP t_best = in.tmax;  // narrowed to each lane's best hit
   // Lanes with nothing (more) to do: no ray, an empty or NaN window (as
   // trace_bvh: no traversal), or with any-hit a hit found.

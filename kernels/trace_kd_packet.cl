@@ -67,7 +67,7 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
   }
 
   RayPacket p = make_packet(&in);
-  PacketHits h = no_packet_hits(&in);
+  PacketHits h = no_packet_hits();
   // trace_kd's 1 / d (the packet's box reciprocals are the BVH's safe ones).
   floatP ix = 1.0f / in.dx, iy = 1.0f / in.dy, iz = 1.0f / in.dz;
   floatP t_best = in.tmax;
