@@ -31,8 +31,8 @@ struct BuildRun {
 
   explicit BuildRun(Scene::Impl& s);
 
-  /// A buffer counted in this build's memory.
-  cl::Buffer frame_buffer(size_t bytes) { return scene.buffer(bytes, &frame_bytes); }
+  /// A buffer of the frame (from the scene's pool), counted in this build's memory.
+  cl::Buffer frame_buffer(size_t bytes) { return scene.frame_pool.acquire(bytes, &frame_bytes); }
   /// With PATHKD_PROFILE=1: waits for the queue and prints the stage's time.
   void stage(const char* name);
   /// Reads the build's header words back (blocking).

@@ -64,7 +64,7 @@ cl::Buffer Scene::Impl::buffer(size_t bytes, uint64_t* counter) {
 }
 
 Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const BuildConfig& cfg)
-    : engine(eng), config(cfg) {
+    : engine(eng), config(cfg), frame_pool(eng.context) {
   check_config(config);
   // Validate everything before touching the device.
   if (meshes.size() > 65536) {

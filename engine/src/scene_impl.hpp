@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "engine_impl.hpp"
+#include "frame_buffer_pool.hpp"
 
 namespace pathkd {
 
@@ -30,6 +31,8 @@ struct Scene::Impl {
       leaf_count, tri_leaves, in_tree, leaf_used;
   size_t key_storage_bytes = 0;   // both key halves
   uint64_t persistent_bytes = 0;  // everything above
+  /// The frames' own buffers, recycled from build to build.
+  detail::FrameBufferPool frame_pool;
 
   struct Kernels {
     cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,

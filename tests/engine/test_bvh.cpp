@@ -1,6 +1,7 @@
 // The BVH built from the same construction: refits against fresh rebuilds on deformed meshes,
 // the rebuild policy, and configuration refusals. (The oracle scenes, adversarial scenes and
 // watertightness tests run for the BVH as engine.*.bvh.)
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -50,6 +51,40 @@ TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
     expect_same_answers(*r, *f, rays, moved.name + ": refit against rebuild");
     expect_hits_match_both(*r, Oracle(os), rays, moved.name + " (refitted)");
   }
+}
+
+TEST(Bvh, HeldRefitFramesKeepTheirBoxes) {
+  // Refit frames share the rebuild's topology (nodes, leaf table, order) and write new
+  // triangles and boxes into recycled buffers: a refit frame still held keeps its own.
+  const TestScene base = icosphere(4, 1.0f);
+  BuildConfig cfg;
+  cfg.structure = Structure::kBvh;
+  cfg.refit = true;
+  cfg.refit_max_frames = 100;
+  cfg.refit_max_area_growth = 100.0f;
+  Scene scene(engine(), base.meshes, cfg);
+  const std::shared_ptr<const Frame> rebuilt = scene.build();
+  std::vector<MeshData> held_meshes = base.meshes;
+  held_meshes[0].positions = wave(base.meshes[0].positions, 0.3f, 0.05f);
+  scene.set_positions(0, held_meshes[0].positions);
+  const std::shared_ptr<const Frame> held = scene.build();
+  ASSERT_TRUE(held->stats().refitted);
+  const FrameBuffers held_buffers = frame_buffers(*held);
+  EXPECT_EQ(held_buffers.topology, frame_buffers(*rebuilt).topology);
+  for (int frame = 2; frame <= 5; ++frame) {
+    scene.set_positions(0, wave(base.meshes[0].positions, 0.3f * frame, 0.05f * frame));
+    std::shared_ptr<const Frame> r = scene.build();
+    ASSERT_TRUE(r->stats().refitted);
+    for (uintptr_t b : frame_buffers(*r).contents) {
+      EXPECT_EQ(std::count(held_buffers.contents.begin(), held_buffers.contents.end(), b), 0)
+          << "refit " << frame << " wrote the held frame's triangles or boxes";
+    }
+  }
+  const TestScene held_scene{base.name + " refit 1", held_meshes};
+  const OracleScene os = make_oracle_scene(held_meshes);
+  EXPECT_TRUE(check_frame(*held, os, {}).ok());
+  expect_hits_match_both(*held, Oracle(os), mixed_rays(71, 300, held_scene),
+                         held_scene.name + " after four more refits");
 }
 
 TEST(Bvh, RebuildPolicy) {

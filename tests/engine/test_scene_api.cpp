@@ -202,6 +202,58 @@ TEST(SceneApi, UpdatesRebuildAndOldFramesStay) {
   expect_hits_match_both(*frame0, oracle0, rays, "frame 0 after four rebuilds");
 }
 
+namespace {
+std::vector<uintptr_t> all_buffers(const Frame& f) {
+  FrameBuffers b = frame_buffers(f);
+  b.topology.insert(b.topology.end(), b.contents.begin(), b.contents.end());
+  return b.topology;
+}
+size_t shared_count(const std::vector<uintptr_t>& a, const std::vector<uintptr_t>& b) {
+  size_t n = 0;
+  for (uintptr_t x : a) n += size_t(std::count(b.begin(), b.end(), x));
+  return n;
+}
+}  // namespace
+
+TEST(SceneApi, BuildsRecycleOnlyReleasedFramesBuffers) {
+  // Builds take their buffers from the scene's pool: a frame someone still holds keeps its
+  // own, a released frame's are written by the next build (frame_buffer_pool.hpp).
+  std::vector<MeshData> m = {random_soup(61, 3000).meshes[0]};
+  Scene scene(engine(), m, test_config());
+  const std::shared_ptr<const Frame> kept = scene.build();
+  const std::vector<uintptr_t> kept_buffers = all_buffers(*kept);
+  ASSERT_GE(kept_buffers.size(), 4u);
+  const std::vector<Ray> rays = mixed_rays(62, 300, {"soup", m});
+  const std::vector<Hit> kept_hits = kept->trace(rays, TraceMode::kClosest);
+  std::vector<uintptr_t> released;
+  std::vector<MeshData> cur = m;
+  Rng rng(63);
+  uint64_t frame_bytes = 0;
+  for (int k = 1; k <= 4; ++k) {
+    SCOPED_TRACE("build " + std::to_string(k));
+    for (float& p : cur[0].positions)
+      p += float(std::uniform_real_distribution<double>(-0.01, 0.01)(rng));
+    scene.set_positions(0, cur[0].positions);
+    std::shared_ptr<const Frame> f = scene.build();
+    const std::vector<uintptr_t> mine = all_buffers(*f);
+    EXPECT_EQ(shared_count(mine, kept_buffers), 0u) << "a build wrote a held frame's buffer";
+    if (k > 1) {
+      EXPECT_GT(shared_count(mine, released), 0u) << "nothing of the released frame reused";
+    }
+    expect_hits_match_both(*f, Oracle(make_oracle_scene(cur)), rays,
+                           "soup build " + std::to_string(k));
+    frame_bytes = std::max(frame_bytes, f->stats().peak_build_bytes);
+    released = mine;
+  }
+  // The held frame still answers for its own geometry, and the pool keeps at most about one
+  // frame's buffers once the frames are gone.
+  std::string first;
+  EXPECT_TRUE(same_hits(kept_hits, kept->trace(rays, TraceMode::kClosest), &first)) << first;
+  EXPECT_GT(pooled_free_bytes(scene), 0u);
+  for (int k = 0; k < 2; ++k) scene.build();
+  EXPECT_LE(pooled_free_bytes(scene), frame_bytes);
+}
+
 TEST(SceneApi, DegenerateFramesBuildAndRecover) {
   // Animation can collapse a mesh: every vertex at one point, then flat, then back to normal.
   // Each frame must build, and trace what it holds.

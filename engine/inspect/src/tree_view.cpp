@@ -30,6 +30,24 @@ struct Inspect {
 
 void keep_sorted_keys(Scene& scene, bool keep) { detail::Inspect::scene(scene).keep_keys = keep; }
 
+FrameBuffers frame_buffers(const Frame& frame) {
+  const Frame::Impl& f = detail::Inspect::frame(frame);
+  FrameBuffers b;
+  auto add = [](std::vector<uintptr_t>& to, const cl::Buffer& buffer) {
+    if (buffer()) to.push_back(reinterpret_cast<uintptr_t>(buffer()));
+  };
+  for (const cl::Buffer* x : {&f.nodes, &f.leaf_home, &f.leaf_first, &f.node_first, &f.sorted_ids})
+    add(b.topology, *x);
+  for (const cl::Buffer* x : {&f.grid_buffer, &f.leaf_lo, &f.leaf_hi, &f.refs, &f.node_refs,
+                              &f.sorted_tris, &f.sorted_keys, &f.wide_nodes})
+    add(b.contents, *x);
+  return b;
+}
+
+uint64_t pooled_free_bytes(Scene& scene) {
+  return detail::Inspect::scene(scene).frame_pool.free_bytes();
+}
+
 HostTree download_tree(const Frame& frame) {
   const Frame::Impl& f = detail::Inspect::frame(frame);
   if (f.structure != Structure::kKd) {

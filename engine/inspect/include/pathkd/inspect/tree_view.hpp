@@ -85,4 +85,15 @@ HostBvh download_bvh(const Frame& frame);
 /// download_tree returns them.
 void keep_sorted_keys(Scene& scene, bool keep);
 
+/// The device buffers a frame reads (their OpenCL handles), to check which
+/// buffers frames share: builds recycle the buffers of released frames.
+struct FrameBuffers {
+  std::vector<uintptr_t> topology;  // nodes, leaf tables, sorted ids (a BVH refit keeps these)
+  std::vector<uintptr_t> contents;  // triangles, boxes, references: written by every build
+};
+FrameBuffers frame_buffers(const Frame& frame);
+
+/// Bytes of the scene's recycled buffers no frame holds now.
+uint64_t pooled_free_bytes(Scene& scene);
+
 }  // namespace pathkd
