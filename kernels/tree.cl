@@ -216,18 +216,11 @@ __kernel void gather_triangles(__global const ulong* keys, uint n, uint id_bits,
   sorted_ids[r] = id;
 }
 
-// The triangles again in a previous build's Morton order (sorted_ids), from
-// the current positions: a BVH refit keeps its order and tree.
-__kernel void gather_sorted(__global const uint* sorted_ids, uint n,
-                            __global const float* local_pos, __global const uint* tri_vertices,
-                            __global const float* transforms, __global const uint* mesh_tri_first,
-                            uint mesh_count, __global float* sorted_tris) {
+// The vertex ids of each triangle in Morton order, kept for the BVH refits:
+// a refit then reads them in order instead of gathering them by triangle id.
+__kernel void sorted_corners(__global const uint* sorted_ids, uint n,
+                             __global const uint* tri_vertices, __global uint* corners) {
   uint r = get_global_id(0);
   if (r >= n) return;
-  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
-  float3 a, b, c;
-  load_world_triangle(in, sorted_ids[r], &a, &b, &c);
-  vstore3(a, 3 * r + 0, sorted_tris);
-  vstore3(b, 3 * r + 1, sorted_tris);
-  vstore3(c, 3 * r + 2, sorted_tris);
+  vstore3(vload3(sorted_ids[r], tri_vertices), r, corners);
 }

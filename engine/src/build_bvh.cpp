@@ -99,6 +99,12 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   t.wide_total = wide_total;
   std::copy(std::begin(head), std::end(head), std::begin(t.head));
   t.area_at_rebuild = s.config.refit ? summed_area(s, t.node_boxes, node_total) : 0.0;
+  // Refits read the triangles' vertex ids in this build's order.
+  if (s.config.refit) {
+    t.corners = frame_buffer(size_t(n) * 12);
+    set_args(s.k.sorted_corners, f.sorted_ids, n, s.tri_vertices, t.corners);
+    enqueue(s.queue, s.k.sorted_corners, n);
+  }
   s.queue.enqueueReadBuffer(f.grid_buffer, CL_TRUE, 0, sizeof(DeviceGrid), &t.grid);
 
   TreeStats& stats = f.stats;
@@ -126,18 +132,16 @@ void BuildRun::bvh_refit() {
   f.sorted_ids = t.sorted_ids;
   f.node_slots = t.node_total;
   f.sorted_tris = frame_buffer(size_t(n) * 36);
-  set_args(s.k.gather_sorted, f.sorted_ids, n, s.local_pos, s.tri_vertices, s.transform_buffer,
-           s.mesh_tri_first_buffer, s.mesh_count, f.sorted_tris);
-  enqueue(s.queue, s.k.gather_sorted, n);
   s.queue.enqueueWriteBuffer(s.header, CL_FALSE, 0, sizeof(t.head), t.head);
   s.queue.enqueueWriteBuffer(f.grid_buffer, CL_FALSE, 0, sizeof(DeviceGrid), &t.grid);
   // Traces read only the wide nodes, so the binary boxes can be scratch.
   box_buffers(*this, t.node_total, t.leaf_total, &t.node_boxes, &t.leaf_boxes);
   const uint32_t zero = 0;
   if (t.node_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(t.node_total) * 4);
-  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, t.node_parent, t.leaf_parent,
-           t.visits, t.leaf_boxes, t.node_boxes, s.header);
-  enqueue(s.queue, s.k.bvh_boxes, t.leaf_total);
+  set_args(s.k.bvh_refit_boxes, f.sorted_ids, t.corners, s.local_pos, s.transform_buffer,
+           s.mesh_tri_first_buffer, s.mesh_count, f.leaf_home, f.nodes, t.node_parent,
+           t.leaf_parent, t.visits, t.leaf_boxes, t.node_boxes, s.header, f.sorted_tris);
+  enqueue(s.queue, s.k.bvh_refit_boxes, t.leaf_total);
   f.wide_nodes = frame_buffer(std::max<size_t>(t.wide_total, 1) * sizeof(DeviceBvh4Node));
   f.wide_count = t.wide_total;
   set_args(s.k.bvh_wide_nodes, f.nodes, t.wide_id, t.node_boxes, t.leaf_boxes, f.wide_nodes,

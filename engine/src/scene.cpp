@@ -182,11 +182,12 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     cl::Program bvh_program = programs.get("bvh.cl");
     k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");
     k.bvh_boxes = cl::Kernel(bvh_program, "bvh_boxes");
+    k.bvh_refit_boxes = cl::Kernel(bvh_program, "bvh_refit_boxes");
     k.bvh_wide_flags = cl::Kernel(bvh_program, "bvh_wide_flags");
     k.bvh_wide_nodes = cl::Kernel(bvh_program, "bvh_wide_nodes");
     k.bvh_wide_root = cl::Kernel(bvh_program, "bvh_wide_root");
     k.bvh_area_partial = cl::Kernel(bvh_program, "bvh_area_partial");
-    k.gather_sorted = cl::Kernel(tree, "gather_sorted");
+    k.sorted_corners = cl::Kernel(tree, "sorted_corners");
     k.write_references = cl::Kernel(refs, "write_references");
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "creating a scene of " + std::to_string(tri_count) + " triangles");

@@ -40,7 +40,7 @@ struct Scene::Impl {
         link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists, sort_node_lists,
         mark_node_lists, leaf_content_boxes, gather_triangles, count_references, write_references,
         bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial,
-        gather_sorted;
+        sorted_corners, bvh_refit_boxes;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
@@ -50,6 +50,7 @@ struct Scene::Impl {
     uint32_t refits_since_rebuild = 0;
     double area_at_rebuild = 0;  // summed surface area of the binary nodes' boxes
     cl::Buffer nodes, leaf_home, sorted_ids, node_parent, leaf_parent, visits, wide_id;
+    cl::Buffer corners;                 // uint[3 * triangles]: vertex ids in the sorted order
     cl::Buffer node_boxes, leaf_boxes;  // scratch of the latest build or refit
     uint32_t node_total = 0, leaf_total = 0, wide_total = 0;
     uint32_t head[detail::kHeaderWords] = {};  // header words after the rebuild

@@ -297,6 +297,11 @@ TestScene scaled_scene(TestScene scene, float scale) {
   return scene;
 }
 
+Transform rotation_z(double angle, double scale, V3 t) {
+  const float c = float(scale * std::cos(angle)), s = float(scale * std::sin(angle));
+  return {c, -s, 0, float(t.x), s, c, 0, float(t.y), 0, 0, float(scale), float(t.z)};
+}
+
 TestScene icosphere(uint32_t subdivisions, float radius, V3 centre) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
   std::vector<V3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},

@@ -61,6 +61,8 @@ TestScene offset_scene(TestScene scene, float offset);
 /// Every position scaled by `scale` (in float).
 TestScene scaled_scene(TestScene scene, float scale);
 /// A closed icosphere of 20 * 4^subdivisions triangles (shared vertices, consistent winding).
+/// A mesh transform: rotation by `angle` about z, uniform `scale`, then translation `t`.
+Transform rotation_z(double angle, double scale, V3 t);
 TestScene icosphere(uint32_t subdivisions, float radius, V3 centre = {});
 /// A closed box [lo, hi] whose faces are n x n grids of quads (shared vertices).
 TestScene closed_box(uint32_t n, V3 lo, V3 hi);

@@ -53,6 +53,37 @@ TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
   }
 }
 
+TEST(Bvh, RefitFollowsEveryMeshsPositionsAndTransform) {
+  // Two meshes: one deformed, one moved by its transform; the refit reads each triangle's
+  // vertex ids in the rebuild's order and its own mesh's transform.
+  std::vector<MeshData> m = {icosphere(3, 1.0f).meshes[0], random_soup(81, 2000).meshes[0]};
+  BuildConfig cfg;
+  cfg.structure = Structure::kBvh;
+  cfg.refit = true;
+  cfg.refit_max_frames = 100;
+  cfg.refit_max_area_growth = 100.0f;
+  BuildConfig fresh_cfg;
+  fresh_cfg.structure = Structure::kBvh;
+  Scene scene(engine(), m, cfg);
+  ASSERT_FALSE(scene.build()->stats().refitted);
+  std::vector<MeshData> cur = m;
+  for (int frame = 1; frame <= 3; ++frame) {
+    cur[0].positions = wave(m[0].positions, 0.5f * frame, 0.04f * frame);
+    scene.set_positions(0, cur[0].positions);
+    cur[1].transform = rotation_z(0.2 * frame, 1.0, {0.1 * frame, -0.05 * frame, 0});
+    scene.set_transform(1, cur[1].transform);
+    std::shared_ptr<const Frame> r = scene.build();
+    ASSERT_TRUE(r->stats().refitted) << "frame " << frame;
+    Scene fresh(engine(), cur, fresh_cfg);
+    const TestScene now{"sphere and soup, frame " + std::to_string(frame), cur};
+    const OracleScene os = make_oracle_scene(cur);
+    EXPECT_TRUE(check_frame(*r, os, {}).ok()) << now.name;
+    const std::vector<Ray> rays = mixed_rays(90 + frame, 300, now);
+    expect_same_answers(*r, *fresh.build(), rays, now.name + ": refit against rebuild");
+    expect_hits_match_both(*r, Oracle(os), rays, now.name + " (refitted)");
+  }
+}
+
 TEST(Bvh, HeldRefitFramesKeepTheirBoxes) {
   // Refit frames share the rebuild's topology (nodes, leaf table, order) and write new
   // triangles and boxes into recycled buffers: a refit frame still held keeps its own.

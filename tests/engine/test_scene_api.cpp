@@ -63,11 +63,6 @@ std::string canonical_tree(const HostTree& t) {
   return out;
 }
 
-Transform rotation_z(double angle, double scale, V3 t) {
-  const float c = float(scale * std::cos(angle)), s = float(scale * std::sin(angle));
-  return {c, -s, 0, float(t.x), s, c, 0, float(t.y), 0, 0, float(scale), float(t.z)};
-}
-
 TEST(SceneApi, Counts) {
   std::vector<MeshData> m = {random_soup(1, 10).meshes[0], MeshData{}, random_soup(2, 7).meshes[0]};
   Scene s(engine(), m);
