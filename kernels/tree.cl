@@ -197,23 +197,36 @@ __kernel void compact_root(__global const uint* node_ids, __global const uint* l
   header[kHeaderRoot] = compact_ref(header[kHeaderRoot], node_ids, leaf_ids);
 }
 
-// The triangles in Morton order, each as 9 floats, with their global ids:
-// traversal then reads leaf triangles from nearby memory.
-__kernel void gather_triangles(__global const ulong* keys, uint n, uint id_bits,
-                               __global const float* local_pos, __global const uint* tri_vertices,
-                               __global const float* transforms,
-                               __global const uint* mesh_tri_first, uint mesh_count,
-                               __global float* sorted_tris, __global uint* sorted_ids) {
-  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
+// Each sorted triangle's global id (sorted_ids), and each triangle's place
+// in the Morton order (rank, the inverse), from the sorted keys.
+__kernel void sorted_ranks(__global const ulong* keys, uint n, uint id_bits,
+                           __global uint* sorted_ids, __global uint* rank) {
   uint r = get_global_id(0);
   if (r >= n) return;
   uint id = (uint)(keys[r] & ((((ulong)1) << id_bits) - 1));
+  sorted_ids[r] = id;
+  rank[id] = r;
+}
+
+// The triangles in Morton order, each as 9 floats: a work-item per triangle
+// in id order reads its vertices through the index buffer in file order and
+// stores the triangle at its rank: traversal then reads leaf triangles from
+// nearby memory. Scattered stores overlap where the scattered loads of
+// gathering in Morton order waited on each other (dragon, 2 cores: the
+// stage's 21-23 ms went to 16-18).
+__kernel void scatter_triangles(__global const uint* rank, uint n, __global const float* local_pos,
+                                __global const uint* tri_vertices, __global const float* transforms,
+                                __global const uint* mesh_tri_first, uint mesh_count,
+                                __global float* sorted_tris) {
+  uint t = get_global_id(0);
+  if (t >= n) return;
+  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
   float3 a, b, c;
-  load_world_triangle(in, id, &a, &b, &c);
+  load_world_triangle(in, t, &a, &b, &c);
+  uint r = rank[t];
   vstore3(a, 3 * r + 0, sorted_tris);
   vstore3(b, 3 * r + 1, sorted_tris);
   vstore3(c, 3 * r + 2, sorted_tris);
-  sorted_ids[r] = id;
 }
 
 // The vertex ids of each triangle in Morton order, kept for the BVH refits:

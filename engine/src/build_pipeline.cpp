@@ -140,10 +140,14 @@ void BuildRun::runs_and_triangles() {
   enqueue(s.queue, s.k.unique_compact, blocks, 1);
   frame->sorted_tris = frame_buffer(size_t(n) * 36);
   frame->sorted_ids = frame_buffer(size_t(n) * 4);
-  set_args(s.k.gather_triangles, *sorted, n, id_bits, s.local_pos, s.tri_vertices,
-           s.transform_buffer, s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris,
-           frame->sorted_ids);
-  enqueue(s.queue, s.k.gather_triangles, n);
+  // Each triangle's rank, then the triangles stored at their ranks (see
+  // scatter_triangles). leaf_count is free until the radix tree.
+  cl::Buffer& rank = s.leaf_count;
+  set_args(s.k.sorted_ranks, *sorted, n, id_bits, frame->sorted_ids, rank);
+  enqueue(s.queue, s.k.sorted_ranks, n);
+  set_args(s.k.scatter_triangles, rank, n, s.local_pos, s.tri_vertices, s.transform_buffer,
+           s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris);
+  enqueue(s.queue, s.k.scatter_triangles, n);
   if (s.keep_keys) {
     frame->sorted_keys = frame_buffer(size_t(n) * 8);
     s.queue.enqueueCopyBuffer(*sorted, frame->sorted_keys, 0, 0, size_t(n) * 8);

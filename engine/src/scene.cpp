@@ -177,7 +177,6 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.sort_node_lists = cl::Kernel(refs, "sort_lists");
     k.mark_node_lists = cl::Kernel(refs, "mark_node_lists");
     k.leaf_content_boxes = cl::Kernel(refs, "leaf_content_boxes");
-    k.gather_triangles = cl::Kernel(tree, "gather_triangles");
     k.count_references = cl::Kernel(refs, "count_references");
     cl::Program bvh_program = programs.get("bvh.cl");
     k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");
@@ -188,6 +187,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.bvh_wide_root = cl::Kernel(bvh_program, "bvh_wide_root");
     k.bvh_area_partial = cl::Kernel(bvh_program, "bvh_area_partial");
     k.sorted_corners = cl::Kernel(tree, "sorted_corners");
+    k.sorted_ranks = cl::Kernel(tree, "sorted_ranks");
+    k.scatter_triangles = cl::Kernel(tree, "scatter_triangles");
     k.write_references = cl::Kernel(refs, "write_references");
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "creating a scene of " + std::to_string(tri_count) + " triangles");

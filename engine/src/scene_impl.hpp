@@ -38,9 +38,9 @@ struct Scene::Impl {
     cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,
         radix_scatter, block_sums, scan_block_sums, block_scan, unique_count, unique_compact,
         link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists, sort_node_lists,
-        mark_node_lists, leaf_content_boxes, gather_triangles, count_references, write_references,
-        bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial,
-        sorted_corners, bvh_refit_boxes;
+        mark_node_lists, leaf_content_boxes, count_references, write_references, bvh_parents,
+        bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial, sorted_corners,
+        bvh_refit_boxes, sorted_ranks, scatter_triangles;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
