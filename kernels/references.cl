@@ -26,6 +26,20 @@
 // triangle position (sort_lists), so two builds of one scene give the same
 // bytes.
 
+// Do the three axes x*e, y*e, z*e separate the triangle from the box (centred
+// at the origin, half extents h)? `on` is a vertex on edge e, `off` the
+// third; vmax bounds the vertices' magnitudes for the tolerance.
+inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3 vmax, float rel) {
+  float3 p = cross(e, on), q = cross(e, off);
+  float3 ae = fabs(e);
+  // |x*e| . h, |y*e| . h, |z*e| . h, and the same with h + vmax.
+  float3 r = (float3)(ae.z * h.y + ae.y * h.z, ae.z * h.x + ae.x * h.z, ae.y * h.x + ae.x * h.y);
+  float3 g = h + vmax;
+  float3 mag = (float3)(ae.z * g.y + ae.y * g.z, ae.z * g.x + ae.x * g.z, ae.y * g.x + ae.x * g.y);
+  float3 limit = r + rel * mag;
+  return any(fmin(p, q) > limit) || any(fmax(p, q) < -limit);
+}
+
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only
@@ -43,23 +57,23 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, Box box) {
   float3 tmin = fmin(fmin(v0, v1), v2), tmax = fmax(fmax(v0, v1), v2);
   float3 slack = rel * (half_size + fmax(fabs(tmin), fabs(tmax)));
   if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
-  // Triangle normal and the nine edge-cross-axis directions.
-  float3 e[3] = {v1 - v0, v2 - v1, v0 - v2};
-  float3 axes[10];
-  axes[0] = cross(e[0], e[1]);
-  for (uint i = 0; i < 3; ++i) {
-    axes[1 + 3 * i] = (float3)(0.0f, -e[i].z, e[i].y);
-    axes[2 + 3 * i] = (float3)(e[i].z, 0.0f, -e[i].x);
-    axes[3 + 3 * i] = (float3)(-e[i].y, e[i].x, 0.0f);
-  }
-  for (uint i = 0; i < 10; ++i) {
-    float3 n = axes[i];
-    float p0 = dot(n, v0), p1 = dot(n, v1), p2 = dot(n, v2);
-    float r = dot(fabs(n), half_size);
-    float mag = dot(fabs(n), half_size + fmax(fmax(fabs(v0), fabs(v1)), fabs(v2)));
-    float tol = rel * mag;
-    if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
-  }
+  // The nine edge-cross-axis directions, three at a time: for edge e the
+  // axes x*e, y*e, z*e project a point v to cross(e, v) and the box to
+  // r = |axes| . half_size. Two of the three vertices project alike on an
+  // edge's axes (the edge's own ends), so the edge's ends and the third
+  // vertex decide; the tolerance covers their rounding apart.
+  float3 vmax = fmax(fmax(fabs(v0), fabs(v1)), fabs(v2));
+  float3 e0 = v1 - v0, e1 = v2 - v1, e2 = v0 - v2;
+  if (edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
+      edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
+      edge_axes_separate(e2, v2, v1, half_size, vmax, rel))
+    return false;
+  // The triangle's normal.
+  float3 n = cross(e0, e1);
+  float p0 = dot(n, v0), p1 = dot(n, v1), p2 = dot(n, v2);
+  float r = dot(fabs(n), half_size);
+  float tol = rel * dot(fabs(n), half_size + vmax);
+  if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
   return true;
 }
 
@@ -126,9 +140,11 @@ inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* l
   return node;
 }
 
-#define kModeCount 0u      // count, remember the first kInlineLeaves, stop past the limit
-#define kModeWrite 1u      // write references into slots taken from leaf_count
-#define kModeIncrement 2u  // add one to leaf_count of each leaf
+#define kModeCount \
+  0u                   // add one to leaf_count of each leaf, remember the first kInlineLeaves,
+                       // stop past the limit
+#define kModeWrite 1u  // write references into slots taken from leaf_count
+#define kModeUndo 2u   // take back what kModeCount added before it stopped (same walk)
 
 // Visits the leaves other than `home` that triangle r touches, below the
 // start node, in a fixed order, doing what `mode` says at each. Returns the
@@ -185,15 +201,18 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
     // The exact test at every leaf: inner nodes are pruned by the box, which
     // is cheaper and gives the same references.
     if (reached && leaf != home && triangle_touches_box(a, b, c, box)) {
-      if (mode == kModeCount) {
-        if (visited == limit) return kAborted;  // over the cap: stop counting
-        if (visited < kInlineLeaves) first_leaves[visited] = leaf;
-      } else if (mode == kModeWrite) {
+      if (mode == kModeWrite) {
         // leaf_count counts down from the leaf's total: a free slot each time.
         uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
         refs[leaf_first[leaf] + slot] = r;
       } else {
-        atomic_inc(&leaf_count[leaf]);
+        if (visited == limit) return kAborted;  // over the cap: stop counting
+        if (mode == kModeCount) {
+          if (visited < kInlineLeaves) first_leaves[visited] = leaf;
+          atomic_inc(&leaf_count[leaf]);
+        } else {
+          atomic_dec(&leaf_count[leaf]);
+        }
       }
       visited += 1;
     }
@@ -307,6 +326,10 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   uint count = descend(a, b, c, r, home, start_ref, start_box, nodes, kModeCount, max_leaves - 1u,
                        first, leaf_count, leaf_count, leaf_count);
   if (count == kAborted) {
+    // The same walk again, stopping where the count stopped, takes back its
+    // additions (rare: the triangles too big for the leaves).
+    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeUndo, max_leaves - 1u, first,
+            leaf_count, leaf_count, leaf_count);
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
     DescentEntry pieces[kFrontierCapacity];
@@ -323,13 +346,7 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   }
   tri_foreign[r] = count;
   if (count <= kInlineLeaves) {
-    for (uint i = 0; i < count; ++i) {
-      inline_leaves[kInlineLeaves * r + i] = first[i];
-      atomic_inc(&leaf_count[first[i]]);
-    }
-  } else {
-    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeIncrement, 0, first, leaf_count,
-            leaf_count, leaf_count);
+    for (uint i = 0; i < count; ++i) inline_leaves[kInlineLeaves * r + i] = first[i];
   }
 }
 
