@@ -44,9 +44,7 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only
 // add a reference, never lose one.
-inline bool triangle_touches_box(float3 a, float3 b, float3 c, Box box) {
-  float3 lo = (float3)(box.lo[0], box.lo[1], box.lo[2]);
-  float3 hi = (float3)(box.hi[0], box.hi[1], box.hi[2]);
+inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
   // A vertex inside the closed box settles it (exact comparisons); most
   // triangles meet the leaves they touch with a vertex.
   if (all(a >= lo && a <= hi) || all(b >= lo && b <= hi) || all(c >= lo && c <= hi)) return true;
@@ -77,6 +75,17 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, Box box) {
   return true;
 }
 
+inline bool triangle_touches_region(float3 a, float3 b, float3 c, Box box) {
+  return triangle_touches_box(a, b, c, (float3)(box.lo[0], box.lo[1], box.lo[2]),
+                              (float3)(box.hi[0], box.hi[1], box.hi[2]));
+}
+
+// v with its `axis` component set to p: boxes stay in registers (an array
+// indexed by the axis lives in memory, and every update waited on a store).
+inline float3 with_axis(float3 v, uint axis, float p) {
+  return (float3)(axis == 0 ? p : v.x, axis == 1 ? p : v.y, axis == 2 ? p : v.z);
+}
+
 // A region with its infinite (root) sides replaced by the root bounds.
 inline Box clamp_to_root(Box region, __global const Grid* grid) {
   for (uint a = 0; a < 3; ++a) {
@@ -97,6 +106,12 @@ typedef struct {
   uint ref;
   Box box;
 } DescentEntry;
+
+// A descent's pending node and its box.
+typedef struct {
+  float3 lo, hi;
+  uint ref;
+} BoxEntry;
 
 #define kPruneAfter 4u
 // Nodes one triangle's descent may visit before it is declared oversized:
@@ -154,10 +169,11 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
                     __global uint* leaf_count, __global const uint* leaf_first,
                     __global uint* refs) {
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
-  DescentEntry stack[kStackSize];
+  BoxEntry stack[kStackSize];
   uint top = 0;
   uint ref = start_ref;
-  Box box = start_box;
+  float3 lo = (float3)(start_box.lo[0], start_box.lo[1], start_box.lo[2]);
+  float3 hi = (float3)(start_box.hi[0], start_box.hi[1], start_box.hi[2]);
   uint visited = 0, straddles = 0, nodes_visited = 0;
   for (;;) {
     bool reached = true;
@@ -168,30 +184,28 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
       bool go_left = get_axis(tlo, axis) <= p;
       bool go_right = get_axis(thi, axis) >= p;
       if (++nodes_visited > kNodeBudget) return kAborted;
+      float3 left_hi = with_axis(hi, axis, p), right_lo = with_axis(lo, axis, p);
       if (go_left && go_right) {
         // A large triangle's box can reach far more leaves than its surface:
         // after a few straddles, prune the sides by the exact test too.
         if (++straddles > kPruneAfter) {
-          Box left_box = box, right_box = box;
-          left_box.hi[axis] = p;
-          right_box.lo[axis] = p;
-          go_left = triangle_touches_box(a, b, c, left_box);
-          go_right = triangle_touches_box(a, b, c, right_box);
+          go_left = triangle_touches_box(a, b, c, lo, left_hi);
+          go_right = triangle_touches_box(a, b, c, right_lo, hi);
         }
       }
       if (go_left && go_right) {
         stack[top].ref = node_right(node);
-        stack[top].box = box;
-        stack[top].box.lo[axis] = p;
+        stack[top].lo = right_lo;
+        stack[top].hi = hi;
         ++top;
         ref = node_left(node);
-        box.hi[axis] = p;
+        hi = left_hi;
       } else if (go_left) {
         ref = node_left(node);
-        box.hi[axis] = p;
+        hi = left_hi;
       } else if (go_right) {
         ref = node_right(node);
-        box.lo[axis] = p;
+        lo = right_lo;
       } else {
         reached = false;  // the exact test found neither side (rounding at a degenerate box)
         break;
@@ -200,7 +214,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
     uint leaf = ref_index(ref);
     // The exact test at every leaf: inner nodes are pruned by the box, which
     // is cheaper and gives the same references.
-    if (reached && leaf != home && triangle_touches_box(a, b, c, box)) {
+    if (reached && leaf != home && triangle_touches_box(a, b, c, lo, hi)) {
       if (mode == kModeWrite) {
         // leaf_count counts down from the leaf's total: a free slot each time.
         uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
@@ -219,7 +233,8 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
     if (top == 0) return visited;
     --top;
     ref = stack[top].ref;
-    box = stack[top].box;
+    lo = stack[top].lo;
+    hi = stack[top].hi;
   }
 }
 
@@ -259,14 +274,14 @@ inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box
       left.box.hi[axis] = node.plane;
       right.ref = node_right(node);
       right.box.lo[axis] = node.plane;
-      if (triangle_touches_box(a, b, c, left.box)) {
+      if (triangle_touches_region(a, b, c, left.box)) {
         if (next_count == cap) {
           over = true;
         } else {
           next[next_count++] = left;
         }
       }
-      if (!over && triangle_touches_box(a, b, c, right.box)) {
+      if (!over && triangle_touches_region(a, b, c, right.box)) {
         if (next_count == cap) {
           over = true;
         } else {
