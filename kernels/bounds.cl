@@ -3,11 +3,17 @@
 // Partial bounds of a contiguous chunk of triangles: centroid box (the Morton
 // grid) and vertex box (the root region). 12 floats per chunk. One work-item
 // per chunk walks it in order, which keeps the reduction simple and streaming.
+// Each triangle's box centre is kept for morton_keys, which then streams
+// through them instead of reading every triangle's vertices a second time
+// (scattered loads): x and y in the triangle's key slot (keys_a, which
+// morton_keys overwrites in place), z in the other key half (keys_b, free
+// until the sort).
 __kernel void triangle_bounds_partial(__global const float* local_pos,
                                       __global const uint* tri_vertices,
                                       __global const float* transforms,
                                       __global const uint* mesh_tri_first, uint mesh_count,
-                                      uint tri_count, uint chunk, __global float* partials) {
+                                      uint tri_count, uint chunk, __global float* partials,
+                                      __global ulong* centre_xy, __global float* centre_z) {
   SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
   uint g = get_global_id(0);
   uint begin = g * chunk;
@@ -19,6 +25,8 @@ __kernel void triangle_bounds_partial(__global const float* local_pos,
     load_world_triangle(in, t, &a, &b, &c);
     float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
     float3 centre = 0.5f * (lo + hi);
+    centre_xy[t] = as_ulong(centre.xy);
+    centre_z[t] = centre.z;
     cmin = fmin(cmin, centre);
     cmax = fmax(cmax, centre);
     bmin = fmin(bmin, lo);

@@ -109,11 +109,13 @@ __kernel void morton_tables(__global const Grid* grid_in, __global ulong* deposi
   }
 }
 
+// The cell of coordinate c: floor((c - origin) * inv_cell) clamped to the
+// grid. Clamped to [0, top] first, the conversion's truncation is the floor
+// (PoCL's floor() is a long software sequence; this gives the same cells).
 inline uint quantize(float c, float origin, float inv_cell, uint bits) {
   if (bits == 0) return 0;
-  float q = floor((c - origin) * inv_cell);
   float top = (float)((1u << bits) - 1u);
-  return (uint)clamp(q, 0.0f, top);
+  return (uint)clamp((c - origin) * inv_cell, 0.0f, top);
 }
 
 inline ulong deposit_axis(__global const ulong* deposit, uint a, uint q) {
@@ -122,19 +124,15 @@ inline ulong deposit_axis(__global const ulong* deposit, uint a, uint q) {
 }
 
 // Key of every triangle: its bounding-box centre's code, with its id below.
-__kernel void morton_keys(__global const float* local_pos, __global const uint* tri_vertices,
-                          __global const float* transforms, __global const uint* mesh_tri_first,
-                          uint mesh_count, uint tri_count, __global const Grid* grid,
+// The centres come from triangle_bounds_partial (x, y in the key's own slot).
+__kernel void morton_keys(__global const float* centre_z, uint tri_count, __global const Grid* grid,
                           __global const ulong* deposit, __global ulong* keys) {
-  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
   uint t = get_global_id(0);
   if (t >= tri_count) return;
-  float3 a, b, c;
-  load_world_triangle(in, t, &a, &b, &c);
-  float3 centre = 0.5f * (fmin(fmin(a, b), c) + fmax(fmax(a, b), c));
-  uint qx = quantize(centre.x, grid->origin[0], grid->inv_cell[0], grid->bits[0]);
-  uint qy = quantize(centre.y, grid->origin[1], grid->inv_cell[1], grid->bits[1]);
-  uint qz = quantize(centre.z, grid->origin[2], grid->inv_cell[2], grid->bits[2]);
+  float2 xy = as_float2(keys[t]);
+  uint qx = quantize(xy.x, grid->origin[0], grid->inv_cell[0], grid->bits[0]);
+  uint qy = quantize(xy.y, grid->origin[1], grid->inv_cell[1], grid->bits[1]);
+  uint qz = quantize(centre_z[t], grid->origin[2], grid->inv_cell[2], grid->bits[2]);
   ulong code =
       deposit_axis(deposit, 0, qx) | deposit_axis(deposit, 1, qy) | deposit_axis(deposit, 2, qz);
   keys[t] = (code << grid->id_bits) | (ulong)t;

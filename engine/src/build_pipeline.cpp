@@ -91,15 +91,15 @@ void BuildRun::bounds_and_keys() {
     s.transforms_dirty = false;
   }
   set_args(s.k.triangle_bounds_partial, s.local_pos, s.tri_vertices, s.transform_buffer,
-           s.mesh_tri_first_buffer, s.mesh_count, n, chunk, s.partials);
+           s.mesh_tri_first_buffer, s.mesh_count, n, chunk, s.partials, s.keys_a, s.keys_b);
   enqueue(s.queue, s.k.triangle_bounds_partial, blocks, 1);
   stage("bounds");
   set_args(s.k.grid_setup, s.partials, blocks, code_budget, id_bits, frame->grid_buffer);
   enqueue(s.queue, s.k.grid_setup, 1, 1);
   set_args(s.k.morton_tables, frame->grid_buffer, s.deposit, s.extract);
   enqueue(s.queue, s.k.morton_tables, 3 * 8 * 256);
-  set_args(s.k.morton_keys, s.local_pos, s.tri_vertices, s.transform_buffer,
-           s.mesh_tri_first_buffer, s.mesh_count, n, frame->grid_buffer, s.deposit, s.keys_a);
+  // The centres the bounds pass left in keys_a (x, y) and keys_b (z).
+  set_args(s.k.morton_keys, s.keys_b, n, frame->grid_buffer, s.deposit, s.keys_a);
   enqueue(s.queue, s.k.morton_keys, n);
   stage("morton");
 }
