@@ -19,6 +19,7 @@ typedef struct {
   float tmin;
   float tmax;
   uint kx, ky, kz;
+  uint4 perm;  // (kx, ky, kz, 3): shuffles a vertex into the ray's axis order
   float sx, sy, sz;
 #ifdef PATHKD_HAS_FP64
   double3 dir_d;  // the direction, for t in double
@@ -45,6 +46,7 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
   f.kx = kx;
   f.ky = ky;
   f.kz = kz;
+  f.perm = (uint4)(kx, ky, kz, 3u);
   float dz = get_axis(d, kz);
   f.sx = get_axis(d, kx) / dz;
   f.sy = get_axis(d, ky) / dz;
@@ -55,11 +57,15 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
 // Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
 inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
                                float* t_out, float* u_out, float* v_out) {
-  float3 A = v0 - f->org, B = v1 - f->org, C = v2 - f->org;
-  float Az = get_axis(A, f->kz), Bz = get_axis(B, f->kz), Cz = get_axis(C, f->kz);
-  float Ax = get_axis(A, f->kx) - f->sx * Az, Ay = get_axis(A, f->ky) - f->sy * Az;
-  float Bx = get_axis(B, f->kx) - f->sx * Bz, By = get_axis(B, f->ky) - f->sy * Bz;
-  float Cx = get_axis(C, f->kx) - f->sx * Cz, Cy = get_axis(C, f->ky) - f->sy * Cz;
+  // The vertices relative to the origin in the ray's axis order (one shuffle
+  // each instead of selecting every component by axis).
+  float4 A = shuffle((float4)(v0 - f->org, 0.0f), f->perm);
+  float4 B = shuffle((float4)(v1 - f->org, 0.0f), f->perm);
+  float4 C = shuffle((float4)(v2 - f->org, 0.0f), f->perm);
+  float Az = A.z, Bz = B.z, Cz = C.z;
+  float Ax = A.x - f->sx * Az, Ay = A.y - f->sy * Az;
+  float Bx = B.x - f->sx * Bz, By = B.y - f->sy * Bz;
+  float Cx = C.x - f->sx * Cz, Cy = C.y - f->sy * Cz;
   float U = Cx * By - Cy * Bx;
   float V = Ax * Cy - Ay * Cx;
   float W = Bx * Ay - By * Ax;
