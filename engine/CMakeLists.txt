@@ -14,7 +14,7 @@ add_library(pathkd_engine
   src/cl_programs.cpp
   src/engine.cpp
   src/scene.cpp
-  src/frame_buffer_pool.cpp
+  src/buffer_pool.cpp
   src/build_pipeline.cpp
   src/build_kd.cpp
   src/build_bvh.cpp

@@ -52,7 +52,7 @@ namespace detail {
 
 BuildRun::BuildRun(Scene::Impl& s) : scene(s), frame(std::make_unique<Frame::Impl>()) {
   start = stage_start = std::chrono::steady_clock::now();
-  scene.frame_pool.begin_build();
+  scene.frame_pool.begin_use();
   frame->engine = &scene.engine;
   frame->mesh_count = scene.mesh_count;
   frame->mesh_tri_first = scene.mesh_tri_first_buffer;

@@ -12,6 +12,7 @@ Engine::Impl::Impl(const EngineOptions& options) {
     queue = cl::CommandQueue(context, device);
     programs = std::make_unique<detail::ProgramCache>(context, device);
     trace_buffers = std::make_unique<detail::TraceBufferPool>(context);
+    trace_scratch = std::make_unique<detail::BufferPool>(context);
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "opening device " + info.name);
   }

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "buffer_pool.hpp"
 #include "cl_include.hpp"
 #include "cl_programs.hpp"
 #include "device_types.hpp"
@@ -58,6 +59,8 @@ struct Engine::Impl {
   cl::Program trace_program;
   cl::Program packet8_program, packet16_program;  // trace_bvh_packet.cl at 8 and 16 lanes
   std::unique_ptr<detail::TraceBufferPool> trace_buffers;
+  /// The scratch of sorted traces (keys, reordered rays and hits), recycled.
+  std::unique_ptr<detail::BufferPool> trace_scratch;
 
   explicit Impl(const EngineOptions& options);
 };

@@ -56,7 +56,6 @@ TracePlan plan_trace(std::span<const Ray> rays, RayOrder order, uint32_t lanes) 
 
 OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
                        const DeviceGrid& grid) {
-  const cl::Context& context = engine.context;
   cl::CommandQueue& queue = engine.queue;
   cl::Program order_program = engine.programs->get("ray_order.cl");
   cl::Program sort_program = engine.programs->get("radix_sort.cl", "-DRADIX_BITS=8");
@@ -65,8 +64,14 @@ OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
   const uint32_t id_bits = std::max(1u, ceil_log2(n));
   constexpr uint32_t kKeyBits = 33;  // 3 octant bits, 30 Morton bits
   constexpr uint32_t kRadixBits = 8, kRadix = 1u << kRadixBits;
-  cl::Buffer keys_a(context, CL_MEM_READ_WRITE, size_t(n) * 8);
-  cl::Buffer keys_b(context, CL_MEM_READ_WRITE, size_t(n) * 8);
+  // Fresh buffers every call cost a page fault per 4 KB touched on the CPU device
+  // (72 bytes a ray): they come from the engine's pool.
+  BufferPool& pool = *engine.trace_scratch;
+  pool.begin_use();
+  uint64_t bytes = 0;
+  auto scratch = [&](size_t size) { return pool.acquire(size, &bytes); };
+  cl::Buffer keys_a = scratch(size_t(n) * 8);
+  cl::Buffer keys_b = scratch(size_t(n) * 8);
   float lo[3], scale[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = grid.bounds_lo[a];
@@ -81,9 +86,9 @@ OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
   const uint32_t blocks = block_count(n), chunk = chunk_size(n, blocks);
   const uint32_t digits = kRadix * blocks;
   const uint32_t scan_blocks = block_count(digits), scan_chunk = chunk_size(digits, scan_blocks);
-  cl::Buffer histogram(context, CL_MEM_READ_WRITE, size_t(digits) * 4);
-  cl::Buffer block_sums(context, CL_MEM_READ_WRITE, size_t(scan_blocks) * 4);
-  cl::Buffer total(context, CL_MEM_READ_WRITE, 4);
+  cl::Buffer histogram = scratch(size_t(digits) * 4);
+  cl::Buffer block_sums = scratch(size_t(scan_blocks) * 4);
+  cl::Buffer total = scratch(4);
   cl::Kernel hist(sort_program, "radix_histogram"), scatter(sort_program, "radix_scatter");
   cl::Kernel sums(scan_program, "block_sums"), scan_sums(scan_program, "scan_block_sums"),
       scan(scan_program, "block_scan");
@@ -104,9 +109,9 @@ OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
   }
 
   OrderedRays ordered;
-  ordered.rays = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * sizeof(Ray));
-  ordered.origin_of = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * 4);
-  ordered.hits = cl::Buffer(context, CL_MEM_READ_WRITE, size_t(n) * kHitWords * 4);
+  ordered.rays = scratch(size_t(n) * sizeof(Ray));
+  ordered.origin_of = scratch(size_t(n) * 4);
+  ordered.hits = scratch(size_t(n) * kHitWords * 4);
   cl::Kernel gather(order_program, "gather_ordered_rays");
   set_args(gather, rays, *in, n, id_bits, ordered.rays, ordered.origin_of);
   enqueue(queue, gather, n);

@@ -6,8 +6,8 @@
 #include <span>
 #include <vector>
 
+#include "buffer_pool.hpp"
 #include "engine_impl.hpp"
-#include "frame_buffer_pool.hpp"
 
 namespace pathkd {
 
@@ -32,7 +32,7 @@ struct Scene::Impl {
   size_t key_storage_bytes = 0;   // both key halves
   uint64_t persistent_bytes = 0;  // everything above
   /// The frames' own buffers, recycled from build to build.
-  detail::FrameBufferPool frame_pool;
+  detail::BufferPool frame_pool;
 
   struct Kernels {
     cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,

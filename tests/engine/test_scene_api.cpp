@@ -212,7 +212,7 @@ size_t shared_count(const std::vector<uintptr_t>& a, const std::vector<uintptr_t
 
 TEST(SceneApi, BuildsRecycleOnlyReleasedFramesBuffers) {
   // Builds take their buffers from the scene's pool: a frame someone still holds keeps its
-  // own, a released frame's are written by the next build (frame_buffer_pool.hpp).
+  // own, a released frame's are written by the next build (engine/src/buffer_pool.hpp).
   std::vector<MeshData> m = {random_soup(61, 3000).meshes[0]};
   Scene scene(engine(), m, test_config());
   const std::shared_ptr<const Frame> kept = scene.build();

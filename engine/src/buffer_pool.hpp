@@ -1,4 +1,5 @@
-// Device buffers of a scene's frames, recycled from build to build.
+// Device buffers recycled from build to build (a scene's frames) or from
+// trace to trace (the scratch of sorted traces).
 //
 // Every frame gets new buffers (frames are immutable and may be traced while
 // the next one builds), but allocating them afresh each frame is costly: on
@@ -24,14 +25,14 @@
 
 namespace pathkd::detail {
 
-class FrameBufferPool {
+class BufferPool {
  public:
-  explicit FrameBufferPool(cl::Context context) : context_(std::move(context)) {}
+  explicit BufferPool(cl::Context context) : context_(std::move(context)) {}
 
-  /// Starts a build: buffers their holders have let go become free, and those
-  /// free since the previous call without being taken are released (so the
-  /// pool keeps about one frame's buffers beyond the frames alive).
-  void begin_build();
+  /// Starts a build (or a trace): buffers their holders have let go become
+  /// free, and those free since the previous call without being taken are
+  /// released (so the pool keeps about one build's buffers beyond those alive).
+  void begin_use();
   /// A buffer of at least `bytes`; its capacity is added to `*counter`.
   cl::Buffer acquire(size_t bytes, uint64_t* counter);
   /// Bytes held by free buffers (for the memory figures).
@@ -42,7 +43,7 @@ class FrameBufferPool {
     cl::Buffer buffer;
     size_t capacity = 0;
     bool lent = false;
-    bool free_at_begin = false;  // at the last begin_build
+    bool free_at_begin = false;  // at the last begin_use
     bool taken_since_begin = false;
   };
   void reclaim();  // with mutex_ held

@@ -1,4 +1,4 @@
-#include "frame_buffer_pool.hpp"
+#include "buffer_pool.hpp"
 
 #include <algorithm>
 
@@ -20,13 +20,13 @@ bool fits(size_t capacity, size_t bytes) {
 }
 }  // namespace
 
-void FrameBufferPool::reclaim() {
+void BufferPool::reclaim() {
   for (Entry& e : entries_) {
     if (e.lent && e.buffer.getInfo<CL_MEM_REFERENCE_COUNT>() == 1) e.lent = false;
   }
 }
 
-void FrameBufferPool::begin_build() {
+void BufferPool::begin_use() {
   std::lock_guard<std::mutex> lock(mutex_);
   reclaim();
   // Free now, free at the previous build's start, and not taken in between:
@@ -39,7 +39,7 @@ void FrameBufferPool::begin_build() {
   }
 }
 
-cl::Buffer FrameBufferPool::acquire(size_t bytes, uint64_t* counter) {
+cl::Buffer BufferPool::acquire(size_t bytes, uint64_t* counter) {
   bytes = std::max<size_t>(bytes, 4);
   std::lock_guard<std::mutex> lock(mutex_);
   reclaim();
@@ -60,7 +60,7 @@ cl::Buffer FrameBufferPool::acquire(size_t bytes, uint64_t* counter) {
   return best->buffer;
 }
 
-uint64_t FrameBufferPool::free_bytes() {
+uint64_t BufferPool::free_bytes() {
   std::lock_guard<std::mutex> lock(mutex_);
   reclaim();
   uint64_t sum = 0;
