@@ -15,6 +15,7 @@ add_library(pathkd_engine
   src/engine.cpp
   src/scene.cpp
   src/buffer_pool.cpp
+  src/device_sort.cpp
   src/build_pipeline.cpp
   src/build_kd.cpp
   src/build_bvh.cpp

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "build_run.hpp"
+#include "device_sort.hpp"
 
 namespace pathkd {
 
@@ -39,13 +40,7 @@ bool profiling() {
 
 void Scene::Impl::exclusive_scan(const cl::Buffer& in, const cl::Buffer& out, uint32_t n,
                                  const cl::Buffer& total_buffer, uint32_t total_index) {
-  const uint32_t blocks = block_count(n), chunk = chunk_size(n, blocks);
-  set_args(k.block_sums, in, n, chunk, blocks, block_sums);
-  enqueue(queue, k.block_sums, blocks, 1);
-  set_args(k.scan_block_sums, block_sums, blocks, total_buffer, total_index);
-  enqueue(queue, k.scan_block_sums, 1, 1);
-  set_args(k.block_scan, in, out, n, chunk, blocks, block_sums);
-  enqueue(queue, k.block_scan, blocks, 1);
+  detail::exclusive_scan(queue, k.sort, in, out, n, block_sums, total_buffer, total_index);
 }
 
 namespace detail {
@@ -108,19 +103,9 @@ void BuildRun::bounds_and_keys() {
 // pass is stable, so equal codes stay in id order).
 void BuildRun::sort_keys() {
   Scene::Impl& s = scene;
-  const uint32_t radix_bits = s.config.radix_bits, radix = 1u << radix_bits;
-  cl::Buffer* in = &s.keys_a;
-  cl::Buffer* out = &s.keys_b;
-  for (uint32_t shift = id_bits; shift < id_bits + code_budget; shift += radix_bits) {
-    set_args(s.k.radix_histogram, *in, n, chunk, shift, blocks, s.histogram);
-    enqueue(s.queue, s.k.radix_histogram, blocks, 1);
-    s.exclusive_scan(s.histogram, s.histogram, radix * blocks, s.header, kHeaderWords - 1);
-    set_args(s.k.radix_scatter, *in, *out, n, chunk, shift, blocks, s.histogram);
-    enqueue(s.queue, s.k.radix_scatter, blocks, 1);
-    std::swap(in, out);
-  }
-  sorted = in;
-  codes = out;  // free now: holds the distinct codes
+  sorted = radix_sort(s.queue, s.k.sort, &s.keys_a, &s.keys_b, n, id_bits, code_budget,
+                      s.config.radix_bits, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
+  codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // free now: holds the distinct codes
   stage("sort");
 }
 
@@ -132,8 +117,8 @@ void BuildRun::runs_and_triangles() {
   s.queue.enqueueFillBuffer(s.header, zero, 0, kHeaderWords * 4);
   set_args(s.k.unique_count, *sorted, n, chunk, blocks, id_bits, s.block_sums);
   enqueue(s.queue, s.k.unique_count, blocks, 1);
-  set_args(s.k.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
-  enqueue(s.queue, s.k.scan_block_sums, 1, 1);
+  set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
+  enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
   cl::Buffer& trunk_start = s.tri_leaves;
   set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
            trunk_start);

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "device_sort.hpp"
 #include "scene_impl.hpp"
 
 namespace pathkd::detail {
@@ -82,31 +83,15 @@ OrderedRays order_rays(Engine::Impl& engine, const cl::Buffer& rays, uint32_t n,
   set_args(keys, rays, n, lo[0], lo[1], lo[2], scale[0], scale[1], scale[2], id_bits, keys_a);
   enqueue(queue, keys, n);
 
-  // LSD radix sort of the key bits above the index (radix_sort.cl, scan.cl), as the build does.
-  const uint32_t blocks = block_count(n), chunk = chunk_size(n, blocks);
+  // LSD radix sort of the key bits above the index, as the build sorts its keys.
+  const uint32_t blocks = block_count(n);
   const uint32_t digits = kRadix * blocks;
-  const uint32_t scan_blocks = block_count(digits), scan_chunk = chunk_size(digits, scan_blocks);
   cl::Buffer histogram = scratch(size_t(digits) * 4);
-  cl::Buffer block_sums = scratch(size_t(scan_blocks) * 4);
+  cl::Buffer block_sums = scratch(size_t(block_count(digits)) * 4);
   cl::Buffer total = scratch(4);
-  cl::Kernel hist(sort_program, "radix_histogram"), scatter(sort_program, "radix_scatter");
-  cl::Kernel sums(scan_program, "block_sums"), scan_sums(scan_program, "scan_block_sums"),
-      scan(scan_program, "block_scan");
-  cl::Buffer* in = &keys_a;
-  cl::Buffer* out = &keys_b;
-  for (uint32_t shift = id_bits; shift < id_bits + kKeyBits; shift += kRadixBits) {
-    set_args(hist, *in, n, chunk, shift, blocks, histogram);
-    enqueue(queue, hist, blocks, 1);
-    set_args(sums, histogram, digits, scan_chunk, scan_blocks, block_sums);
-    enqueue(queue, sums, scan_blocks, 1);
-    set_args(scan_sums, block_sums, scan_blocks, total, 0u);
-    enqueue(queue, scan_sums, 1, 1);
-    set_args(scan, histogram, histogram, digits, scan_chunk, scan_blocks, block_sums);
-    enqueue(queue, scan, scan_blocks, 1);
-    set_args(scatter, *in, *out, n, chunk, shift, blocks, histogram);
-    enqueue(queue, scatter, blocks, 1);
-    std::swap(in, out);
-  }
+  SortKernels sort(scan_program, sort_program);  // this call's own: traces may run side by side
+  cl::Buffer* in = radix_sort(queue, sort, &keys_a, &keys_b, n, id_bits, kKeyBits, kRadixBits,
+                              histogram, block_sums, total, 0);
 
   OrderedRays ordered;
   ordered.rays = scratch(size_t(n) * sizeof(Ray));

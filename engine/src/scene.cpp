@@ -162,11 +162,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.grid_setup = cl::Kernel(morton, "grid_setup");
     k.morton_tables = cl::Kernel(morton, "morton_tables");
     k.morton_keys = cl::Kernel(morton, "morton_keys");
-    k.radix_histogram = cl::Kernel(sort, "radix_histogram");
-    k.radix_scatter = cl::Kernel(sort, "radix_scatter");
-    k.block_sums = cl::Kernel(scan, "block_sums");
-    k.scan_block_sums = cl::Kernel(scan, "scan_block_sums");
-    k.block_scan = cl::Kernel(scan, "block_scan");
+    k.sort = detail::SortKernels(scan, sort);
     k.unique_count = cl::Kernel(tree, "unique_count");
     k.unique_compact = cl::Kernel(tree, "unique_compact");
     k.link_bottom_up = cl::Kernel(tree, "link_bottom_up");

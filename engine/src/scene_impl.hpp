@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "buffer_pool.hpp"
+#include "device_sort.hpp"
 #include "engine_impl.hpp"
 
 namespace pathkd {
@@ -35,12 +36,12 @@ struct Scene::Impl {
   detail::BufferPool frame_pool;
 
   struct Kernels {
-    cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, radix_histogram,
-        radix_scatter, block_sums, scan_block_sums, block_scan, unique_count, unique_compact,
-        link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists, sort_node_lists,
-        mark_node_lists, leaf_content_boxes, count_references, write_references, bvh_parents,
-        bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial, sorted_corners,
-        bvh_refit_boxes, sorted_ranks, scatter_triangles;
+    detail::SortKernels sort;  // the radix sort and the scans
+    cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, unique_count,
+        unique_compact, link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists,
+        sort_node_lists, mark_node_lists, leaf_content_boxes, count_references, write_references,
+        bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial,
+        sorted_corners, bvh_refit_boxes, sorted_ranks, scatter_triangles;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
