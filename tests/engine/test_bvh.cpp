@@ -22,13 +22,19 @@ std::vector<float> wave(const std::vector<float>& p, float phase, float amplitud
   return out;
 }
 
+/// A BVH that refits every frame after the first (no rebuild by frame count or area growth).
+BuildConfig refit_every_frame() {
+  BuildConfig cfg;
+  cfg.structure = Structure::kBvh;
+  cfg.refit = true;
+  cfg.refit_max_frames = 100;
+  cfg.refit_max_area_growth = 100.0f;
+  return cfg;
+}
+
 TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
   const TestScene base = icosphere(5, 1.0f);  // 20,480 triangles, shared vertices
-  BuildConfig refit_cfg;
-  refit_cfg.structure = Structure::kBvh;
-  refit_cfg.refit = true;
-  refit_cfg.refit_max_frames = 100;
-  refit_cfg.refit_max_area_growth = 100.0f;  // refit every frame here
+  const BuildConfig refit_cfg = refit_every_frame();
   BuildConfig fresh_cfg;
   fresh_cfg.structure = Structure::kBvh;
   Scene refitted(engine(), base.meshes, refit_cfg);
@@ -57,11 +63,7 @@ TEST(Bvh, RefitFollowsEveryMeshsPositionsAndTransform) {
   // Two meshes: one deformed, one moved by its transform; the refit reads each triangle's
   // vertex ids in the rebuild's order and its own mesh's transform.
   std::vector<MeshData> m = {icosphere(3, 1.0f).meshes[0], random_soup(81, 2000).meshes[0]};
-  BuildConfig cfg;
-  cfg.structure = Structure::kBvh;
-  cfg.refit = true;
-  cfg.refit_max_frames = 100;
-  cfg.refit_max_area_growth = 100.0f;
+  const BuildConfig cfg = refit_every_frame();
   BuildConfig fresh_cfg;
   fresh_cfg.structure = Structure::kBvh;
   Scene scene(engine(), m, cfg);
@@ -88,11 +90,7 @@ TEST(Bvh, HeldRefitFramesKeepTheirBoxes) {
   // Refit frames share the rebuild's topology (nodes, leaf table, order) and write new
   // triangles and boxes into recycled buffers: a refit frame still held keeps its own.
   const TestScene base = icosphere(4, 1.0f);
-  BuildConfig cfg;
-  cfg.structure = Structure::kBvh;
-  cfg.refit = true;
-  cfg.refit_max_frames = 100;
-  cfg.refit_max_area_growth = 100.0f;
+  const BuildConfig cfg = refit_every_frame();
   Scene scene(engine(), base.meshes, cfg);
   const std::shared_ptr<const Frame> rebuilt = scene.build();
   std::vector<MeshData> held_meshes = base.meshes;
