@@ -18,8 +18,8 @@ typedef struct {
   float3 org;
   float tmin;
   float tmax;
-  uint kx, ky, kz;
-  uint4 perm;  // (kx, ky, kz, 3): shuffles a vertex into the ray's axis order
+  uint4 perm;  // (kx, ky, kz, 3): shuffles a vertex into the ray's axis order (kz: the
+               // direction's largest component, kx and ky keeping the winding)
   float sx, sy, sz;
 #ifdef PATHKD_HAS_FP64
   double3 dir_d;  // the direction, for t in double
@@ -43,9 +43,6 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
     kx = ky;
     ky = t;
   }
-  f.kx = kx;
-  f.ky = ky;
-  f.kz = kz;
   f.perm = (uint4)(kx, ky, kz, 3u);
   float dz = get_axis(d, kz);
   f.sx = get_axis(d, kx) / dz;
