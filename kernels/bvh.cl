@@ -110,14 +110,10 @@ __kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const ui
   if (leaf >= header[kHeaderLeafCount]) return;
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint end = leaf_home[leaf + 1];
+  SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
   for (uint r = leaf_home[leaf]; r < end; ++r) {
-    __global const float* m =
-        transforms + 12 * mesh_of_triangle(mesh_tri_first, mesh_count, sorted_ids[r]).x;
-    float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
-    uint3 idx = vload3(r, corners);
-    float3 a = transform_point(r0, r1, r2, vload3(idx.x, local_pos));
-    float3 b = transform_point(r0, r1, r2, vload3(idx.y, local_pos));
-    float3 c = transform_point(r0, r1, r2, vload3(idx.z, local_pos));
+    float3 a, b, c;
+    load_world_corners(in, sorted_ids[r], vload3(r, corners), &a, &b, &c);
     vstore3(a, 3 * r + 0, tris);
     vstore3(b, 3 * r + 1, tris);
     vstore3(c, 3 * r + 2, tris);

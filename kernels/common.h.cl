@@ -119,15 +119,19 @@ inline float3 transform_point(float4 r0, float4 r1, float4 r2, float3 p) {
                   fma(r2.x, p.x, fma(r2.y, p.y, fma(r2.z, p.z, r2.w))));
 }
 
-// World-space vertices of global triangle t.
-inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
+// World-space vertices of global triangle t, whose vertex ids are idx.
+inline void load_world_corners(SceneInput in, uint t, uint3 idx, float3* a, float3* b, float3* c) {
   __global const float* m =
       in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x;
   float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
-  uint3 idx = vload3(t, in.tri_vertices);
   *a = transform_point(r0, r1, r2, vload3(idx.x, in.local_pos));
   *b = transform_point(r0, r1, r2, vload3(idx.y, in.local_pos));
   *c = transform_point(r0, r1, r2, vload3(idx.z, in.local_pos));
+}
+
+// World-space vertices of global triangle t.
+inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
+  load_world_corners(in, t, vload3(t, in.tri_vertices), a, b, c);
 }
 
 inline float get_axis(float3 v, uint a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
