@@ -43,18 +43,21 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only
-// add a reference, never lose one.
-inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
+// add a reference, never lose one. `box_axes`: test the box's own axes too;
+// a caller that knows the triangle's bounding box meets the box passes
+// false, since those three axes cannot separate them then.
+inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool box_axes) {
   // A vertex inside the closed box settles it (exact comparisons); most
   // triangles meet the leaves they touch with a vertex.
   if (all(a >= lo && a <= hi) || all(b >= lo && b <= hi) || all(c >= lo && c <= hi)) return true;
   float3 half_size = 0.5f * (hi - lo);
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
-  // Box axes.
-  float3 tmin = fmin(fmin(v0, v1), v2), tmax = fmax(fmax(v0, v1), v2);
-  float3 slack = rel * (half_size + fmax(fabs(tmin), fabs(tmax)));
-  if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
+  if (box_axes) {
+    float3 tmin = fmin(fmin(v0, v1), v2), tmax = fmax(fmax(v0, v1), v2);
+    float3 slack = rel * (half_size + fmax(fabs(tmin), fabs(tmax)));
+    if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
+  }
   // The nine edge-cross-axis directions, three at a time: for edge e the
   // axes x*e, y*e, z*e project a point v to cross(e, v) and the box to
   // r = |axes| . half_size. Two of the three vertices project alike on an
@@ -73,6 +76,10 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3
   float tol = rel * dot(fabs(n), half_size + vmax);
   if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
   return true;
+}
+
+inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
+  return touches_box(a, b, c, lo, hi, true);
 }
 
 inline bool triangle_touches_region(float3 a, float3 b, float3 c, Box box) {
@@ -161,12 +168,45 @@ inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* l
 #define kModeWrite 1u  // write references into slots taken from leaf_count
 #define kModeUndo 2u   // take back what kModeCount added before it stopped (same walk)
 
+// The outcomes of a descent's exact tests, in walk order, one bit each: the
+// count pass records them, and the write pass of a triangle with more foreign
+// leaves than the inline slots hold replays them instead of testing again (the
+// walk between tests is the same, so the n-th test is the same box). They fit
+// in two of the inline slots, which such a triangle does not use.
+#define kTestLogBits 64u
+// tri_foreign flag: the triangle's inline slots hold its test log.
+#define kHasTestLog 0x80000000u
+
+typedef struct {
+  ulong bits;
+  uint n;       // tests so far (may pass kTestLogBits: then the log is incomplete)
+  bool replay;  // take outcomes from bits instead of testing
+} TestLog;
+
+inline TestLog test_log(ulong bits, bool replay) {
+  TestLog log;
+  log.bits = bits;
+  log.n = 0u;
+  log.replay = replay;
+  return log;
+}
+
+// The exact test of the triangle (whose bounding box meets the box: the
+// descent follows the box) against [lo, hi], recorded in or replayed from `log`.
+inline bool logged_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, TestLog* log) {
+  uint i = log->n++;
+  if (log->replay) return (log->bits >> i) & 1ul;
+  bool touches = touches_box(a, b, c, lo, hi, false);
+  if (touches && i < kTestLogBits) log->bits |= 1ul << i;
+  return touches;
+}
+
 // Visits the leaves other than `home` that triangle r touches, below the
 // start node, in a fixed order, doing what `mode` says at each. Returns the
 // number of leaves visited, or kAborted past the limit or the node budget.
 inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_ref, Box start_box,
                     __global const KdNode* nodes, uint mode, uint limit, uint* first_leaves,
-                    __global uint* leaf_count, __global const uint* leaf_first,
+                    TestLog* log, __global uint* leaf_count, __global const uint* leaf_first,
                     __global uint* refs) {
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
   BoxEntry stack[kStackSize];
@@ -189,8 +229,8 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
         // A large triangle's box can reach far more leaves than its surface:
         // after a few straddles, prune the sides by the exact test too.
         if (++straddles > kPruneAfter) {
-          go_left = triangle_touches_box(a, b, c, lo, left_hi);
-          go_right = triangle_touches_box(a, b, c, right_lo, hi);
+          go_left = logged_touches_box(a, b, c, lo, left_hi, log);
+          go_right = logged_touches_box(a, b, c, right_lo, hi, log);
         }
       }
       if (go_left && go_right) {
@@ -214,7 +254,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
     uint leaf = ref_index(ref);
     // The exact test at every leaf: inner nodes are pruned by the box, which
     // is cheaper and gives the same references.
-    if (reached && leaf != home && triangle_touches_box(a, b, c, lo, hi)) {
+    if (reached && leaf != home && logged_touches_box(a, b, c, lo, hi, log)) {
       if (mode == kModeWrite) {
         // leaf_count counts down from the leaf's total: a free slot each time.
         uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
@@ -314,8 +354,10 @@ inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* 
 // Counts each triangle's foreign leaves: tri_foreign[r] = their number, or
 // kOversized when the triangle touches more than max_leaves leaves and is
 // covered by a frontier instead (its leaves counted in leaf_count, its nodes
-// in node_count). The first kInlineLeaves go to
-// inline_leaves[kInlineLeaves r ...]; leaf_count[leaf] counts them per leaf.
+// in node_count). A triangle with at most kInlineLeaves foreign leaves keeps
+// them in inline_leaves[kInlineLeaves r ...]; one with more keeps its test log
+// there instead (tri_foreign flagged kHasTestLog) when the log is complete.
+// leaf_count[leaf] counts them per leaf.
 __kernel void count_references(__global const float* tris, uint n, __global const KdNode* nodes,
                                __global const Grid* grid, __global const uint* tri_leaf,
                                __global const uint* leaf_parent, __global const Box* node_region,
@@ -337,13 +379,16 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   uint start_ref =
       descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &start_box);
   uint first[kInlineLeaves];
+  TestLog log = test_log(0ul, false);
   // The home leaf counts against the cap too.
   uint count = descend(a, b, c, r, home, start_ref, start_box, nodes, kModeCount, max_leaves - 1u,
-                       first, leaf_count, leaf_count, leaf_count);
+                       first, &log, leaf_count, leaf_count, leaf_count);
   if (count == kAborted) {
     // The same walk again, stopping where the count stopped, takes back its
     // additions (rare: the triangles too big for the leaves).
-    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeUndo, max_leaves - 1u, first,
+    log.replay = log.n <= kTestLogBits;  // every test so far logged
+    log.n = 0u;
+    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeUndo, max_leaves - 1u, first, &log,
             leaf_count, leaf_count, leaf_count);
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
@@ -359,9 +404,15 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     }
     return;
   }
-  tri_foreign[r] = count;
   if (count <= kInlineLeaves) {
+    tri_foreign[r] = count;
     for (uint i = 0; i < count; ++i) inline_leaves[kInlineLeaves * r + i] = first[i];
+  } else if (log.n <= kTestLogBits) {
+    tri_foreign[r] = count | kHasTestLog;
+    inline_leaves[kInlineLeaves * r] = (uint)log.bits;
+    inline_leaves[kInlineLeaves * r + 1] = (uint)(log.bits >> 32);
+  } else {
+    tri_foreign[r] = count;  // too many tests to log: the write pass tests again
   }
 }
 
@@ -411,8 +462,13 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
     }
   } else {
     uint first[kInlineLeaves];
-    descend(a, b, c, r, home, start_ref, box, nodes, kModeWrite, 0, first, leaf_count, leaf_first,
-            refs);
+    bool replay = (count & kHasTestLog) != 0u;
+    ulong bits = replay ? (ulong)inline_leaves[kInlineLeaves * r] |
+                              ((ulong)inline_leaves[kInlineLeaves * r + 1] << 32)
+                        : 0ul;
+    TestLog log = test_log(bits, replay);
+    descend(a, b, c, r, home, start_ref, box, nodes, kModeWrite, 0, first, &log, leaf_count,
+            leaf_first, refs);
   }
 }
 
