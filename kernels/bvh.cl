@@ -40,6 +40,15 @@ __kernel void bvh_parents(__global const KdNode* nodes, __global const uint* hea
   visits[k] = 0u;
 }
 
+// A box grown by a point, by compare and select: fmin and fmax also order
+// NaNs, which takes two more instructions per call on the CPU device. A NaN
+// point is ignored either way (the comparison is false), and lo, hi start at
+// +-infinity, so the box is the same.
+inline void grow_box(float3* lo, float3* hi, float3 p) {
+  *lo = select(*lo, p, p < *lo);
+  *hi = select(*hi, p, p > *hi);
+}
+
 inline void store_box(__global float* boxes, uint i, float3 lo, float3 hi) {
   vstore3(lo, 2 * i, boxes);
   vstore3(hi, 2 * i + 1, boxes);
@@ -117,8 +126,9 @@ __kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const ui
     vstore3(a, 3 * r + 0, tris);
     vstore3(b, 3 * r + 1, tris);
     vstore3(c, 3 * r + 2, tris);
-    lo = fmin(lo, fmin(fmin(a, b), c));
-    hi = fmax(hi, fmax(fmax(a, b), c));
+    grow_box(&lo, &hi, a);
+    grow_box(&lo, &hi, b);
+    grow_box(&lo, &hi, c);
   }
   store_box(leaf_boxes, leaf, lo, hi);
   boxes_up(leaf, nodes, node_parent, leaf_parent, visits, leaf_boxes, node_boxes);

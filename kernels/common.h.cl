@@ -110,23 +110,37 @@ typedef struct {
   uint mesh_count;
 } SceneInput;
 
-// One row of the transform per float4: loaded once per triangle into private
-// memory (from __global the compiler reloads all twelve for every vertex, as
-// the output may alias them: a third of a refit's time on the dragon).
-inline float3 transform_point(float4 r0, float4 r1, float4 r2, float3 p) {
-  return (float3)(fma(r0.x, p.x, fma(r0.y, p.y, fma(r0.z, p.z, r0.w))),
-                  fma(r1.x, p.x, fma(r1.y, p.y, fma(r1.z, p.z, r1.w))),
-                  fma(r2.x, p.x, fma(r2.y, p.y, fma(r2.z, p.z, r2.w))));
+// The transform by columns (c3 the translation), loaded once per triangle
+// into private memory (from __global the compiler reloads all twelve for
+// every vertex, as the output may alias them: a third of a refit's time on
+// the dragon). Per component the same fused operations as row by row,
+// fma(r.x, p.x, fma(r.y, p.y, fma(r.z, p.z, r.w))), so every kernel's world
+// positions agree bit for bit; by columns they are three vector fmas.
+typedef struct {
+  float3 c0, c1, c2, c3;
+} Transform;
+
+inline Transform load_transform(__global const float* m) {
+  float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
+  Transform t;
+  t.c0 = (float3)(r0.x, r1.x, r2.x);
+  t.c1 = (float3)(r0.y, r1.y, r2.y);
+  t.c2 = (float3)(r0.z, r1.z, r2.z);
+  t.c3 = (float3)(r0.w, r1.w, r2.w);
+  return t;
+}
+
+inline float3 transform_point(Transform t, float3 p) {
+  return fma(t.c0, (float3)(p.x), fma(t.c1, (float3)(p.y), fma(t.c2, (float3)(p.z), t.c3)));
 }
 
 // World-space vertices of global triangle t, whose vertex ids are idx.
 inline void load_world_corners(SceneInput in, uint t, uint3 idx, float3* a, float3* b, float3* c) {
-  __global const float* m =
-      in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x;
-  float4 r0 = vload4(0, m), r1 = vload4(1, m), r2 = vload4(2, m);
-  *a = transform_point(r0, r1, r2, vload3(idx.x, in.local_pos));
-  *b = transform_point(r0, r1, r2, vload3(idx.y, in.local_pos));
-  *c = transform_point(r0, r1, r2, vload3(idx.z, in.local_pos));
+  Transform m =
+      load_transform(in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x);
+  *a = transform_point(m, vload3(idx.x, in.local_pos));
+  *b = transform_point(m, vload3(idx.y, in.local_pos));
+  *c = transform_point(m, vload3(idx.z, in.local_pos));
 }
 
 // World-space vertices of global triangle t.
