@@ -8,8 +8,9 @@
 // triangles leaf_home[k] .. leaf_home[k + 1], traced straight from the sorted
 // array. Only a triangle whose bounding box is not strictly inside its home
 // leaf's region (regions.cl) can touch another leaf. It climbs from its home
-// leaf to the lowest ancestor whose region holds its box, and descends from
-// there following the box; at each leaf an exact triangle/box test
+// leaf to the lowest ancestor whose region holds its box, and at each
+// ancestor whose plane its box reaches descends into the far child following
+// the box (descend); at each leaf an exact triangle/box test
 // (separating axes, Akenine-Moller 2001) drops the leaves the box reaches but
 // the surface does not. Every leaf it touches besides its home gets a foreign
 // reference.
@@ -201,21 +202,58 @@ inline bool logged_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 h
   return touches;
 }
 
-// Visits the leaves other than `home` that triangle r touches, below the
-// start node, in a fixed order, doing what `mode` says at each. Returns the
-// number of leaves visited, or kAborted past the limit or the node budget.
-inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_ref, Box start_box,
-                    __global const KdNode* nodes, uint mode, uint limit, uint* first_leaves,
-                    TestLog* log, __global uint* leaf_count, __global const uint* leaf_first,
-                    __global uint* refs) {
+// Visits the leaves other than `home` that triangle r touches, in a fixed
+// order, doing what `mode` says at each. Returns the number of leaves
+// visited, or kAborted past the limit or the node budget.
+//
+// Every such leaf lies beside the home leaf's path: below some ancestor P,
+// in P's child away from home, whose side of P's plane the triangle's box
+// reaches; and P is at or below the lowest ancestor whose region strictly
+// holds the box (no leaf outside that region can touch the box). So the walk
+// climbs from home to that ancestor, starting a descent into the far child
+// of every ancestor whose plane the box reaches, and never walks back down
+// the home path itself.
+inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global const KdNode* nodes,
+                    __global const uint* leaf_parent, __global const uint* node_parent,
+                    __global const Box* node_region, __global const Grid* grid, uint mode,
+                    uint limit, uint* first_leaves, TestLog* log, __global uint* leaf_count,
+                    __global const uint* leaf_first, __global uint* refs) {
   float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
-  BoxEntry stack[kStackSize];
+  // The climb's far children (at most one per ancestor) below the
+  // descents' own pushes (at most one per level).
+  BoxEntry stack[2 * kStackSize];
   uint top = 0;
-  uint ref = start_ref;
-  float3 lo = (float3)(start_box.lo[0], start_box.lo[1], start_box.lo[2]);
-  float3 hi = (float3)(start_box.hi[0], start_box.hi[1], start_box.hi[2]);
   uint visited = 0, straddles = 0, nodes_visited = 0;
+  uint parent = leaf_parent[home];
+  if (parent == kNoParent) return 0u;  // a tree of one leaf
+  uint from = (home << 1) | 1u, node = parent >> 1;
   for (;;) {
+    if (++nodes_visited > kNodeBudget) return kAborted;
+    KdNode pn = nodes[node];
+    Box region = node_region[node];
+    uint axis = node_axis(pn);
+    float p = pn.plane;
+    bool from_left = node_left(pn) == from;
+    if (from_left ? get_axis(thi, axis) >= p : get_axis(tlo, axis) <= p) {
+      Box far = clamp_to_root(region, grid);
+      float3 lo = (float3)(far.lo[0], far.lo[1], far.lo[2]);
+      float3 hi = (float3)(far.hi[0], far.hi[1], far.hi[2]);
+      stack[top].ref = from_left ? node_right(pn) : node_left(pn);
+      stack[top].lo = from_left ? with_axis(lo, axis, p) : lo;
+      stack[top].hi = from_left ? hi : with_axis(hi, axis, p);
+      ++top;
+      ++straddles;
+    }
+    if (strictly_inside(tlo, thi, region)) break;
+    uint up = node_parent[node];
+    if (up == kNoParent) break;
+    from = node << 1;
+    node = up;
+  }
+  while (top > 0) {
+    --top;
+    uint ref = stack[top].ref;
+    float3 lo = stack[top].lo, hi = stack[top].hi;
     bool reached = true;
     while (!ref_is_leaf(ref)) {
       KdNode node = nodes[ref_index(ref)];
@@ -270,12 +308,8 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, uint start_
       }
       visited += 1;
     }
-    if (top == 0) return visited;
-    --top;
-    ref = stack[top].ref;
-    lo = stack[top].lo;
-    hi = stack[top].hi;
   }
+  return visited;
 }
 
 // Pieces of a frontier: a node or leaf reference and its region.
@@ -375,23 +409,24 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     tri_foreign[r] = 0u;  // most triangles: the home reference only
     return;
   }
-  Box start_box;
-  uint start_ref =
-      descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &start_box);
   uint first[kInlineLeaves];
   TestLog log = test_log(0ul, false);
   // The home leaf counts against the cap too.
-  uint count = descend(a, b, c, r, home, start_ref, start_box, nodes, kModeCount, max_leaves - 1u,
-                       first, &log, leaf_count, leaf_count, leaf_count);
+  uint count =
+      descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeCount,
+              max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
   if (count == kAborted) {
     // The same walk again, stopping where the count stopped, takes back its
     // additions (rare: the triangles too big for the leaves).
     log.replay = log.n <= kTestLogBits;  // every test so far logged
     log.n = 0u;
-    descend(a, b, c, r, home, start_ref, start_box, nodes, kModeUndo, max_leaves - 1u, first, &log,
-            leaf_count, leaf_count, leaf_count);
+    descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeUndo,
+            max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
+    Box start_box;
+    uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
+                                   header, &start_box);
     DescentEntry pieces[kFrontierCapacity];
     uint m = frontier(a, b, c, start_ref, start_box, nodes, max_leaves - 1u, pieces);
     for (uint i = 0; i < m; ++i) {
@@ -441,15 +476,15 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
     return;
   }
   // More foreign leaves than the inline slots hold, or an oversized triangle's
-  // frontier: find them again from where the counting descent started.
+  // frontier: find them again as the count pass did.
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
-  float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
   uint home = tri_leaf[r];
-  Box box;
-  uint start_ref =
-      descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
   if (count == kOversized) {
+    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+    Box box;
+    uint start_ref =
+        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
     DescentEntry pieces[kFrontierCapacity];
     uint m = frontier(a, b, c, start_ref, box, nodes, frontier_pieces, pieces);
     for (uint i = 0; i < m; ++i) {
@@ -467,8 +502,8 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
                               ((ulong)inline_leaves[kInlineLeaves * r + 1] << 32)
                         : 0ul;
     TestLog log = test_log(bits, replay);
-    descend(a, b, c, r, home, start_ref, box, nodes, kModeWrite, 0, first, &log, leaf_count,
-            leaf_first, refs);
+    descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeWrite, 0,
+            first, &log, leaf_count, leaf_first, refs);
   }
 }
 
