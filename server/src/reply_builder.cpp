@@ -32,10 +32,10 @@ ReplyBuffer make_scene_created(uint64_t request_id, uint64_t scene, uint64_t fra
 }
 
 ReplyBuffer make_frame_built(uint64_t request_id, uint64_t scene, uint64_t frame, double build_ms,
-                             const TreeStats& stats) {
+                             double wait_ms, const TreeStats& stats) {
   flatbuffers::FlatBufferBuilder fbb(256);
   auto s = wire::make_tree_stats(fbb, stats);
-  auto msg = wire::CreateFrameBuilt(fbb, scene, frame, build_ms, s);
+  auto msg = wire::CreateFrameBuilt(fbb, scene, frame, build_ms, s, wait_ms);
   return wire::finish_envelope(fbb, request_id, wire::Message::FrameBuilt, msg.Union());
 }
 

@@ -18,9 +18,11 @@ namespace {
 using wire::ErrorCode;
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+double ms_between(Clock::time_point t0, Clock::time_point t1) {
+  return std::chrono::duration<double, std::milli>(t1 - t0).count();
 }
+
+double ms_since(Clock::time_point t0) { return ms_between(t0, Clock::now()); }
 
 // Compares in time independent of where the strings differ.
 bool same_token(std::string_view a, std::string_view b) {
@@ -394,47 +396,51 @@ void RequestHandler::on_update_frame(uint64_t seq, uint64_t id, const wire::Upda
                  int64_t(m.frame())});
   }
   auto self = shared_from_this();
-  scene->post_build([this, self, seq, id, scene = scene.get(), msg = &m, owner = std::move(owner)] {
-    const uint64_t number = msg->frame();
-    const auto t0 = Clock::now();
-    try {
-      Scene* engine_scene = scene->scene().get();
-      if (!engine_scene) throw pathkd::Error(pathkd::ErrorCode::kNotFound, "scene failed to build");
-      if (const auto* list = msg->positions()) {
-        for (const wire::MeshPositions* p : *list) {
-          engine_scene->set_positions(p->mesh(), as_span(p->positions()));
+  const auto received = Clock::now();
+  scene->post_build(
+      [this, self, seq, id, scene = scene.get(), msg = &m, owner = std::move(owner), received] {
+        const uint64_t number = msg->frame();
+        const auto t0 = Clock::now();
+        const double wait_ms = ms_between(received, t0);
+        try {
+          Scene* engine_scene = scene->scene().get();
+          if (!engine_scene)
+            throw pathkd::Error(pathkd::ErrorCode::kNotFound, "scene failed to build");
+          if (const auto* list = msg->positions()) {
+            for (const wire::MeshPositions* p : *list) {
+              engine_scene->set_positions(p->mesh(), as_span(p->positions()));
+            }
+          }
+          if (const auto* list = msg->transforms()) {
+            for (const wire::MeshTransform* t : *list) {
+              Transform transform;
+              std::memcpy(transform.data(), t->transform()->data(), sizeof(transform));
+              engine_scene->set_transform(t->mesh(), transform);
+            }
+          }
+          auto frame = engine_scene->build();
+          const double ms = ms_since(t0);
+          const bool over = ms > context_.config.frame_budget_ms;
+          context_.stats.frame_built(frame->stats().build_ms, over);
+          if (over) {
+            spdlog::warn("{}: scene {} frame {} over budget: {:.2f} ms (budget {:.2f} ms)", peer_,
+                         scene->id(), number, ms, context_.config.frame_budget_ms);
+          }
+          const TreeStats stats = frame->stats();
+          scene->footprint().force_resize(scene_charge_bytes(stats, scene->vertex_total()));
+          scene->publish(number, std::move(frame));
+          complete(seq, make_frame_built(id, scene->id(), number, ms, wait_ms, stats));
+        } catch (const pathkd::Error& e) {
+          scene->abandon(number, false);
+          fail(seq, id, failure_from(e));
+        } catch (const std::bad_alloc&) {
+          scene->abandon(number, false);
+          fail(seq, id, out_of_memory(fmt::format("building frame {}", number)));
+        } catch (const std::exception& e) {
+          scene->abandon(number, false);
+          fail(seq, id, {ErrorCode::DeviceError, e.what()});
         }
-      }
-      if (const auto* list = msg->transforms()) {
-        for (const wire::MeshTransform* t : *list) {
-          Transform transform;
-          std::memcpy(transform.data(), t->transform()->data(), sizeof(transform));
-          engine_scene->set_transform(t->mesh(), transform);
-        }
-      }
-      auto frame = engine_scene->build();
-      const double ms = ms_since(t0);
-      const bool over = ms > context_.config.frame_budget_ms;
-      context_.stats.frame_built(frame->stats().build_ms, over);
-      if (over) {
-        spdlog::warn("{}: scene {} frame {} over budget: {:.2f} ms (budget {:.2f} ms)", peer_,
-                     scene->id(), number, ms, context_.config.frame_budget_ms);
-      }
-      const TreeStats stats = frame->stats();
-      scene->footprint().force_resize(scene_charge_bytes(stats, scene->vertex_total()));
-      scene->publish(number, std::move(frame));
-      complete(seq, make_frame_built(id, scene->id(), number, ms, stats));
-    } catch (const pathkd::Error& e) {
-      scene->abandon(number, false);
-      fail(seq, id, failure_from(e));
-    } catch (const std::bad_alloc&) {
-      scene->abandon(number, false);
-      fail(seq, id, out_of_memory(fmt::format("building frame {}", number)));
-    } catch (const std::exception& e) {
-      scene->abandon(number, false);
-      fail(seq, id, {ErrorCode::DeviceError, e.what()});
-    }
-  });
+      });
 }
 
 void RequestHandler::on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& m,
@@ -449,7 +455,8 @@ void RequestHandler::on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& 
                  fmt::format("trace mode {} is unknown", uint32_t(m.mode())), int64_t(m.mode())});
   }
   auto self = shared_from_this();
-  auto handler = [this, self, seq, id, scene_id, msg = &m, owner = std::move(owner)](
+  const auto received = Clock::now();
+  auto handler = [this, self, seq, id, scene_id, msg = &m, owner = std::move(owner), received](
                      std::shared_ptr<const Frame> frame, uint64_t number) mutable {
     if (!frame) {
       fail(seq, id,
@@ -459,9 +466,9 @@ void RequestHandler::on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& 
             int64_t(msg->min_frame())});
       return;
     }
-    context_.traces.post([this, self, seq, id, scene_id, msg, owner = std::move(owner),
-                          frame = std::move(frame),
-                          number] { run_trace(seq, id, scene_id, *msg, frame, number); });
+    context_.traces.post(
+        [this, self, seq, id, scene_id, msg, owner = std::move(owner), frame = std::move(frame),
+         number, received] { run_trace(seq, id, scene_id, *msg, frame, number, received); });
   };
   uint64_t latest = 0;
   if (scene->acquire(m.min_frame(), std::move(handler), latest) ==
@@ -475,7 +482,9 @@ void RequestHandler::on_trace(uint64_t seq, uint64_t id, const wire::TraceRays& 
 }
 
 void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const wire::TraceRays& m,
-                               const std::shared_ptr<const Frame>& frame, uint64_t frame_number) {
+                               const std::shared_ptr<const Frame>& frame, uint64_t frame_number,
+                               Clock::time_point received) {
+  const double wait_ms = ms_between(received, Clock::now());
   const auto floats = as_span(m.rays());
   const std::span<const Ray> rays(reinterpret_cast<const Ray*>(floats.data()),
                                   floats.size() / wire::kFloatsPerRay);
@@ -508,8 +517,10 @@ void RequestHandler::run_trace(uint64_t seq, uint64_t id, uint64_t scene, const 
       occluded = fbb.CreateUninitializedVector<uint8_t>(rays.size(), &out);
       frame->occluded(rays, std::span<uint8_t>(out, rays.size()));
     }
-    context_.stats.rays_traced(rays.size(), ms_since(t0));
-    auto msg = wire::CreateHits(fbb, scene, frame_number, m.mode(), hits, occluded);
+    const double trace_ms = ms_since(t0);
+    context_.stats.rays_traced(rays.size(), trace_ms);
+    auto msg =
+        wire::CreateHits(fbb, scene, frame_number, m.mode(), hits, occluded, wait_ms, trace_ms);
     complete(seq, wire::finish_envelope(fbb, id, wire::Message::Hits, msg.Union()));
   } catch (const pathkd::Error& e) {
     fail(seq, id, failure_from(e));

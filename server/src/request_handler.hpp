@@ -3,6 +3,7 @@
 // out through a sink, in request order, so it is tested with bytes alone.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -75,9 +76,10 @@ class RequestHandler : public std::enable_shared_from_this<RequestHandler> {
                 std::shared_ptr<const wire::MessageBuffer> owner);
   void on_stats(uint64_t seq, uint64_t id);
   void on_drop_scene(uint64_t seq, uint64_t id, const wire::DropScene& m);
-  /// Runs on a trace worker once the frame is known.
+  /// Runs on a trace worker once the frame is known; `received`: when on_trace had the request.
   void run_trace(uint64_t seq, uint64_t id, uint64_t scene, const wire::TraceRays& m,
-                 const std::shared_ptr<const Frame>& frame, uint64_t frame_number);
+                 const std::shared_ptr<const Frame>& frame, uint64_t frame_number,
+                 std::chrono::steady_clock::time_point received);
 
   ServiceContext& context_;
   const std::string peer_;

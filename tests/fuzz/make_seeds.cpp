@@ -98,7 +98,7 @@ void messages(const fs::path& dir) {
   snapshot.errors[2] = 3;
   seed("welcome", bytes_of(server::make_welcome(1, "seed device", limits)));
   seed("scene_created", bytes_of(server::make_scene_created(2, 1, 0, stats)));
-  seed("frame_built", bytes_of(server::make_frame_built(3, 1, 1, 2.5, stats)));
+  seed("frame_built", bytes_of(server::make_frame_built(3, 1, 1, 2.5, 0.5, stats)));
   seed("stats_reply", bytes_of(server::make_stats_reply(6, snapshot)));
   seed("error", bytes_of(server::make_error(4, {wire::ErrorCode::LimitExceeded, "seed", 7})));
 }

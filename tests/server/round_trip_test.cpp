@@ -2,6 +2,8 @@
 // called in-process on the same positions and rays.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "test_support.hpp"
 
 namespace pathkd::test {
@@ -110,6 +112,49 @@ TEST(RoundTrip, MinFrameWaitsForAPipelinedUpdate) {
   Scene local(engine(), meshes);
   local.set_positions(0, frames[4]);
   expect_same_hits(local.build()->trace(rays, TraceMode::kClosest), hits.hits());
+}
+
+// FrameBuilt.wait_ms and build_ms, Hits.wait_ms and trace_ms are intervals on the
+// server between its receipt of a request and its reply, so each sum fits inside the
+// client's own round trip (the test server shares the client's steady clock).
+TEST(RoundTrip, ServerStageTimesFitInsideTheClientsRoundTrips) {
+  using Clock = std::chrono::steady_clock;
+  const auto ms_between = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  TestServer server(test_config());
+  auto c = server.connect_and_hello();
+  auto meshes = test_scene(24, 32);
+  const auto id = c.create_scene(meshes).scene_id;
+  const auto rays = random_rays(4096, 5);
+  // Three updates and a trace of the last, pipelined: each queues behind the one before.
+  std::vector<std::vector<float>> frames;  // the updates view them
+  for (uint64_t f = 1; f <= 3; ++f) frames.push_back(ripple(meshes[0], f));
+  std::vector<Clock::time_point> sent;
+  for (uint64_t f = 1; f <= 3; ++f) {
+    FrameUpdate update;
+    update.positions.push_back({0, frames[f - 1]});
+    sent.push_back(Clock::now());
+    c.send_update_frame(id, f, update);
+  }
+  const auto trace_sent = Clock::now();
+  c.send_trace(id, rays, TraceMode::kClosest, 3);
+  for (uint64_t f = 1; f <= 3; ++f) {
+    auto reply = c.read_reply();
+    const double round_trip = ms_between(sent[f - 1], Clock::now());
+    const auto& built = reply.get<client::FrameBuilt>();
+    EXPECT_EQ(built.frame, f);
+    EXPECT_GE(built.wait_ms, 0.0) << "frame " << f;
+    EXPECT_GT(built.build_ms, 0.0) << "frame " << f;
+    EXPECT_LE(built.wait_ms + built.build_ms, round_trip) << "frame " << f;
+  }
+  auto reply = c.read_reply();
+  const double round_trip = ms_between(trace_sent, Clock::now());
+  const auto& hits = reply.get<client::Hits>();
+  EXPECT_EQ(hits.frame(), 3u);
+  EXPECT_GE(hits.wait_ms(), 0.0);
+  EXPECT_GT(hits.trace_ms(), 0.0);
+  EXPECT_LE(hits.wait_ms() + hits.trace_ms(), round_trip);
 }
 
 TEST(RoundTrip, StatsCountFramesRaysAndErrors) {

@@ -23,6 +23,8 @@ Hits::Hits(wire::MessageBuffer message) : message_(std::move(message)) {
   scene_id_ = h->scene_id();
   frame_ = h->frame();
   mode_ = wire::to_engine(h->mode());
+  wait_ms_ = h->wait_ms();
+  trace_ms_ = h->trace_ms();
   if (const auto* v = h->hits()) {
     // wire::Hit and pathkd::Hit share their layout (envelope.hpp asserts it).
     hits_ = {reinterpret_cast<const Hit*>(v->Data()), v->size()};
@@ -59,8 +61,8 @@ Reply decode_reply(wire::MessageBuffer message) {
     }
     case wire::Message::FrameBuilt: {
       const auto* m = envelope->message_as_FrameBuilt();
-      reply.body =
-          FrameBuilt{m->scene_id(), m->frame(), m->build_ms(), wire::read_tree_stats(m->stats())};
+      reply.body = FrameBuilt{m->scene_id(), m->frame(), m->build_ms(),
+                              wire::read_tree_stats(m->stats()), m->wait_ms()};
       break;
     }
     case wire::Message::Hits:

@@ -169,6 +169,9 @@ ClientResult run_replay_client(const anim::Model& model, const ReplayConfig& c,
       result.rebuilt_triangles.push_back(fb.stats.rebuilt_triangles);
       result.frame_ms.push_back(frame_ms);
       result.query_ms.push_back(query_ms);
+      result.build_wait_ms.push_back(fb.wait_ms);
+      result.trace_wait_ms.push_back(h.wait_ms());
+      result.trace_ms.push_back(h.trace_ms());
       std::lock_guard lock(progress.mutex);
       ++progress.frames;
       ++progress.total_frames;

@@ -59,6 +59,9 @@ struct ClientResult {
   std::vector<double> build_ms;  ///< FrameBuilt.build_ms, server-observed
   std::vector<double> frame_ms;  ///< UpdateFrame sent -> FrameBuilt received
   std::vector<double> query_ms;  ///< TraceRays sent -> Hits received
+  /// Server-observed stages of each frame: FrameBuilt.wait_ms (queued before the build),
+  /// Hits.wait_ms (queued before the trace, waiting for the build) and Hits.trace_ms.
+  std::vector<double> build_wait_ms, trace_wait_ms, trace_ms;
   /// FrameBuilt.stats.rebuilt_triangles per frame: what the frame's build rebuilt or
   /// refitted (all triangles unless the scene is two-level).
   std::vector<uint32_t> rebuilt_triangles;

@@ -11,6 +11,7 @@ Summary summarize(const std::vector<ClientResult>& results) {
   Summary s;
   s.clients = static_cast<uint32_t>(results.size());
   std::vector<double> build, frame, query;
+  std::vector<double> build_wait, frame_transfer, trace_wait, trace, query_transfer;
   uint64_t rays = 0, hits = 0, rebuilt = 0, rebuilt_frames = 0;
   double fps_sum = 0;
   s.fps_min_client = results.empty() ? 0 : 1e300;
@@ -24,6 +25,15 @@ Summary summarize(const std::vector<ClientResult>& results) {
     build.insert(build.end(), r.build_ms.begin(), r.build_ms.end());
     frame.insert(frame.end(), r.frame_ms.begin(), r.frame_ms.end());
     query.insert(query.end(), r.query_ms.begin(), r.query_ms.end());
+    build_wait.insert(build_wait.end(), r.build_wait_ms.begin(), r.build_wait_ms.end());
+    trace_wait.insert(trace_wait.end(), r.trace_wait_ms.begin(), r.trace_wait_ms.end());
+    trace.insert(trace.end(), r.trace_ms.begin(), r.trace_ms.end());
+    for (size_t f = 0; f < r.frame_ms.size() && f < r.build_wait_ms.size(); ++f) {
+      frame_transfer.push_back(r.frame_ms[f] - r.build_wait_ms[f] - r.build_ms[f]);
+    }
+    for (size_t f = 0; f < r.query_ms.size() && f < r.trace_ms.size(); ++f) {
+      query_transfer.push_back(r.query_ms[f] - r.trace_wait_ms[f] - r.trace_ms[f]);
+    }
     rays += r.rays;
     hits += r.hits;
     for (uint32_t t : r.rebuilt_triangles) {
@@ -45,6 +55,11 @@ Summary summarize(const std::vector<ClientResult>& results) {
   s.query_latency_ms_p50 = percentile(query, 50);
   s.query_latency_ms_p95 = percentile(query, 95);
   s.query_latency_ms_p99 = percentile(query, 99);
+  s.build_wait_ms_p50 = percentile(build_wait, 50);
+  s.frame_transfer_ms_p50 = percentile(frame_transfer, 50);
+  s.trace_wait_ms_p50 = percentile(trace_wait, 50);
+  s.trace_ms_p50 = percentile(trace, 50);
+  s.query_transfer_ms_p50 = percentile(query_transfer, 50);
   s.rays_per_second = s.elapsed_s > 0 ? rays / s.elapsed_s : 0;
   s.hit_fraction = rays ? double(hits) / rays : 0;
   s.rebuilt_triangles_mean = rebuilt_frames ? double(rebuilt) / rebuilt_frames : 0;
@@ -81,6 +96,12 @@ void print_summary(const Summary& s, std::ostream& out) {
   out << line;
   std::snprintf(line, sizeof line, "  query_latency_ms p50 %.2f  p95 %.2f  p99 %.2f\n",
                 s.query_latency_ms_p50, s.query_latency_ms_p95, s.query_latency_ms_p99);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  stages_ms p50    update: wait %.2f  build %.2f  transfer %.2f;"
+                "  trace: wait %.2f  trace %.2f  transfer %.2f\n",
+                s.build_wait_ms_p50, s.build_ms_p50, s.frame_transfer_ms_p50, s.trace_wait_ms_p50,
+                s.trace_ms_p50, s.query_transfer_ms_p50);
   out << line;
   std::snprintf(line, sizeof line, "  rays_per_second  %.3g (hit fraction %.3f)\n",
                 s.rays_per_second, s.hit_fraction);
@@ -121,6 +142,11 @@ nlohmann::json summary_json(const Summary& s) {
       {"query_latency_ms_p50", s.query_latency_ms_p50},
       {"query_latency_ms_p95", s.query_latency_ms_p95},
       {"query_latency_ms_p99", s.query_latency_ms_p99},
+      {"build_wait_ms_p50", s.build_wait_ms_p50},
+      {"frame_transfer_ms_p50", s.frame_transfer_ms_p50},
+      {"trace_wait_ms_p50", s.trace_wait_ms_p50},
+      {"trace_ms_p50", s.trace_ms_p50},
+      {"query_transfer_ms_p50", s.query_transfer_ms_p50},
       {"rays_per_second", s.rays_per_second},
       {"hit_fraction", s.hit_fraction},
       {"refs_per_triangle", s.refs_per_triangle},

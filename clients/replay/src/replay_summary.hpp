@@ -28,6 +28,12 @@ struct Summary {
   double build_ms_p50 = 0, build_ms_p99 = 0;
   double frame_latency_ms_p50 = 0, frame_latency_ms_p95 = 0, frame_latency_ms_p99 = 0;
   double query_latency_ms_p50 = 0, query_latency_ms_p95 = 0, query_latency_ms_p99 = 0;
+  /// Where a frame's time goes, medians over every frame: the server's own figures
+  /// (FrameBuilt.wait_ms, Hits.wait_ms, Hits.trace_ms; build_ms above) and what the client
+  /// saw beyond them (transfer: a latency minus the server's wait and work, i.e. sending,
+  /// parsing and the reply's way back).
+  double build_wait_ms_p50 = 0, frame_transfer_ms_p50 = 0;
+  double trace_wait_ms_p50 = 0, trace_ms_p50 = 0, query_transfer_ms_p50 = 0;
   double rays_per_second = 0;    ///< rays traced per second, all clients
   double hit_fraction = 0;       ///< share of rays that hit
   double refs_per_triangle = 0;  ///< leaf references per triangle, last frame of client 0

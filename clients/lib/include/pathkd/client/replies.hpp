@@ -66,6 +66,10 @@ struct FrameBuilt {
   uint64_t frame = 0;
   double build_ms = 0;  ///< server-observed update and build time
   TreeStats stats;
+  /// Server-observed: from the server's receipt of the request to the build's start
+  /// (queued behind the scene's earlier frames and other scenes' builds); 0 from a
+  /// server that does not report it.
+  double wait_ms = 0;
 };
 
 /// A TraceRays reply. The hits are read in place from the received message
@@ -85,12 +89,19 @@ class Hits {
   std::span<const uint8_t> occluded() const { return occluded_; }
   /// Rays answered.
   size_t size() const { return mode_ == TraceMode::kAny ? occluded_.size() : hits_.size(); }
+  /// Server-observed: from the server's receipt of the request to the trace's start
+  /// (waiting for min_frame's build and for a trace thread); 0 from a server that does not
+  /// report it.
+  double wait_ms() const { return wait_ms_; }
+  /// Server-observed: the engine's trace of the batch.
+  double trace_ms() const { return trace_ms_; }
 
  private:
   wire::MessageBuffer message_;
   uint64_t scene_id_ = 0;
   uint64_t frame_ = 0;
   TraceMode mode_ = TraceMode::kClosest;
+  double wait_ms_ = 0, trace_ms_ = 0;
   std::span<const Hit> hits_;
   std::span<const uint8_t> occluded_;
 };
