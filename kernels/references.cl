@@ -38,7 +38,8 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
   float3 g = h + vmax;
   float3 mag = (float3)(ae.z * g.y + ae.y * g.z, ae.z * g.x + ae.x * g.z, ae.y * g.x + ae.x * g.y);
   float3 limit = r + rel * mag;
-  return any(fmin(p, q) > limit) || any(fmax(p, q) < -limit);
+  // Both ends past the same side (p and q are finite: no fmin/fmax needed).
+  return any(p > limit && q > limit) || any(p < -limit && q < -limit);
 }
 
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
@@ -66,17 +67,16 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   // vertex decide; the tolerance covers their rounding apart.
   float3 vmax = fmax(fmax(fabs(v0), fabs(v1)), fabs(v2));
   float3 e0 = v1 - v0, e1 = v2 - v1, e2 = v0 - v2;
-  if (edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
-      edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
-      edge_axes_separate(e2, v2, v1, half_size, vmax, rel))
-    return false;
-  // The triangle's normal.
+  // The triangle's normal first: a box the triangle's box meets but its
+  // surface misses lies off its plane more often than past an edge.
   float3 n = cross(e0, e1);
   float p0 = dot(n, v0), p1 = dot(n, v1), p2 = dot(n, v2);
   float r = dot(fabs(n), half_size);
   float tol = rel * dot(fabs(n), half_size + vmax);
   if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
-  return true;
+  return !(edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
+           edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
+           edge_axes_separate(e2, v2, v1, half_size, vmax, rel));
 }
 
 inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
