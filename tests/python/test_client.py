@@ -6,6 +6,7 @@ from __future__ import annotations
 import socket
 import struct
 import threading
+import time
 from pathlib import Path
 
 import flatbuffers
@@ -170,6 +171,22 @@ def test_frames_numbered_and_traced_by_default(client):
         assert s.frame == 20
         assert s.cast_rays(ray).frame == 20  # not FrameUnavailable
         assert s.update().frame == 22
+
+
+def test_server_stage_times_fit_inside_the_round_trip(client):
+    plane = grid(16, 4.0, 0.0)
+    rays = np.tile(np.array([[0.1, 0.1, 5, 0, 0, -1]], np.float32), (1024, 1))
+    with client.create_scene([plane]) as s:
+        t0 = time.monotonic()
+        built = s.update(positions={0: plane[0] + [0, 0, 1]})
+        round_trip_ms = (time.monotonic() - t0) * 1000
+        assert built.build_ms > 0 and built.wait_ms >= 0
+        assert built.wait_ms + built.build_ms <= round_trip_ms
+        t0 = time.monotonic()
+        reply = s.trace_async(rays).result(timeout=60)
+        round_trip_ms = (time.monotonic() - t0) * 1000
+        assert reply.trace_ms > 0 and reply.wait_ms >= 0
+        assert reply.wait_ms + reply.trace_ms <= round_trip_ms
 
 
 def test_timeout_leaves_the_connection_usable(server):

@@ -347,7 +347,7 @@ def decode_scene_created(reply: Reply) -> FrameBuilt:
 def decode_frame_built(reply: Reply) -> FrameBuilt:
     reply.expect(Message.FrameBuilt)
     m = reply.as_(_FrameBuilt.FrameBuilt)
-    return FrameBuilt(m.SceneId(), m.Frame(), m.BuildMs(), _tree_stats(m.Stats()))
+    return FrameBuilt(m.SceneId(), m.Frame(), m.BuildMs(), _tree_stats(m.Stats()), m.WaitMs())
 
 
 def decode_scene_dropped(reply: Reply) -> int:
@@ -418,4 +418,6 @@ def decode_hits(reply: Reply, scene_id: int, mode: int, rays: int, shape) -> Tra
         hits=hits,
         occluded=occluded,
         shape=tuple(shape),
+        wait_ms=h.WaitMs(),
+        trace_ms=h.TraceMs(),
     )

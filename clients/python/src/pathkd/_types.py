@@ -104,13 +104,16 @@ class FrameBuilt:
     """A frame the server built: the reply to CreateScene or UpdateFrame.
 
     ``build_ms`` is the server-observed time (update and build) for UpdateFrame and the
-    engine's build time for the first frame.
+    engine's build time for the first frame; ``wait_ms`` (UpdateFrame) the server-observed
+    time from the request's receipt to its build's start, queued behind the scene's earlier
+    frames and other scenes' builds (0 for the first frame, and from servers before it).
     """
 
     scene_id: int
     frame: int
     build_ms: float
     stats: TreeStats
+    wait_ms: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -146,6 +149,9 @@ class TraceReply:
             ``prim``, ``u``, ``v``, ``mesh``), a view of the reply's bytes; None in any mode.
         occluded: any mode: a bool array (one per ray); None in closest mode.
         shape: the leading shape of the rays that were sent.
+        wait_ms: server-observed, from the request's receipt to the trace's start (waiting
+            for its frame's build and a trace thread); 0 from servers before it.
+        trace_ms: server-observed, the engine's trace of the batch; 0 from servers before it.
     """
 
     scene_id: int
@@ -154,6 +160,8 @@ class TraceReply:
     hits: Optional[np.ndarray]
     occluded: Optional[np.ndarray]
     shape: Tuple[int, ...] = field(default=())
+    wait_ms: float = 0.0
+    trace_ms: float = 0.0
 
 
 class CastResult(dict):
