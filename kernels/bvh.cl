@@ -94,8 +94,9 @@ __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_ho
   for (uint r = leaf_home[leaf]; r < end; ++r) {
     float3 a, b, c;
     load_triangle(tris, r, &a, &b, &c);
-    lo = fmin(lo, fmin(fmin(a, b), c));
-    hi = fmax(hi, fmax(fmax(a, b), c));
+    grow_box(&lo, &hi, a);
+    grow_box(&lo, &hi, b);
+    grow_box(&lo, &hi, c);
   }
   store_box(leaf_boxes, leaf, lo, hi);
   boxes_up(leaf, nodes, node_parent, leaf_parent, visits, leaf_boxes, node_boxes);
