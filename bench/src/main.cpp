@@ -151,7 +151,7 @@ std::vector<BuildConfig> pathkd_configs(bool sweep) {
     c.max_leaves_per_triangle = leaves;
     out.push_back(c);
   }
-  for (uint32_t size : {2u, 32u}) {
+  for (uint32_t size : {2u, 8u, 32u}) {  // 8: the kd default before 16
     BuildConfig c;
     c.max_leaf_size = size;
     out.push_back(c);

@@ -4,7 +4,7 @@ namespace pathkd::bench {
 
 std::string config_name(const BuildConfig& config) {
   const std::string bits = "bits" + std::to_string(config.max_code_bits);
-  const std::string tail = "-leaf" + std::to_string(config.max_leaf_size) + "-radix" +
+  const std::string tail = "-leaf" + std::to_string(leaf_size_of(config)) + "-radix" +
                            std::to_string(config.radix_bits) + "-pk" +
                            std::to_string(config.rays_per_work_item) +
                            (config.ray_order == RayOrder::kAsGiven  ? "-given"
@@ -24,7 +24,7 @@ PathkdRunner::~PathkdRunner() = default;
 nlohmann::json PathkdRunner::params() const {
   return {{"max_code_bits", config_.max_code_bits},
           {"max_leaves_per_triangle", config_.max_leaves_per_triangle},
-          {"max_leaf_size", config_.max_leaf_size},
+          {"max_leaf_size", leaf_size_of(config_)},
           {"radix_bits", config_.radix_bits}};
 }
 

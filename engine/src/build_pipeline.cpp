@@ -152,7 +152,7 @@ void BuildRun::radix_tree() {
   cl::Buffer& bounds = s.leaf_count;  // free until the reference count
   if (runs > 1) s.queue.enqueueFillBuffer(bounds, no_bound, 0, size_t(runs - 1) * 4);
   s.queue.enqueueFillBuffer(s.leaf_used, zero, 0, size_t(runs) * 4);
-  set_args(s.k.link_bottom_up, *codes, trunk_start, n, s.config.max_leaf_size, children, bounds,
+  set_args(s.k.link_bottom_up, *codes, trunk_start, n, leaf_size_of(s.config), children, bounds,
            s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.link_bottom_up, runs);
   if (runs > 1) s.exclusive_scan(s.in_tree, s.in_tree, runs - 1, s.header, kHeaderNodes);

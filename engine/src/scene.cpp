@@ -33,9 +33,6 @@ void check_config(const BuildConfig& config) {
                 "BuildConfig.ray_order must be kAuto, kAsGiven or kSorted, not " +
                     std::to_string(static_cast<uint32_t>(config.ray_order)));
   }
-  if (config.max_leaf_size < 1) {
-    throw Error(ErrorCode::kInvalidArgument, "BuildConfig.max_leaf_size must be >= 1");
-  }
   if (config.structure != Structure::kKd && config.structure != Structure::kBvh) {
     throw Error(ErrorCode::kInvalidArgument,
                 "BuildConfig.structure " + std::to_string(int(config.structure)) + " is unknown");

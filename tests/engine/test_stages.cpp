@@ -121,6 +121,35 @@ TEST(Stages, ReferenceBoundIsHonoured) {
   expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_leaves_per_triangle 1");
 }
 
+TEST(Stages, LeafSizeDefaultsPerStructure) {
+  // max_leaf_size 0 is the structure's default: 16 for the kd-tree, 8 for the BVH; a build
+  // with the default is the build with that size given explicitly.
+  BuildConfig kd;
+  EXPECT_EQ(kd.max_leaf_size, 0u);
+  EXPECT_EQ(leaf_size_of(kd), 16u);
+  BuildConfig bvh;
+  bvh.structure = Structure::kBvh;
+  EXPECT_EQ(leaf_size_of(bvh), 8u);
+  BuildConfig given;
+  given.max_leaf_size = 5;
+  EXPECT_EQ(leaf_size_of(given), 5u);
+  given.structure = Structure::kBvh;
+  EXPECT_EQ(leaf_size_of(given), 5u);
+
+  const TestScene s = random_soup(9, 3000, {1.0f, 0.005f, 0.2f});
+  BuildConfig sixteen;
+  sixteen.max_leaf_size = 16;
+  Built a = build_kd(s, kd), b = build_kd(s, sixteen);
+  BuildConfig eight;
+  eight.max_leaf_size = 8;
+  Built c = build_kd(s, eight);
+  EXPECT_EQ(a.frame->stats().leaves, b.frame->stats().leaves);
+  EXPECT_EQ(a.frame->stats().references, b.frame->stats().references);
+  EXPECT_LT(a.frame->stats().leaves, c.frame->stats().leaves);
+  expect_kd_tree_ok(*a.frame, make_oracle_scene(s.meshes), options_for(kd, 3000),
+                    s.name + " default leaf size");
+}
+
 struct ConfigCase {
   const char* name;
   BuildConfig config;
@@ -158,6 +187,7 @@ BuildConfig with(uint32_t BuildConfig::*field, uint32_t value) {
 INSTANTIATE_TEST_SUITE_P(
     Extremes, ConfigVariants,
     ::testing::Values(ConfigCase{"max_leaf_size_1", with(&BuildConfig::max_leaf_size, 1)},
+                      ConfigCase{"max_leaf_size_8", with(&BuildConfig::max_leaf_size, 8)},
                       ConfigCase{"max_leaf_size_64", with(&BuildConfig::max_leaf_size, 64)},
                       ConfigCase{"max_leaf_size_5000", with(&BuildConfig::max_leaf_size, 5000)},
                       ConfigCase{"max_leaves_per_triangle_0",

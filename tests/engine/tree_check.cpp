@@ -572,11 +572,11 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
     std::unordered_set<uint32_t> refs(tree.refs.begin() + tree.leaf_first[leaf.index],
                                       tree.refs.begin() + tree.leaf_first[leaf.index + 1]);
     const uint32_t run_tris = first_key[last + 1] - first_key[next_code];
-    if (last > next_code && run_tris > config.max_leaf_size) {
+    if (last > next_code && run_tris > leaf_size_of(config)) {
       report.error("leaf " + std::to_string(leaf.index) + " covers distinct codes " +
                    std::to_string(next_code) + ".." + std::to_string(last) + " holding " +
                    std::to_string(run_tris) + " triangles > max_leaf_size " +
-                   std::to_string(config.max_leaf_size));
+                   std::to_string(leaf_size_of(config)));
     }
     // (A triangle's box centre need not lie on the triangle: only those whose surface overlaps
     // the leaf's region are required.)

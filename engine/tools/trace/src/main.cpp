@@ -212,7 +212,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "sorted", "given"}))
       ->capture_default_str();
   app.add_option("--leaf-size", options.leaf_size,
-                 "largest subtree (triangles by centroid) collapsed into one leaf (default 8)")
+                 "largest subtree (triangles by centroid) collapsed into one leaf (default 16 for "
+                 "kd, 8 for bvh)")
       ->check(CLI::Range(1, 1 << 20));
   app.add_option("--code-bits", options.code_bits, "Morton code bits at most (default 63)")
       ->check(CLI::Range(1, 63));

@@ -187,7 +187,8 @@ struct BuildConfig {
   uint32_t max_leaves_per_triangle = 16;  // kd only
   /// A subtree holding at most this many triangles (by centroid) becomes one
   /// leaf. Runs of equal codes larger than this stay one leaf regardless.
-  uint32_t max_leaf_size = 8;
+  /// 0: the structure's default (leaf_size_of).
+  uint32_t max_leaf_size = 0;
   /// Radix sort digit width in bits (8 or 11 are sensible).
   uint32_t radix_bits = 8;
   /// Consecutive rays of a batch one work-item traces together as a packet, one per
@@ -205,6 +206,17 @@ struct BuildConfig {
   /// per work-item (their packets would diverge).
   RayOrder ray_order = RayOrder::kAuto;
 };
+
+/// The leaf size a build uses: config.max_leaf_size, or the structure's default when it is
+/// 0. kd: 16, as a kd leaf of 16 has about a fifth fewer references than one of 8 (the
+/// dragon: 2.12 against 2.61 per triangle, BrainStem 2.69 against 3.28), which makes the
+/// build about a fifth faster with no measurable loss in trace time. BVH: 8, as a BVH
+/// leaf of 16 traced incoherent rays about a fifth slower and built no faster (the dragon,
+/// engine/README).
+inline uint32_t leaf_size_of(const BuildConfig& config) {
+  if (config.max_leaf_size != 0) return config.max_leaf_size;
+  return config.structure == Structure::kKd ? 16u : 8u;
+}
 
 /// Figures of one built frame.
 struct TreeStats {
