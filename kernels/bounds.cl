@@ -23,14 +23,14 @@ __kernel void triangle_bounds_partial(__global const float* local_pos,
   for (uint t = begin; t < end; ++t) {
     float3 a, b, c;
     load_world_triangle(in, t, &a, &b, &c);
-    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+    float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
     float3 centre = 0.5f * (lo + hi);
     centre_xy[t] = as_ulong(centre.xy);
     centre_z[t] = centre.z;
-    cmin = fmin(cmin, centre);
-    cmax = fmax(cmax, centre);
-    bmin = fmin(bmin, lo);
-    bmax = fmax(bmax, hi);
+    cmin = min_finite(cmin, centre);
+    cmax = max_finite(cmax, centre);
+    bmin = min_finite(bmin, lo);
+    bmax = max_finite(bmax, hi);
   }
   __global float* out = partials + 12 * g;
   vstore3(cmin, 0, out);

@@ -40,15 +40,6 @@ __kernel void bvh_parents(__global const KdNode* nodes, __global const uint* hea
   visits[k] = 0u;
 }
 
-// A box grown by a point, by compare and select: fmin and fmax also order
-// NaNs, which takes two more instructions per call on the CPU device. A NaN
-// point is ignored either way (the comparison is false), and lo, hi start at
-// +-infinity, so the box is the same.
-inline void grow_box(float3* lo, float3* hi, float3 p) {
-  *lo = select(*lo, p, p < *lo);
-  *hi = select(*hi, p, p > *hi);
-}
-
 inline void store_box(__global float* boxes, uint i, float3 lo, float3 hi) {
   vstore3(lo, 2 * i, boxes);
   vstore3(hi, 2 * i + 1, boxes);
@@ -73,8 +64,8 @@ inline void boxes_up(uint leaf, __global const KdNode* nodes, __global const uin
     for (uint i = 0; i < 2; ++i) {
       __global const float* src = ref_is_leaf(c[i]) ? leaf_boxes : node_boxes;
       uint j = ref_index(c[i]);
-      lo = fmin(lo, vload3(2 * j, src));
-      hi = fmax(hi, vload3(2 * j + 1, src));
+      lo = min_finite(lo, vload3(2 * j, src));
+      hi = max_finite(hi, vload3(2 * j + 1, src));
     }
     store_box(node_boxes, node, lo, hi);
     node = node_parent[node];

@@ -148,4 +148,17 @@ inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, flo
   load_world_corners(in, t, vload3(t, in.tri_vertices), a, b, c);
 }
 
+// Minimum and maximum by compare and select, for finite operands (positions
+// are validated finite): fmin and fmax also order NaNs, which takes two more
+// instructions per call on the CPU device; for finite values the result is
+// the same.
+inline float3 min_finite(float3 a, float3 b) { return select(a, b, b < a); }
+inline float3 max_finite(float3 a, float3 b) { return select(a, b, b > a); }
+
+// A box grown by a point (a NaN point is ignored: the comparisons are false).
+inline void grow_box(float3* lo, float3* hi, float3 p) {
+  *lo = min_finite(*lo, p);
+  *hi = max_finite(*hi, p);
+}
+
 inline float get_axis(float3 v, uint a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }

@@ -56,8 +56,8 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
   if (box_axes) {
-    float3 tmin = fmin(fmin(v0, v1), v2), tmax = fmax(fmax(v0, v1), v2);
-    float3 slack = rel * (half_size + fmax(fabs(tmin), fabs(tmax)));
+    float3 tmin = min_finite(min_finite(v0, v1), v2), tmax = max_finite(max_finite(v0, v1), v2);
+    float3 slack = rel * (half_size + max_finite(fabs(tmin), fabs(tmax)));
     if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
   }
   // The nine edge-cross-axis directions, three at a time: for edge e the
@@ -65,7 +65,7 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   // r = |axes| . half_size. Two of the three vertices project alike on an
   // edge's axes (the edge's own ends), so the edge's ends and the third
   // vertex decide; the tolerance covers their rounding apart.
-  float3 vmax = fmax(fmax(fabs(v0), fabs(v1)), fabs(v2));
+  float3 vmax = max_finite(max_finite(fabs(v0), fabs(v1)), fabs(v2));
   float3 e0 = v1 - v0, e1 = v2 - v1, e2 = v0 - v2;
   // The triangle's normal first: a box the triangle's box meets but its
   // surface misses lies off its plane more often than past an edge.
@@ -218,7 +218,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
                     __global const Box* node_region, __global const Grid* grid, uint mode,
                     uint limit, uint* first_leaves, TestLog* log, __global uint* leaf_count,
                     __global const uint* leaf_first, __global uint* refs) {
-  float3 tlo = fmin(fmin(a, b), c), thi = fmax(fmax(a, b), c);
+  float3 tlo = min_finite(min_finite(a, b), c), thi = max_finite(max_finite(a, b), c);
   // The climb's far children (at most one per ancestor) below the
   // descents' own pushes (at most one per level).
   BoxEntry stack[2 * kStackSize];
@@ -403,7 +403,7 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   if (r >= n) return;
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
-  float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+  float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
   uint home = tri_leaf[r];
   if (strictly_inside(lo, hi, leaf_region_of(home, leaf_parent, node_region, nodes))) {
     tri_foreign[r] = 0u;  // most triangles: the home reference only
@@ -481,7 +481,7 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   load_triangle(tris, r, &a, &b, &c);
   uint home = tri_leaf[r];
   if (count == kOversized) {
-    float3 lo = fmin(fmin(a, b), c), hi = fmax(fmax(a, b), c);
+    float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
     Box box;
     uint start_ref =
         descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
@@ -575,8 +575,8 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
     uint t = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
     float3 a, b, c;
     load_triangle(tris, t, &a, &b, &c);
-    lo = fmin(lo, fmax(fmin(fmin(a, b), c), rlo));
-    hi = fmax(hi, fmin(fmax(fmax(a, b), c), rhi));
+    lo = min_finite(lo, max_finite(min_finite(min_finite(a, b), c), rlo));
+    hi = max_finite(hi, min_finite(max_finite(max_finite(a, b), c), rhi));
   }
   vstore3(lo, leaf, leaf_lo);
   vstore3(hi, leaf, leaf_hi);
