@@ -94,20 +94,35 @@ inline float3 with_axis(float3 v, uint axis, float p) {
   return (float3)(axis == 0 ? p : v.x, axis == 1 ? p : v.y, axis == 2 ? p : v.z);
 }
 
-// A region with its infinite (root) sides replaced by the root bounds.
-inline Box clamp_to_root(Box region, __global const Grid* grid) {
-  for (uint a = 0; a < 3; ++a) {
-    region.lo[a] = fmax(region.lo[a], grid->bounds_lo[a]);
-    region.hi[a] = fmin(region.hi[a], grid->bounds_hi[a]);
-  }
-  return region;
+// Regions are handled as two corner vectors: a Box's arrays indexed by the
+// axis live in memory, and every access waited on a load or store there.
+inline void load_region(__global const Box* regions, uint k, float3* lo, float3* hi) {
+  __global const float* p = (__global const float*)(regions + k);
+  *lo = vload3(0, p);
+  *hi = vload3(1, p);
 }
 
-// Is the box [lo, hi] strictly inside the region? A box touching a plane
-// touches the leaf on its other side too; infinite sides never fail.
-inline bool strictly_inside(float3 lo, float3 hi, Box region) {
-  return lo.x > region.lo[0] && lo.y > region.lo[1] && lo.z > region.lo[2] && hi.x < region.hi[0] &&
-         hi.y < region.hi[1] && hi.z < region.hi[2];
+inline Box box_of(float3 lo, float3 hi) {
+  Box b;
+  b.lo[0] = lo.x;
+  b.lo[1] = lo.y;
+  b.lo[2] = lo.z;
+  b.hi[0] = hi.x;
+  b.hi[1] = hi.y;
+  b.hi[2] = hi.z;
+  return b;
+}
+
+// A region with its infinite (root) sides replaced by the root bounds.
+inline void clamp_to_root(__global const Grid* grid, float3* lo, float3* hi) {
+  *lo = max_finite(*lo, vload3(0, grid->bounds_lo));
+  *hi = min_finite(*hi, vload3(0, grid->bounds_hi));
+}
+
+// Is the box [lo, hi] strictly inside the region [rlo, rhi]? A box touching
+// a plane touches the leaf on its other side too; infinite sides never fail.
+inline bool strictly_inside(float3 lo, float3 hi, float3 rlo, float3 rhi) {
+  return all(lo > rlo && hi < rhi);
 }
 
 typedef struct {
@@ -132,23 +147,22 @@ typedef struct {
 
 // Leaf `leaf`'s region: its parent's, cut by the parent's plane on the
 // leaf's side (tree_regions stores node regions only).
-inline Box leaf_region_of(uint leaf, __global const uint* leaf_parent,
-                          __global const Box* node_region, __global const KdNode* nodes) {
+inline void leaf_region_of(uint leaf, __global const uint* leaf_parent,
+                           __global const Box* node_region, __global const KdNode* nodes,
+                           float3* lo, float3* hi) {
   uint p = leaf_parent[leaf];
-  Box b;
-  for (uint a = 0; a < 3; ++a) {
-    b.lo[a] = -INFINITY;
-    b.hi[a] = INFINITY;
+  if (p == kNoParent) {  // a tree of one leaf
+    *lo = (float3)(-INFINITY);
+    *hi = (float3)(INFINITY);
+    return;
   }
-  if (p == kNoParent) return b;  // a tree of one leaf
-  b = node_region[p >> 1];
+  load_region(node_region, p >> 1, lo, hi);
   KdNode node = nodes[p >> 1];
   if (p & 1u) {
-    b.lo[node_axis(node)] = node.plane;
+    *lo = with_axis(*lo, node_axis(node), node.plane);
   } else {
-    b.hi[node_axis(node)] = node.plane;
+    *hi = with_axis(*hi, node_axis(node), node.plane);
   }
-  return b;
 }
 
 // Where triangle r's descent starts: the lowest ancestor of its home leaf
@@ -157,7 +171,10 @@ inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* l
                          __global const uint* node_parent, __global const Box* node_region) {
   uint p = leaf_parent[home];
   uint node = p == kNoParent ? kNoParent : p >> 1;
-  while (node != kNoParent && !strictly_inside(lo, hi, node_region[node])) {
+  while (node != kNoParent) {
+    float3 rlo, rhi;
+    load_region(node_region, node, &rlo, &rhi);
+    if (strictly_inside(lo, hi, rlo, rhi)) break;
     node = node_parent[node];
   }
   return node;
@@ -230,21 +247,21 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
   for (;;) {
     if (++nodes_visited > kNodeBudget) return kAborted;
     KdNode pn = nodes[node];
-    Box region = node_region[node];
+    float3 rlo, rhi;
+    load_region(node_region, node, &rlo, &rhi);
     uint axis = node_axis(pn);
     float p = pn.plane;
     bool from_left = node_left(pn) == from;
     if (from_left ? get_axis(thi, axis) >= p : get_axis(tlo, axis) <= p) {
-      Box far = clamp_to_root(region, grid);
-      float3 lo = (float3)(far.lo[0], far.lo[1], far.lo[2]);
-      float3 hi = (float3)(far.hi[0], far.hi[1], far.hi[2]);
+      float3 lo = rlo, hi = rhi;
+      clamp_to_root(grid, &lo, &hi);
       stack[top].ref = from_left ? node_right(pn) : node_left(pn);
       stack[top].lo = from_left ? with_axis(lo, axis, p) : lo;
       stack[top].hi = from_left ? hi : with_axis(hi, axis, p);
       ++top;
       ++straddles;
     }
-    if (strictly_inside(tlo, thi, region)) break;
+    if (strictly_inside(tlo, thi, rlo, rhi)) break;
     uint up = node_parent[node];
     if (up == kNoParent) break;
     from = node << 1;
@@ -375,13 +392,10 @@ inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* 
                           __global const uint* node_parent, __global const Box* node_region,
                           __global const Grid* grid, __global const uint* header, Box* box) {
   uint start = descent_root(home, lo, hi, leaf_parent, node_parent, node_region);
-  Box b;
-  for (uint i = 0; i < 3; ++i) {
-    b.lo[i] = -INFINITY;
-    b.hi[i] = INFINITY;
-  }
-  if (start != kNoParent) b = node_region[start];
-  *box = clamp_to_root(b, grid);
+  float3 rlo = (float3)(-INFINITY), rhi = (float3)(INFINITY);
+  if (start != kNoParent) load_region(node_region, start, &rlo, &rhi);
+  clamp_to_root(grid, &rlo, &rhi);
+  *box = box_of(rlo, rhi);
   return start == kNoParent ? header[kHeaderRoot] : (start << 1);
 }
 
@@ -405,7 +419,9 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   load_triangle(tris, r, &a, &b, &c);
   float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
   uint home = tri_leaf[r];
-  if (strictly_inside(lo, hi, leaf_region_of(home, leaf_parent, node_region, nodes))) {
+  float3 rlo, rhi;
+  leaf_region_of(home, leaf_parent, node_region, nodes, &rlo, &rhi);
+  if (strictly_inside(lo, hi, rlo, rhi)) {
     tri_foreign[r] = 0u;  // most triangles: the home reference only
     return;
   }
@@ -564,9 +580,9 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
                                  __global float* leaf_hi) {
   uint leaf = get_global_id(0);
   if (leaf >= leaf_count) return;
-  Box region = clamp_to_root(leaf_region_of(leaf, leaf_parent, node_region, nodes), grid);
-  float3 rlo = (float3)(region.lo[0], region.lo[1], region.lo[2]);
-  float3 rhi = (float3)(region.hi[0], region.hi[1], region.hi[2]);
+  float3 rlo, rhi;
+  leaf_region_of(leaf, leaf_parent, node_region, nodes, &rlo, &rhi);
+  clamp_to_root(grid, &rlo, &rhi);
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
   uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
