@@ -334,12 +334,14 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
 
 // Covers the triangle, below the start node, with at most max(1, cap)
 // pieces: breadth first, each step replaces every node of the frontier by
-// those of its children the triangle's surface touches (the exact test), and
-// the step that would make more than `cap` pieces is not taken. What remains
+// those of its children the triangle's surface touches (by its box where that
+// decides, else the exact test), and the step that would make more than `cap`
+// pieces is not taken. What remains
 // are the leaves it touches and the nodes holding the rest of its surface.
 inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box,
                      __global const KdNode* nodes, uint cap, DescentEntry* out) {
   cap = min(cap, kFrontierCapacity);
+  float3 tlo = min_finite(min_finite(a, b), c), thi = max_finite(max_finite(a, b), c);
   uint count = 1;
   out[0].ref = start_ref;
   out[0].box = start_box;
@@ -365,14 +367,25 @@ inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box
       left.box.hi[axis] = node.plane;
       right.ref = node_right(node);
       right.box.lo[axis] = node.plane;
-      if (triangle_touches_region(a, b, c, left.box)) {
+      // Every piece is touched by the surface, so when the triangle's box
+      // lies on one side of the plane that child is touched too, and when it
+      // reaches both sides at least one of them is: the exact test runs only
+      // where the box cannot tell.
+      bool reach_left = get_axis(tlo, axis) <= node.plane;
+      bool reach_right = get_axis(thi, axis) >= node.plane;
+      bool take_left = reach_left, take_right = reach_right;
+      if (reach_left && reach_right) {
+        take_left = triangle_touches_region(a, b, c, left.box);
+        take_right = !take_left || triangle_touches_region(a, b, c, right.box);
+      }
+      if (take_left) {
         if (next_count == cap) {
           over = true;
         } else {
           next[next_count++] = left;
         }
       }
-      if (!over && triangle_touches_region(a, b, c, right.box)) {
+      if (!over && take_right) {
         if (next_count == cap) {
           over = true;
         } else {
