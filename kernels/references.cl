@@ -130,10 +130,14 @@ typedef struct {
   Box box;
 } DescentEntry;
 
-// A descent's pending node and its box.
+// A descent's pending node and its box; `known`: the triangle's surface is
+// known to touch the node's region, from exact facts (comparisons, and exact
+// tests that found a sibling empty), never from an exact test that said yes
+// (those are conservative).
 typedef struct {
   float3 lo, hi;
   uint ref;
+  bool known;
 } BoxEntry;
 
 #define kPruneAfter 4u
@@ -252,16 +256,20 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
     uint axis = node_axis(pn);
     float p = pn.plane;
     bool from_left = node_left(pn) == from;
+    bool holds = strictly_inside(tlo, thi, rlo, rhi);
     if (from_left ? get_axis(thi, axis) >= p : get_axis(tlo, axis) <= p) {
       float3 lo = rlo, hi = rhi;
       clamp_to_root(grid, &lo, &hi);
       stack[top].ref = from_left ? node_right(pn) : node_left(pn);
       stack[top].lo = from_left ? with_axis(lo, axis, p) : lo;
       stack[top].hi = from_left ? hi : with_axis(hi, axis, p);
+      // Where the region holds the box, the vertex beyond the plane lies in
+      // the far child: the surface touches it.
+      stack[top].known = holds;
       ++top;
       ++straddles;
     }
-    if (strictly_inside(tlo, thi, rlo, rhi)) break;
+    if (holds) break;
     uint up = node_parent[node];
     if (up == kNoParent) break;
     from = node << 1;
@@ -271,6 +279,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
     --top;
     uint ref = stack[top].ref;
     float3 lo = stack[top].lo, hi = stack[top].hi;
+    bool known = stack[top].known;
     bool reached = true;
     while (!ref_is_leaf(ref)) {
       KdNode node = nodes[ref_index(ref)];
@@ -280,36 +289,48 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
       bool go_right = get_axis(thi, axis) >= p;
       if (++nodes_visited > kNodeBudget) return kAborted;
       float3 left_hi = with_axis(hi, axis, p), right_lo = with_axis(lo, axis, p);
+      // A box on one side of the plane takes the surface's touch with it.
+      bool left_known = known, right_known = known;
       if (go_left && go_right) {
+        left_known = false;
+        right_known = false;
         // A large triangle's box can reach far more leaves than its surface:
-        // after a few straddles, prune the sides by the exact test too.
+        // after a few straddles, prune the sides by the exact test too. The
+        // surface touches a known node on the other side of one it misses.
         if (++straddles > kPruneAfter) {
           go_left = logged_touches_box(a, b, c, lo, left_hi, log);
-          go_right = logged_touches_box(a, b, c, right_lo, hi, log);
+          right_known = known && !go_left;
+          go_right = right_known || logged_touches_box(a, b, c, right_lo, hi, log);
+          left_known = known && !go_right;
         }
       }
       if (go_left && go_right) {
         stack[top].ref = node_right(node);
         stack[top].lo = right_lo;
         stack[top].hi = hi;
+        stack[top].known = right_known;
         ++top;
         ref = node_left(node);
         hi = left_hi;
+        known = left_known;
       } else if (go_left) {
         ref = node_left(node);
         hi = left_hi;
+        known = left_known;
       } else if (go_right) {
         ref = node_right(node);
         lo = right_lo;
+        known = right_known;
       } else {
         reached = false;  // the exact test found neither side (rounding at a degenerate box)
         break;
       }
     }
     uint leaf = ref_index(ref);
-    // The exact test at every leaf: inner nodes are pruned by the box, which
-    // is cheaper and gives the same references.
-    if (reached && leaf != home && logged_touches_box(a, b, c, lo, hi, log)) {
+    // The exact test at every leaf whose touch is not known: inner nodes are
+    // pruned by the box, which is cheaper and gives the same references (the
+    // test says yes wherever the surface touches).
+    if (reached && leaf != home && (known || logged_touches_box(a, b, c, lo, hi, log))) {
       if (mode == kModeWrite) {
         // leaf_count counts down from the leaf's total: a free slot each time.
         uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
