@@ -274,7 +274,8 @@ int run(const Options& opt, const std::string& command_line) {
 
   for (const SceneSpec* spec : scenes) {
     auto scene_start = std::chrono::steady_clock::now();
-    schedule.start_scene(4 * (plans.size() + (engine ? configs.size() : 0)));
+    // Every Embree plan, the yardstick again after pathkd's required rows, every pathkd row.
+    schedule.start_scene(4 * (plans.size() + 1 + (engine ? configs.size() : 0)));
     log(spec->name + ": loading (" + spec->description + ")");
     LoadedScene loaded;
     try {
@@ -346,6 +347,7 @@ int run(const Options& opt, const std::string& command_line) {
         MismatchCount vs_oracle =
             compare_with_oracle(m.hits, oracle, tol, primary, incoherent, sources);
         nlohmann::json record = make_record(info, runner, m, vs_ref, vs_oracle, role);
+        if (role.yardstick_after) record["config"] = runner.config() + " (again, after pathkd)";
         record["trace_reps"] = proto.trace_reps;
         record["mismatch_examples"] = examples_json(vs_ref, m.hits, primary, incoherent, sources,
                                                     reference ? &*reference : nullptr, &oracle);
@@ -369,9 +371,9 @@ int run(const Options& opt, const std::string& command_line) {
     };
     Protocol cold_only = protocol;
     cold_only.rebuilds = 0;
-    auto run_embree = [&](const EmbreePlan& plan) {
+    auto run_embree = [&](const EmbreePlan& plan, RecordRole role) {
       EmbreeRunner runner(embree, mesh, plan.config);
-      run_one(runner, plan.role, plan.cold_build_only ? cold_only : protocol);
+      run_one(runner, role, plan.cold_build_only ? cold_only : protocol);
     };
     auto run_pathkd = [&](size_t c) {
       PathkdRunner runner(*engine, mesh, configs[c]);
@@ -387,13 +389,16 @@ int run(const Options& opt, const std::string& command_line) {
       }
       run_one(runner, {.recommended = c == 0}, c < kRequiredPathkdRows ? protocol : sweep_protocol);
     };
-    // Required rows first (the reference, the yardstick, pathkd's default),
-    // then the other Embree rows, then pathkd's sweep, which may be cut short.
-    run_embree(plans[0]);
-    run_embree(plans[1]);
-    if (engine)
+    // Required rows first (the reference, the yardstick, pathkd's default
+    // rows, the yardstick again to bracket them), then the other Embree rows,
+    // then pathkd's sweep, which may be cut short.
+    run_embree(plans[0], plans[0].role);
+    run_embree(plans[1], plans[1].role);
+    if (engine) {
       for (size_t c = 0; c < kRequiredPathkdRows; ++c) run_pathkd(c);
-    for (size_t p = 2; p < plans.size(); ++p) run_embree(plans[p]);
+      run_embree(plans[1], {.yardstick_after = true});
+    }
+    for (size_t p = 2; p < plans.size(); ++p) run_embree(plans[p], plans[p].role);
     if (engine)
       for (size_t c = kRequiredPathkdRows; c < configs.size(); ++c) run_pathkd(c);
     meta["scene_seconds"][spec->name] = seconds_since(scene_start);

@@ -1,5 +1,6 @@
 #include "report.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -76,6 +77,7 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
   r["reference"] = role.reference;
   r["recommended"] = role.recommended;
   r["yardstick"] = role.yardstick;
+  r["yardstick_after"] = role.yardstick_after;
   r["build_ms_cold"] = m.build_cold_ms;
   // Rows measured without rebuilds (the reference, the packet row) have none.
   r["build_ms_median"] =
@@ -171,29 +173,44 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records,
   md << "| scene | triangles | build ms pathkd / Embree LOW (ratio) | primary ms pathkd / Embree "
         "LOW "
         "(ratio) | incoherent ms pathkd / Embree LOW (ratio) | pathkd Mrays/s primary, incoherent "
-        "| differing rays vs ROBUST; vs oracle | refs/tri | paper, GTX 580 (other hardware) |\n"
-        "|---|---|---|---|---|---|---|---|---|\n";
+        "| differing rays vs ROBUST; vs oracle | refs/tri | paper, GTX 580 (other hardware) | "
+        "Embree LOW after / before pathkd: build, primary, incoherent |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const std::string& scene : scenes_in_order(records)) {
     const nlohmann::json* p = nullptr;
     const nlohmann::json* e = nullptr;
+    const nlohmann::json* again = nullptr;  // the yardstick measured after pathkd's rows
     for (const auto& r : records) {
       if (r["scene"] != scene) continue;
       if (r["system"] == "pathkd" && r["config"] == pathkd_config) p = &r;
       if (r["yardstick"].get<bool>()) e = &r;
+      if (r.value("yardstick_after", false)) again = &r;
     }
     if (!p || !e) continue;
-    auto triple = [&](const char* key, int digits) {
-      return fixed(num(*p, key), digits) + " / " + fixed(num(*e, key), digits) + " (**" +
-             ratio(num(*p, key), num(*e, key)) + "**)";
+    // Embree's figure: the geometric mean of its measurements before and after
+    // pathkd's rows, so that drift during the scene moves both sides alike.
+    auto embree = [&](const char* key) {
+      double before = num(*e, key), after = again ? num(*again, key) : 0.0;
+      return before > 0 && after > 0 ? std::sqrt(before * after) : before;
     };
-    md << "| " << scene
-       << ((*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>() ? " ~" : "") << " | "
-       << (*p)["triangles"].get<uint32_t>() << " | " << triple("build_ms_median", 1) << " | "
-       << triple("primary_ms", 1) << " | " << triple("incoherent_ms", 1) << " | "
-       << fixed(num(*p, "primary_mrays"), 2) << ", " << fixed(num(*p, "incoherent_mrays"), 2)
-       << " | " << diff_text(*p, false) << "; " << diff_text(*p, true) << " | "
+    auto triple = [&](const char* key, int digits) {
+      return fixed(num(*p, key), digits) + " / " + fixed(embree(key), digits) + " (**" +
+             ratio(num(*p, key), embree(key)) + "**)";
+    };
+    auto drift = [&](const char* key) {
+      double before = num(*e, key), after = again ? num(*again, key) : 0.0;
+      return before > 0 && after > 0 ? fixed(after / before, 2) : std::string("-");
+    };
+    bool subsampled = (*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>() ||
+                      (again && (*again)["subsampled"].get<bool>());
+    md << "| " << scene << (subsampled ? " ~" : "") << " | " << (*p)["triangles"].get<uint32_t>()
+       << " | " << triple("build_ms_median", 1) << " | " << triple("primary_ms", 1) << " | "
+       << triple("incoherent_ms", 1) << " | " << fixed(num(*p, "primary_mrays"), 2) << ", "
+       << fixed(num(*p, "incoherent_mrays"), 2) << " | " << diff_text(*p, false) << "; "
+       << diff_text(*p, true) << " | "
        << (p->contains("refs_per_triangle") ? fixed(num(*p, "refs_per_triangle"), 2) : "-") << " | "
-       << paper_figures(scene) << " |\n";
+       << paper_figures(scene) << " | " << drift("build_ms_median") << ", " << drift("primary_ms")
+       << ", " << drift("incoherent_ms") << " |\n";
   }
   return md.str();
 }

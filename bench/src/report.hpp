@@ -29,6 +29,10 @@ struct RecordRole {
   bool reference = false;    ///< Embree ROBUST: what mismatch_rate is measured against
   bool recommended = false;  ///< pathkd's default, the recommended configuration
   bool yardstick = false;    ///< Embree LOW+DYNAMIC single rays: the ratios' denominator
+  /// The yardstick measured again, after pathkd's required rows: the summary's Embree figures
+  /// are the geometric mean of the two, so that a machine drifting during a scene moves both
+  /// sides of a ratio alike, and the two measurements' quotient shows how far it drifted.
+  bool yardstick_after = false;
 };
 
 /// One results.json record (the fields bench/README.md lists, plus detail).
