@@ -23,7 +23,8 @@ __kernel void triangle_bounds_partial(__global const float* local_pos,
   for (uint t = begin; t < end; ++t) {
     float3 a, b, c;
     load_world_triangle(in, t, &a, &b, &c);
-    float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
+    float3 lo, hi;
+    triangle_box(a, b, c, &lo, &hi);
     float3 centre = 0.5f * (lo + hi);
     centre_xy[t] = as_ulong(centre.xy);
     centre_z[t] = centre.z;

@@ -155,6 +155,12 @@ inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, flo
 inline float3 min_finite(float3 a, float3 b) { return select(a, b, b < a); }
 inline float3 max_finite(float3 a, float3 b) { return select(a, b, b > a); }
 
+// The bounding box of triangle (a, b, c).
+inline void triangle_box(float3 a, float3 b, float3 c, float3* lo, float3* hi) {
+  *lo = min_finite(min_finite(a, b), c);
+  *hi = max_finite(max_finite(a, b), c);
+}
+
 // A box grown by a point (a NaN point is ignored: the comparisons are false).
 inline void grow_box(float3* lo, float3* hi, float3 p) {
   *lo = min_finite(*lo, p);

@@ -56,7 +56,8 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
   if (box_axes) {
-    float3 tmin = min_finite(min_finite(v0, v1), v2), tmax = max_finite(max_finite(v0, v1), v2);
+    float3 tmin, tmax;
+    triangle_box(v0, v1, v2, &tmin, &tmax);
     float3 slack = rel * (half_size + max_finite(fabs(tmin), fabs(tmax)));
     if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
   }
@@ -239,7 +240,8 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
                     __global const Box* node_region, __global const Grid* grid, uint mode,
                     uint limit, uint* first_leaves, TestLog* log, __global uint* leaf_count,
                     __global const uint* leaf_first, __global uint* refs) {
-  float3 tlo = min_finite(min_finite(a, b), c), thi = max_finite(max_finite(a, b), c);
+  float3 tlo, thi;
+  triangle_box(a, b, c, &tlo, &thi);
   // The climb's far children (at most one per ancestor) below the
   // descents' own pushes (at most one per level).
   BoxEntry stack[2 * kStackSize];
@@ -357,12 +359,13 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
 // pieces: breadth first, each step replaces every node of the frontier by
 // those of its children the triangle's surface touches (by its box where that
 // decides, else the exact test), and the step that would make more than `cap`
-// pieces is not taken. What remains
-// are the leaves it touches and the nodes holding the rest of its surface.
+// pieces is not taken. What remains are the leaves it touches and the nodes
+// holding the rest of its surface.
 inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box,
                      __global const KdNode* nodes, uint cap, DescentEntry* out) {
   cap = min(cap, kFrontierCapacity);
-  float3 tlo = min_finite(min_finite(a, b), c), thi = max_finite(max_finite(a, b), c);
+  float3 tlo, thi;
+  triangle_box(a, b, c, &tlo, &thi);
   uint count = 1;
   out[0].ref = start_ref;
   out[0].box = start_box;
@@ -451,7 +454,8 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   if (r >= n) return;
   float3 a, b, c;
   load_triangle(tris, r, &a, &b, &c);
-  float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
+  float3 lo, hi;
+  triangle_box(a, b, c, &lo, &hi);
   uint home = tri_leaf[r];
   float3 rlo, rhi;
   leaf_region_of(home, leaf_parent, node_region, nodes, &rlo, &rhi);
@@ -531,7 +535,8 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   load_triangle(tris, r, &a, &b, &c);
   uint home = tri_leaf[r];
   if (count == kOversized) {
-    float3 lo = min_finite(min_finite(a, b), c), hi = max_finite(max_finite(a, b), c);
+    float3 lo, hi;
+    triangle_box(a, b, c, &lo, &hi);
     Box box;
     uint start_ref =
         descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
@@ -625,8 +630,10 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
     uint t = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
     float3 a, b, c;
     load_triangle(tris, t, &a, &b, &c);
-    lo = min_finite(lo, max_finite(min_finite(min_finite(a, b), c), rlo));
-    hi = max_finite(hi, min_finite(max_finite(max_finite(a, b), c), rhi));
+    float3 tlo, thi;
+    triangle_box(a, b, c, &tlo, &thi);
+    lo = min_finite(lo, max_finite(tlo, rlo));
+    hi = max_finite(hi, min_finite(thi, rhi));
   }
   vstore3(lo, leaf, leaf_lo);
   vstore3(hi, leaf, leaf_hi);
