@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "pathkd/stats.hpp"
 
@@ -187,19 +188,25 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records,
       if (r.value("yardstick_after", false)) again = &r;
     }
     if (!p || !e) continue;
-    // Embree's figure: the geometric mean of its measurements before and after
-    // pathkd's rows, so that drift during the scene moves both sides alike.
-    auto embree = [&](const char* key) {
+    // Embree's two measurements of `key`, before and after pathkd's rows; both
+    // exist only when `again` does and both are positive.
+    auto bracket = [&](const char* key) {
       double before = num(*e, key), after = again ? num(*again, key) : 0.0;
-      return before > 0 && after > 0 ? std::sqrt(before * after) : before;
+      return std::pair<double, double>{before, before > 0 && after > 0 ? after : 0.0};
+    };
+    // Embree's figure: the geometric mean of the two, so that drift during the
+    // scene moves both sides of a ratio alike.
+    auto embree = [&](const char* key) {
+      auto [before, after] = bracket(key);
+      return after > 0 ? std::sqrt(before * after) : before;
     };
     auto triple = [&](const char* key, int digits) {
       return fixed(num(*p, key), digits) + " / " + fixed(embree(key), digits) + " (**" +
              ratio(num(*p, key), embree(key)) + "**)";
     };
     auto drift = [&](const char* key) {
-      double before = num(*e, key), after = again ? num(*again, key) : 0.0;
-      return before > 0 && after > 0 ? fixed(after / before, 2) : std::string("-");
+      auto [before, after] = bracket(key);
+      return after > 0 ? fixed(after / before, 2) : std::string("-");
     };
     bool subsampled = (*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>() ||
                       (again && (*again)["subsampled"].get<bool>());
