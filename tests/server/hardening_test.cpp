@@ -361,7 +361,11 @@ TEST(Shutdown, DrainServesOpenConnectionsAndRefusesNewOnes) {
 }
 
 // A second request with no grace (a second signal) ends the drain at once: the
-// client still connected gets the replies to what it sent, then the close.
+// client still connected gets the reply to every request the server read, then the
+// close. Which requests were read is the server's business, so the test makes the
+// first one certain (it waits until its rays are counted) and lets the second race
+// the stop: the contract (server/README.md, "Stopping and draining") gives it a
+// reply or ShuttingDown if it was read, and nothing if it was not.
 TEST(Shutdown, ASecondRequestCutsTheDrainShort) {
   TestServer server(test_config());
   auto c = server.connect_and_hello();
@@ -373,17 +377,32 @@ TEST(Shutdown, ASecondRequestCutsTheDrainShort) {
   for (int i = 0; i < 500 && server.server().accepting(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  const uint64_t id = c.send_trace(scene, random_rays(100, 2));
+  ASSERT_FALSE(server.server().accepting());
+  const uint64_t rays_before = server.server().stats().rays_traced;
+  const uint64_t served = c.send_trace(scene, random_rays(100, 2));
+  for (int i = 0; i < 1000 && server.server().stats().rays_traced < rays_before + 100; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(server.server().stats().rays_traced, rays_before + 100)
+      << "the drain did not serve the open connection";
+  const uint64_t racing = c.send_trace(scene, random_rays(50, 3));
   const auto t0 = Clock::now();
   server.server().request_stop(0);
   auto reply = c.read_reply();
-  EXPECT_EQ(reply.request_id, id);
-  if (reply.is_error()) {
-    EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code, uint32_t(ErrorCode::ShuttingDown));
-  } else {
-    EXPECT_EQ(reply.get<client::Hits>().size(), 100u);
+  EXPECT_EQ(reply.request_id, served);
+  EXPECT_EQ(reply.get<client::Hits>().size(), 100u);
+  try {
+    reply = c.read_reply();
+    EXPECT_EQ(reply.request_id, racing);
+    if (reply.is_error()) {
+      EXPECT_EQ(std::get<client::ErrorReply>(reply.body).code, uint32_t(ErrorCode::ShuttingDown));
+    } else {
+      EXPECT_EQ(reply.get<client::Hits>().size(), 50u);
+    }
+    EXPECT_THROW(c.read_reply(), client::ConnectionError);
+  } catch (const client::ConnectionError&) {
+    // Not read before the stop: no reply, only the close.
   }
-  EXPECT_THROW(c.read_reply(), client::ConnectionError);
   stopper.join();
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 10.0);
 }
