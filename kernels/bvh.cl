@@ -98,7 +98,8 @@ __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_ho
 // writes their new world positions into the frame's sorted copy, and takes
 // its box up the tree as bvh_boxes does. Gathering the triangles by id
 // instead waited on a scattered load of each triangle's vertex ids (dragon,
-// 2 cores: the gather alone took 17-19 ms; the whole refit is 13-15 ms now).
+// 2 cores: the gather alone took 17-19 ms; the whole refit 13-15 ms, and the
+// prefetch below took a quarter off this kernel's samples).
 __kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const uint* corners,
                               __global const float* local_pos, __global const float* transforms,
                               __global const uint* mesh_tri_first, uint mesh_count,
@@ -112,7 +113,10 @@ __kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const ui
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint end = leaf_home[leaf + 1];
   SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
+  // Past this leaf's end the triangles ahead are the next work-items'.
+  uint last = leaf_home[header[kHeaderLeafCount]] - 1;
   for (uint r = leaf_home[leaf]; r < end; ++r) {
+    prefetch_vertices(local_pos, vload3(min(r + kGatherAhead, last), corners));
     float3 a, b, c;
     load_world_corners(in, sorted_ids[r], vload3(r, corners), &a, &b, &c);
     vstore3(a, 3 * r + 0, tris);

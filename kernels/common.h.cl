@@ -23,6 +23,18 @@
 #define kHeaderLeafCount 6  // leaves in use
 #define kHeaderWords 8
 
+// A hint to start loading the cache line at p, for gathers whose addresses
+// are known some iterations ahead. PoCL's prefetch() is an empty function, so
+// where the compiler is clang its builtin (prefetcht0 on x86) stands in.
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define prefetch_line(p) __builtin_prefetch(p)
+#endif
+#endif
+#ifndef prefetch_line
+#define prefetch_line(p) prefetch(p, 1)
+#endif
+
 // The Morton grid (see engine/include/pathkd/tree_view.hpp, GridView).
 typedef struct {
   float origin[4];
@@ -141,6 +153,25 @@ inline void load_world_corners(SceneInput in, uint t, uint3 idx, float3* a, floa
   *a = transform_point(m, vload3(idx.x, in.local_pos));
   *b = transform_point(m, vload3(idx.y, in.local_pos));
   *c = transform_point(m, vload3(idx.z, in.local_pos));
+}
+
+// How many triangles ahead the passes that gather vertices in a triangle
+// order (the bounds pass, the sorted copy, the refit) ask for the vertices
+// they will read: meshes index their vertices in their own order, so each
+// load would otherwise miss and wait its turn; asked for this far ahead,
+// several misses are in flight at once.
+#define kGatherAhead 16u
+
+// Asks for the three vertices with ids idx (see prefetch_line).
+inline void prefetch_vertices(__global const float* local_pos, uint3 idx) {
+  prefetch_line(local_pos + 3 * idx.x);
+  prefetch_line(local_pos + 3 * idx.y);
+  prefetch_line(local_pos + 3 * idx.z);
+}
+
+// Asks for the vertices of global triangle min(t + kGatherAhead, last).
+inline void prefetch_triangle_ahead(SceneInput in, uint t, uint last) {
+  prefetch_vertices(in.local_pos, vload3(min(t + kGatherAhead, last), in.tri_vertices));
 }
 
 // World-space vertices of global triangle t.

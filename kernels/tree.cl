@@ -213,7 +213,9 @@ __kernel void sorted_ranks(__global const ulong* keys, uint n, uint id_bits,
 // stores the triangle at its rank: traversal then reads leaf triangles from
 // nearby memory. Scattered stores overlap where the scattered loads of
 // gathering in Morton order waited on each other (dragon, 2 cores: the
-// stage's 21-23 ms went to 16-18).
+// stage's 21-23 ms went to 16-18). Asking kGatherAhead triangles ahead for
+// the vertices and for the line the store will write took a further quarter
+// off this kernel's samples.
 __kernel void scatter_triangles(__global const uint* rank, uint n, __global const float* local_pos,
                                 __global const uint* tri_vertices, __global const float* transforms,
                                 __global const uint* mesh_tri_first, uint mesh_count,
@@ -221,6 +223,8 @@ __kernel void scatter_triangles(__global const uint* rank, uint n, __global cons
   uint t = get_global_id(0);
   if (t >= n) return;
   SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
+  prefetch_triangle_ahead(in, t, n - 1);
+  prefetch_line(sorted_tris + 9 * rank[min(t + kGatherAhead, n - 1)]);
   float3 a, b, c;
   load_world_triangle(in, t, &a, &b, &c);
   uint r = rank[t];
