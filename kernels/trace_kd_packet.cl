@@ -151,7 +151,9 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
     active &= clip_to_box_p(&p, ix, iy, iz, vload3(leaf, leaf_lo), vload3(leaf, leaf_hi), &b0, &b1);
     if (!any(active)) continue;
     uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
-    uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+    uint foreign_end = leaf_first[leaf + 1];
+    uint total = home_end - leaf_home[leaf] + foreign_end - foreign_begin;
+    prefetch_foreign(tris, refs, foreign_begin, foreign_end);
     for (uint i = 0; i < total; ++i) {
       uint home_i = leaf_home[leaf] + i;
       uint r = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
