@@ -174,6 +174,20 @@ inline void prefetch_triangle_ahead(SceneInput in, uint t, uint last) {
   prefetch_vertices(in.local_pos, vload3(min(t + kGatherAhead, last), in.tri_vertices));
 }
 
+// Asks for sorted triangles refs[begin .. end): the foreign triangles of a kd
+// leaf lie anywhere in the sorted array, so passes that read a leaf's
+// contents ask for them on entering it, and they load while its home
+// triangles (contiguous) are read (on the dragon's primary rays the packet
+// traversal's samples fell by a tenth).
+inline void prefetch_foreign(__global const float* tris, __global const uint* refs, uint begin,
+                             uint end) {
+  for (uint j = begin; j < end; ++j) {
+    __global const float* t = tris + 9 * refs[j];
+    prefetch_line(t);
+    prefetch_line(t + 8);  // a triangle's 36 bytes may end on the next line
+  }
+}
+
 // World-space vertices of global triangle t.
 inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
   load_world_corners(in, t, vload3(t, in.tri_vertices), a, b, c);

@@ -625,6 +625,7 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
   uint total = home_end - leaf_home[leaf] + leaf_first[leaf + 1] - foreign_begin;
+  prefetch_foreign(tris, refs, foreign_begin, leaf_first[leaf + 1]);
   for (uint i = 0; i < total; ++i) {
     uint home_i = leaf_home[leaf] + i;
     uint t = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];

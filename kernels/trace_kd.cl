@@ -60,19 +60,6 @@ typedef struct {
   uint root;
 } KdTree;
 
-// The foreign triangles of a leaf lie anywhere in the sorted array: asked for
-// on entering the leaf, they load while its home triangles are tested (on the
-// dragon's primary rays the packet kernel's samples fell by a tenth; the home
-// triangles, contiguous, gained nothing from it).
-inline void prefetch_foreign(__global const float* tris, __global const uint* refs, uint begin,
-                             uint end) {
-  for (uint j = begin; j < end; ++j) {
-    __global const float* t = tris + 9 * refs[j];
-    prefetch_line(t);
-    prefetch_line(t + 8);  // a triangle's 36 bytes may end on the next line
-  }
-}
-
 // Traces the ray (o, d) over [tmin, tmax]: returns the sorted position of the
 // closest hit (kNoChild if none) and its t, u, v; with any_hit the first hit
 // found. trace_kd_packet.cl calls it for packets it does not trace together.
