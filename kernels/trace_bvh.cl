@@ -78,6 +78,23 @@ inline float4 enter_boxes(__global const Bvh4Node* node, float3 o, float3 d, flo
     c##b = ch;                     \
   } while (0)
 
+// Asks for what visiting child reference `ref` will read first: a node's
+// boxes, or a leaf's triangles.
+inline void prefetch_child(uint ref, __global const Bvh4Node* nodes, __global const uint* leaf_home,
+                           __global const float* tris) {
+  if (ref_is_leaf(ref)) {
+    __global const float* t = tris + 9 * leaf_home[ref_index(ref)];
+    prefetch_line(t);
+    prefetch_line(t + 16);
+    prefetch_line(t + 32);
+  } else {
+    __global const float* n = (__global const float*)(nodes + ref_index(ref));
+    prefetch_line(n);
+    prefetch_line(n + 16);
+    prefetch_line(n + 27);
+  }
+}
+
 // Traverses the BVH for the ray (o, d) over [tmin, *t_best]. Returns the
 // sorted position of the closest hit found (kNoChild if none) and narrows
 // *t_best to its distance; with any_hit it stops at the first hit. The
@@ -123,6 +140,10 @@ inline uint bvh_traverse(float3 o, float3 d, float tmin, float* t_best, float* b
     kCompareSwap(0, 2);
     kCompareSwap(1, 3);
     kCompareSwap(1, 2);
+    // An incoherent ray waits on each node and leaf it loads: the two nearest
+    // children it will visit are asked for now (all four gained no more).
+    if (t0 != INFINITY) prefetch_child(c0, nodes, leaf_home, tris);
+    if (t1 != INFINITY) prefetch_child(c1, nodes, leaf_home, tris);
     if (t3 != INFINITY) {
       stack[top].ref = c3;
       stack[top++].t = t3;
