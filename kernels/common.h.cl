@@ -156,10 +156,10 @@ inline void load_world_corners(SceneInput in, uint t, uint3 idx, float3* a, floa
 }
 
 // How many triangles ahead the passes that gather vertices in a triangle
-// order (the bounds pass, the sorted copy, the refit) ask for the vertices
-// they will read: meshes index their vertices in their own order, so each
-// load would otherwise miss and wait its turn; asked for this far ahead,
-// several misses are in flight at once.
+// order (the sorted copy, the refit) ask for the vertices they will read:
+// meshes index their vertices in their own order, so each load would
+// otherwise miss and wait its turn; asked for this far ahead, several misses
+// are in flight at once. (The bounds pass, in file order, gained nothing.)
 #define kGatherAhead 16u
 
 // Asks for the three vertices with ids idx (see prefetch_line).
@@ -178,7 +178,7 @@ inline void prefetch_triangle_ahead(SceneInput in, uint t, uint last) {
 // leaf lie anywhere in the sorted array, so passes that read a leaf's
 // contents ask for them on entering it, and they load while its home
 // triangles (contiguous) are read (on the dragon's primary rays the packet
-// traversal's samples fell by a tenth).
+// traversal's samples fell by 12 to 16%).
 inline void prefetch_foreign(__global const float* tris, __global const uint* refs, uint begin,
                              uint end) {
   for (uint j = begin; j < end; ++j) {
