@@ -21,7 +21,8 @@
 #define kHeaderMaxDepth 4   // internal nodes on the deepest leaf path
 #define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
 #define kHeaderLeafCount 6  // leaves in use
-#define kHeaderWords 8
+#define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_runs)
+#define kHeaderWords 9
 
 // A hint to start loading the cache line at p, for gathers whose addresses
 // are known some iterations ahead. PoCL's prefetch() is an empty function, so

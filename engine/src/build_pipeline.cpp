@@ -99,22 +99,68 @@ void BuildRun::bounds_and_keys() {
   stage("morton");
 }
 
-// 2. LSD radix sort of the code bits only (keys start in id order and every
-// pass is stable, so equal codes stay in id order).
+// 2. LSD radix sort of the code bits (keys start in id order and every pass
+// is stable, so equal codes stay in id order). A scene's codes are mostly
+// distinct well above their lowest bits, so by default only the top bits are
+// sorted, enough for about 2^kSortSlackBits cells per triangle, and each run
+// of equal top bits (a few keys) is then ordered by its whole key
+// (sort_runs): the same order as sorting every bit, in fewer passes (the
+// dragon: 4 passes of 8 bits instead of 6). A scene with a run too long for
+// that (clustered centroids) sorts every bit, from that frame on.
 void BuildRun::sort_keys() {
   Scene::Impl& s = scene;
-  sorted = radix_sort(s.queue, s.k.sort, &s.keys_a, &s.keys_b, n, id_bits, code_budget,
-                      s.config.radix_bits, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
-  codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // free now: holds the distinct codes
+  const uint32_t zero = 0;
+  s.queue.enqueueFillBuffer(s.header, zero, 0, kHeaderWords * 4);
+  const uint32_t radix = s.config.radix_bits;
+  const uint32_t top = (id_bits + kSortSlackBits + radix - 1) / radix * radix;
+  if (s.sort_all_code_bits || top >= code_budget) {
+    sort_all_bits();
+  } else {
+    const uint32_t first_bit = id_bits + code_budget - top;
+    cl::Buffer* by_top = radix_sort(s.queue, s.k.sort, &s.keys_a, &s.keys_b, n, first_bit, top,
+                                    radix, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
+    sorted = by_top == &s.keys_a ? &s.keys_b : &s.keys_a;
+    set_args(s.k.sort_runs, *by_top, *sorted, n, chunk, blocks, first_bit, kMaxSortedRun, s.header);
+    enqueue(s.queue, s.k.sort_runs, blocks, 1);
+    codes = by_top;  // free now: holds the distinct codes
+    sorted_top_bits = true;
+  }
   stage("sort");
+}
+
+void BuildRun::sort_all_bits() {
+  Scene::Impl& s = scene;
+  // From the keys as morton_keys wrote them, or as a sort of the top bits left them.
+  cl::Buffer* from = sorted ? sorted : &s.keys_a;
+  cl::Buffer* to = from == &s.keys_a ? &s.keys_b : &s.keys_a;
+  sorted = radix_sort(s.queue, s.k.sort, from, to, n, id_bits, code_budget, s.config.radix_bits,
+                      s.histogram, s.block_sums, s.header, kHeaderWords - 1);
+  codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // free now: holds the distinct codes
+  sorted_top_bits = false;
 }
 
 // 3. Runs of equal codes (the paper's trunks) and the triangles in Morton
 // order, each as 9 floats, with their global ids.
 void BuildRun::runs_and_triangles() {
+  enqueue_runs_and_triangles();
+  read_header();
+  if (sorted_top_bits && head[kHeaderLongRun] != 0) {
+    // A run of equal top bits was too long to order alone: sort every bit of
+    // the keys as they are (equal codes are still in id order) and find the
+    // runs again. The scene keeps sorting every bit.
+    scene.sort_all_code_bits = true;
+    const uint32_t zero = 0;
+    scene.queue.enqueueFillBuffer(scene.header, zero, 0, kHeaderWords * 4);
+    sort_all_bits();
+    enqueue_runs_and_triangles();
+    read_header();
+  }
+  runs = head[kHeaderLeaves];
+  stage("unique");
+}
+
+void BuildRun::enqueue_runs_and_triangles() {
   Scene::Impl& s = scene;
-  const uint32_t zero = 0;
-  s.queue.enqueueFillBuffer(s.header, zero, 0, kHeaderWords * 4);
   set_args(s.k.unique_count, *sorted, n, chunk, blocks, id_bits, s.block_sums);
   enqueue(s.queue, s.k.unique_count, blocks, 1);
   set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
@@ -123,8 +169,10 @@ void BuildRun::runs_and_triangles() {
   set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
            trunk_start);
   enqueue(s.queue, s.k.unique_compact, blocks, 1);
-  frame->sorted_tris = frame_buffer(size_t(n) * 36);
-  frame->sorted_ids = frame_buffer(size_t(n) * 4);
+  if (!frame->sorted_tris()) {
+    frame->sorted_tris = frame_buffer(size_t(n) * 36);
+    frame->sorted_ids = frame_buffer(size_t(n) * 4);
+  }
   // Each triangle's rank, then the triangles stored at their ranks (see
   // scatter_triangles). leaf_count is free until the radix tree.
   cl::Buffer& rank = s.leaf_count;
@@ -134,12 +182,9 @@ void BuildRun::runs_and_triangles() {
            s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris);
   enqueue(s.queue, s.k.scatter_triangles, n);
   if (s.keep_keys) {
-    frame->sorted_keys = frame_buffer(size_t(n) * 8);
+    if (!frame->sorted_keys()) frame->sorted_keys = frame_buffer(size_t(n) * 8);
     s.queue.enqueueCopyBuffer(*sorted, frame->sorted_keys, 0, 0, size_t(n) * 8);
   }
-  read_header();
-  runs = head[kHeaderLeaves];
-  stage("unique");
 }
 
 // 4. Split nodes and parent links by path compression, bottom up, then the

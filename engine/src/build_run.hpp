@@ -12,6 +12,12 @@
 
 namespace pathkd::detail {
 
+/// Code bits a sort of the top bits takes beyond the id's: about 2^12 cells of
+/// the grid per triangle, so runs of equal top bits hold a few triangles.
+inline constexpr uint32_t kSortSlackBits = 12;
+/// The longest run of equal top bits sort_runs orders alone (by insertion).
+inline constexpr uint32_t kMaxSortedRun = 64;
+
 struct BuildRun {
   Scene::Impl& scene;
   std::unique_ptr<Frame::Impl> frame;
@@ -27,6 +33,7 @@ struct BuildRun {
   uint32_t leaf_total = 0;       // leaves
   cl::Buffer* sorted = nullptr;  // sorted keys (then the binary tree's child words)
   cl::Buffer* codes = nullptr;   // distinct codes
+  bool sorted_top_bits = false;  // the sort took the top code bits, then sort_runs
   uint32_t head[kHeaderWords] = {};
 
   explicit BuildRun(Scene::Impl& s);
@@ -41,7 +48,9 @@ struct BuildRun {
   // Shared stages (build_pipeline.cpp).
   void bounds_and_keys();
   void sort_keys();
+  void sort_all_bits();
   void runs_and_triangles();
+  void enqueue_runs_and_triangles();
   void radix_tree();
   void finish_stats();
 

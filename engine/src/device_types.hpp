@@ -50,7 +50,8 @@ enum HeaderWord : uint32_t {
   kHeaderMaxDepth = 4,
   kHeaderNodes = 5,
   kHeaderLeafCount = 6,
-  kHeaderWords = 8,
+  kHeaderLongRun = 7,
+  kHeaderWords = 9,
 };
 
 // Words per hit written by trace_rays: t, prim, u, v, mesh.

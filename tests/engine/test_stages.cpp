@@ -106,6 +106,42 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
   expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_code_bits 9");
 }
 
+TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
+  // A build sorts the codes' top bits (id bits + 12, rounded up to the digit width: 24 of the
+  // 53 code bits here, a 256^3 grid) and orders each run of equal top bits alone, up to 64
+  // keys. 200 triangles clustered inside one cell of that grid, with distinct codes at the
+  // full 53 bits, make a longer run: the build must sort every bit instead, and the scene
+  // keeps doing so. Both builds must give the exact sorted order and the same frame.
+  TestScene s = random_soup(31, 1000);
+  const TestScene cluster = random_soup(32, 200, {1e-3f, 0.2f, 0.5f});
+  s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
+  s.name += " with a cluster of 200";
+  const BuildConfig cfg;
+  Built b = build_kd(s, cfg);
+  keep_sorted_keys(*b.scene, true);
+  const auto first = b.scene->build(), second = b.scene->build();
+  const OracleScene oracle_scene = make_oracle_scene(s.meshes);
+  const HostTree tree =
+      expect_kd_tree_ok(*first, oracle_scene, options_for(cfg, s.triangles()), s.name);
+  expect_kd_tree_ok(*second, oracle_scene, options_for(cfg, s.triangles()), s.name + " again");
+  ASSERT_EQ(tree.grid.code_bits, 53u);  // the run below is measured at these bits
+  // The precondition: some run of equal top 24 code bits is longer than 64 keys.
+  const uint32_t shift = tree.grid.id_bits + tree.grid.code_bits - 24;
+  uint32_t longest = 0;
+  for (size_t i = 0, j = 0; i < tree.sorted_keys.size(); i = j) {
+    for (j = i + 1; j < tree.sorted_keys.size() &&
+                    tree.sorted_keys[j] >> shift == tree.sorted_keys[i] >> shift;
+         ++j) {
+    }
+    longest = std::max(longest, uint32_t(j - i));
+  }
+  EXPECT_GT(longest, 64u) << "the cluster no longer makes a long run: the test proves nothing";
+  EXPECT_TRUE(frame_bytes(*first) == frame_bytes(*second)) << "the two builds differ";
+  Oracle oracle(oracle_scene);
+  const std::vector<Ray> rays = mixed_rays(31, 150, s);
+  expect_hits_match_both(*second, oracle, rays, s.name);
+}
+
 TEST(Stages, ReferenceBoundIsHonoured) {
   // With at most 1 leaf per triangle, every straddling triangle keeps its home leaf only and goes
   // on a node list.
