@@ -149,6 +149,11 @@ typedef struct {
 // Foreign leaves remembered per triangle by the count pass, so that the write
 // pass descends again only for triangles touching more.
 #define kInlineLeaves 4u
+// Foreign leaves the count pass keeps during one walk and counts only when it
+// ends within the limit: a walk that stops (an oversized triangle) then has
+// nothing to take back. With a limit above this, leaves are counted as they
+// are met and a stopped walk is walked again to take them back.
+#define kCountedLeaves 16u
 
 // Leaf `leaf`'s region: its parent's, cut by the parent's plane on the
 // leaf's side (tree_regions stores node regions only).
@@ -186,8 +191,8 @@ inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* l
 }
 
 #define kModeCount \
-  0u                   // add one to leaf_count of each leaf, remember the first kInlineLeaves,
-                       // stop past the limit
+  0u                   // remember the first kCountedLeaves leaves (and add one to leaf_count
+                       // of each when the limit is above that), stop past the limit
 #define kModeWrite 1u  // write references into slots taken from leaf_count
 #define kModeUndo 2u   // take back what kModeCount added before it stopped (same walk)
 
@@ -340,8 +345,10 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
       } else {
         if (visited == limit) return kAborted;  // over the cap: stop counting
         if (mode == kModeCount) {
-          if (visited < kInlineLeaves) first_leaves[visited] = leaf;
-          atomic_inc(&leaf_count[leaf]);
+          // Up to kCountedLeaves leaves are kept and counted by the caller
+          // once the walk is known not to stop; beyond, counted as met.
+          if (visited < kCountedLeaves) first_leaves[visited] = leaf;
+          if (limit > kCountedLeaves) atomic_inc(&leaf_count[leaf]);
         } else {
           atomic_dec(&leaf_count[leaf]);
         }
@@ -463,19 +470,22 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     tri_foreign[r] = 0u;  // most triangles: the home reference only
     return;
   }
-  uint first[kInlineLeaves];
+  uint first[kCountedLeaves];
   TestLog log = test_log(0ul, false);
   // The home leaf counts against the cap too.
   uint count =
       descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeCount,
               max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
+  bool counted_as_met = max_leaves - 1u > kCountedLeaves;
   if (count == kAborted) {
-    // The same walk again, stopping where the count stopped, takes back its
-    // additions (rare: the triangles too big for the leaves).
-    log.replay = log.n <= kTestLogBits;  // every test so far logged
-    log.n = 0u;
-    descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeUndo,
-            max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
+    if (counted_as_met) {
+      // The same walk again, stopping where the count stopped, takes back
+      // its additions.
+      log.replay = log.n <= kTestLogBits;  // every test so far logged
+      log.n = 0u;
+      descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeUndo,
+              max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
+    }
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
     Box start_box;
@@ -492,6 +502,9 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
       }
     }
     return;
+  }
+  if (!counted_as_met) {
+    for (uint i = 0; i < count; ++i) atomic_inc(&leaf_count[first[i]]);
   }
   if (count <= kInlineLeaves) {
     tri_foreign[r] = count;

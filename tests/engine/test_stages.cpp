@@ -144,17 +144,20 @@ TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
 
 TEST(Stages, ReferenceBoundIsHonoured) {
   // With at most 1 leaf per triangle, every straddling triangle keeps its home leaf only and goes
-  // on a node list.
-  const TestScene s = random_soup(8, 1500, {1.0f, 0.01f, 0.3f});
-  BuildConfig cfg;
-  cfg.max_leaves_per_triangle = 1;
-  Built b = build_kd(s, cfg);
-  expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500),
-                    s.name + " max_leaves_per_triangle 1");
-  EXPECT_GT(b.frame->stats().oversized, 0u);
-  Oracle oracle(make_oracle_scene(s.meshes));
-  const std::vector<Ray> rays = mixed_rays(8, 150, s);
-  expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_leaves_per_triangle 1");
+  // on a node list. 18 is above the leaves the count pass keeps during a walk (16): there a walk
+  // counts as it goes and one that stops past the bound walks again to take its counts back.
+  const TestScene s = random_soup(8, 1500, {1.0f, 0.05f, 0.6f});
+  for (uint32_t bound : {1u, 18u}) {
+    BuildConfig cfg;
+    cfg.max_leaves_per_triangle = bound;
+    const std::string what = s.name + " max_leaves_per_triangle " + std::to_string(bound);
+    Built b = build_kd(s, cfg);
+    expect_kd_tree_ok(*b.frame, make_oracle_scene(s.meshes), options_for(cfg, 1500), what);
+    EXPECT_GT(b.frame->stats().oversized, 0u) << what;
+    Oracle oracle(make_oracle_scene(s.meshes));
+    const std::vector<Ray> rays = mixed_rays(8, 150, s);
+    expect_hits_match_both(*b.frame, oracle, rays, what);
+  }
 }
 
 TEST(Stages, LeafSizeDefaultsPerStructure) {
