@@ -84,11 +84,6 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3
   return touches_box(a, b, c, lo, hi, true);
 }
 
-inline bool triangle_touches_region(float3 a, float3 b, float3 c, Box box) {
-  return triangle_touches_box(a, b, c, (float3)(box.lo[0], box.lo[1], box.lo[2]),
-                              (float3)(box.hi[0], box.hi[1], box.hi[2]));
-}
-
 // v with its `axis` component set to p: boxes stay in registers (an array
 // indexed by the axis lives in memory, and every update waited on a store).
 inline float3 with_axis(float3 v, uint axis, float p) {
@@ -103,17 +98,6 @@ inline void load_region(__global const Box* regions, uint k, float3* lo, float3*
   *hi = vload3(1, p);
 }
 
-inline Box box_of(float3 lo, float3 hi) {
-  Box b;
-  b.lo[0] = lo.x;
-  b.lo[1] = lo.y;
-  b.lo[2] = lo.z;
-  b.hi[0] = hi.x;
-  b.hi[1] = hi.y;
-  b.hi[2] = hi.z;
-  return b;
-}
-
 // A region with its infinite (root) sides replaced by the root bounds.
 inline void clamp_to_root(__global const Grid* grid, float3* lo, float3* hi) {
   *lo = max_finite(*lo, vload3(0, grid->bounds_lo));
@@ -125,11 +109,6 @@ inline void clamp_to_root(__global const Grid* grid, float3* lo, float3* hi) {
 inline bool strictly_inside(float3 lo, float3 hi, float3 rlo, float3 rhi) {
   return all(lo > rlo && hi < rhi);
 }
-
-typedef struct {
-  uint ref;
-  Box box;
-} DescentEntry;
 
 // A descent's pending node and its box; `known`: the triangle's surface is
 // known to touch the node's region, from exact facts (comparisons, and exact
@@ -359,87 +338,94 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
   return visited;
 }
 
-// Pieces of a frontier: a node or leaf reference and its region.
+// Pieces of a frontier: a node or leaf reference and its region (as two
+// corner vectors: a Box's arrays indexed by the axis live in memory, and
+// every plane cut waited on a store there).
 #define kFrontierCapacity 32u
+
+typedef struct {
+  float3 lo, hi;
+  uint ref;
+} Piece;
+
+// Appends p to pieces[*count] unless that would pass cap (then *over).
+inline void add_piece(Piece* pieces, uint* count, uint cap, bool* over, Piece p) {
+  if (*count == cap) {
+    *over = true;
+  } else {
+    pieces[(*count)++] = p;
+  }
+}
 
 // Covers the triangle, below the start node, with at most max(1, cap)
 // pieces: breadth first, each step replaces every node of the frontier by
 // those of its children the triangle's surface touches (by its box where that
 // decides, else the exact test), and the step that would make more than `cap`
 // pieces is not taken. What remains are the leaves it touches and the nodes
-// holding the rest of its surface.
-inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, Box start_box,
-                     __global const KdNode* nodes, uint cap, DescentEntry* out) {
+// holding the rest of its surface; their references go to refs.
+inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_lo, float3 start_hi,
+                     __global const KdNode* nodes, uint cap, uint* refs) {
   cap = min(cap, kFrontierCapacity);
   float3 tlo, thi;
   triangle_box(a, b, c, &tlo, &thi);
-  uint count = 1;
-  out[0].ref = start_ref;
-  out[0].box = start_box;
+  // The frontier and the next step's, swapped after each step taken.
+  Piece buffers[2][kFrontierCapacity];
+  uint current = 0, count = 1;
+  buffers[0][0].ref = start_ref;
+  buffers[0][0].lo = start_lo;
+  buffers[0][0].hi = start_hi;
   for (uint step = 0; step < kStackSize; ++step) {
-    DescentEntry next[kFrontierCapacity];
+    Piece* from = buffers[current];
+    Piece* next = buffers[current ^ 1u];
     uint next_count = 0;
     bool expanded = false, over = false;
     for (uint i = 0; i < count && !over; ++i) {
-      DescentEntry e = out[i];
+      Piece e = from[i];
       if (ref_is_leaf(e.ref)) {
-        if (next_count == cap) {
-          over = true;
-        } else {
-          next[next_count++] = e;
-        }
+        add_piece(next, &next_count, cap, &over, e);
         continue;
       }
       expanded = true;
       KdNode node = nodes[ref_index(e.ref)];
       uint axis = node_axis(node);
-      DescentEntry left = e, right = e;
+      float p = node.plane;
+      Piece left = e, right = e;
       left.ref = node_left(node);
-      left.box.hi[axis] = node.plane;
+      left.hi = with_axis(e.hi, axis, p);
       right.ref = node_right(node);
-      right.box.lo[axis] = node.plane;
+      right.lo = with_axis(e.lo, axis, p);
       // Every piece is touched by the surface, so when the triangle's box
       // lies on one side of the plane that child is touched too, and when it
       // reaches both sides at least one of them is: the exact test runs only
       // where the box cannot tell.
-      bool reach_left = get_axis(tlo, axis) <= node.plane;
-      bool reach_right = get_axis(thi, axis) >= node.plane;
+      bool reach_left = get_axis(tlo, axis) <= p;
+      bool reach_right = get_axis(thi, axis) >= p;
       bool take_left = reach_left, take_right = reach_right;
       if (reach_left && reach_right) {
-        take_left = triangle_touches_region(a, b, c, left.box);
-        take_right = !take_left || triangle_touches_region(a, b, c, right.box);
+        take_left = triangle_touches_box(a, b, c, left.lo, left.hi);
+        take_right = !take_left || triangle_touches_box(a, b, c, right.lo, right.hi);
       }
-      if (take_left) {
-        if (next_count == cap) {
-          over = true;
-        } else {
-          next[next_count++] = left;
-        }
-      }
-      if (!over && take_right) {
-        if (next_count == cap) {
-          over = true;
-        } else {
-          next[next_count++] = right;
-        }
-      }
+      if (take_left) add_piece(next, &next_count, cap, &over, left);
+      if (!over && take_right) add_piece(next, &next_count, cap, &over, right);
     }
     if (over || !expanded) break;
-    for (uint i = 0; i < next_count; ++i) out[i] = next[i];
+    current ^= 1u;
     count = next_count;
   }
+  for (uint i = 0; i < count; ++i) refs[i] = buffers[current][i].ref;
   return count;
 }
 
 // The start of triangle r's descent: node reference and clamped region.
 inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* leaf_parent,
                           __global const uint* node_parent, __global const Box* node_region,
-                          __global const Grid* grid, __global const uint* header, Box* box) {
+                          __global const Grid* grid, __global const uint* header, float3* rlo,
+                          float3* rhi) {
   uint start = descent_root(home, lo, hi, leaf_parent, node_parent, node_region);
-  float3 rlo = (float3)(-INFINITY), rhi = (float3)(INFINITY);
-  if (start != kNoParent) load_region(node_region, start, &rlo, &rhi);
-  clamp_to_root(grid, &rlo, &rhi);
-  *box = box_of(rlo, rhi);
+  *rlo = (float3)(-INFINITY);
+  *rhi = (float3)(INFINITY);
+  if (start != kNoParent) load_region(node_region, start, rlo, rhi);
+  clamp_to_root(grid, rlo, rhi);
   return start == kNoParent ? header[kHeaderRoot] : (start << 1);
 }
 
@@ -488,14 +474,14 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     }
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
-    Box start_box;
+    float3 start_lo, start_hi;
     uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
-                                   header, &start_box);
-    DescentEntry pieces[kFrontierCapacity];
-    uint m = frontier(a, b, c, start_ref, start_box, nodes, max_leaves - 1u, pieces);
+                                   header, &start_lo, &start_hi);
+    uint pieces[kFrontierCapacity];
+    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, max_leaves - 1u, pieces);
     for (uint i = 0; i < m; ++i) {
-      uint j = ref_index(pieces[i].ref);
-      if (!ref_is_leaf(pieces[i].ref)) {
+      uint j = ref_index(pieces[i]);
+      if (!ref_is_leaf(pieces[i])) {
         atomic_inc(&node_count[j]);
       } else if (j != home) {
         atomic_inc(&leaf_count[j]);
@@ -550,14 +536,14 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   if (count == kOversized) {
     float3 lo, hi;
     triangle_box(a, b, c, &lo, &hi);
-    Box box;
-    uint start_ref =
-        descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header, &box);
-    DescentEntry pieces[kFrontierCapacity];
-    uint m = frontier(a, b, c, start_ref, box, nodes, frontier_pieces, pieces);
+    float3 start_lo, start_hi;
+    uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
+                                   header, &start_lo, &start_hi);
+    uint pieces[kFrontierCapacity];
+    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, frontier_pieces, pieces);
     for (uint i = 0; i < m; ++i) {
-      uint j = ref_index(pieces[i].ref);
-      if (!ref_is_leaf(pieces[i].ref)) {
+      uint j = ref_index(pieces[i]);
+      if (!ref_is_leaf(pieces[i])) {
         node_refs[node_first[j] + atomic_dec(&node_count[j]) - 1u] = r;
       } else if (j != home) {
         refs[leaf_first[j] + atomic_dec(&leaf_count[j]) - 1u] = r;
