@@ -134,6 +134,10 @@ typedef struct {
 // are met and a stopped walk is walked again to take them back.
 #define kCountedLeaves 16u
 
+// Whether a count walk with this limit counts its leaves as it meets them
+// (and a stopped walk must undo them), or keeps them for its caller.
+inline bool counts_as_met(uint limit) { return limit > kCountedLeaves; }
+
 // Leaf `leaf`'s region: its parent's, cut by the parent's plane on the
 // leaf's side (tree_regions stores node regions only).
 inline void leaf_region_of(uint leaf, __global const uint* leaf_parent,
@@ -327,7 +331,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
           // Up to kCountedLeaves leaves are kept and counted by the caller
           // once the walk is known not to stop; beyond, counted as met.
           if (visited < kCountedLeaves) first_leaves[visited] = leaf;
-          if (limit > kCountedLeaves) atomic_inc(&leaf_count[leaf]);
+          if (counts_as_met(limit)) atomic_inc(&leaf_count[leaf]);
         } else {
           atomic_dec(&leaf_count[leaf]);
         }
@@ -462,7 +466,7 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   uint count =
       descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeCount,
               max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
-  bool counted_as_met = max_leaves - 1u > kCountedLeaves;
+  bool counted_as_met = counts_as_met(max_leaves - 1u);
   if (count == kAborted) {
     if (counted_as_met) {
       // The same walk again, stopping where the count stopped, takes back
