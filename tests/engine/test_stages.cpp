@@ -111,15 +111,16 @@ TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
   // 53 code bits here, a 256^3 grid) and orders each run of equal top bits alone, up to 64
   // keys. 200 triangles clustered inside one cell of that grid, with distinct codes at the
   // full 53 bits, make a longer run: the build must sort every bit instead, and the scene
-  // keeps doing so. Both builds must give the exact sorted order and the same frame.
+  // keeps doing so. Both builds (the first falls back, the second sorts every bit at once)
+  // must give the exact sorted order and the same frame.
   TestScene s = random_soup(31, 1000);
   const TestScene cluster = random_soup(32, 200, {1e-3f, 0.2f, 0.5f});
   s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
   s.name += " with a cluster of 200";
-  const BuildConfig cfg;
-  Built b = build_kd(s, cfg);
-  keep_sorted_keys(*b.scene, true);
-  const auto first = b.scene->build(), second = b.scene->build();
+  const BuildConfig cfg;  // kd
+  Scene scene(engine(), s.meshes, cfg);
+  keep_sorted_keys(scene, true);
+  const auto first = scene.build(), second = scene.build();
   const OracleScene oracle_scene = make_oracle_scene(s.meshes);
   const HostTree tree =
       expect_kd_tree_ok(*first, oracle_scene, options_for(cfg, s.triangles()), s.name);
