@@ -76,6 +76,11 @@ void BuildRun::read_header() {
   scene.queue.enqueueReadBuffer(scene.header, CL_TRUE, 0, sizeof(head), head);
 }
 
+void BuildRun::clear_header() {
+  const uint32_t zero = 0;
+  scene.queue.enqueueFillBuffer(scene.header, zero, 0, kHeaderWords * 4);
+}
+
 // 1. Bounds of the triangles and of their box centres (world space: each
 // mesh's transform applied on the fly), the grid, and each triangle's key.
 void BuildRun::bounds_and_keys() {
@@ -109,8 +114,7 @@ void BuildRun::bounds_and_keys() {
 // that (clustered centroids) sorts every bit, from that frame on.
 void BuildRun::sort_keys() {
   Scene::Impl& s = scene;
-  const uint32_t zero = 0;
-  s.queue.enqueueFillBuffer(s.header, zero, 0, kHeaderWords * 4);
+  clear_header();
   const uint32_t radix = s.config.radix_bits;
   const uint32_t top = (id_bits + kSortSlackBits + radix - 1) / radix * radix;
   if (s.sort_all_code_bits || top >= code_budget) {
@@ -149,8 +153,7 @@ void BuildRun::runs_and_triangles() {
     // the keys as they are (equal codes are still in id order) and find the
     // runs again. The scene keeps sorting every bit.
     scene.sort_all_code_bits = true;
-    const uint32_t zero = 0;
-    scene.queue.enqueueFillBuffer(scene.header, zero, 0, kHeaderWords * 4);
+    clear_header();
     sort_all_bits();
     enqueue_runs_and_triangles();
     read_header();

@@ -44,6 +44,8 @@ struct BuildRun {
   void stage(const char* name);
   /// Reads the build's header words back (blocking).
   void read_header();
+  /// Zeroes the build's header words on the device (queued).
+  void clear_header();
 
   // Shared stages (build_pipeline.cpp).
   void bounds_and_keys();
