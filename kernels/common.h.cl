@@ -21,7 +21,7 @@
 #define kHeaderMaxDepth 4   // internal nodes on the deepest leaf path
 #define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
 #define kHeaderLeafCount 6  // leaves in use
-#define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_runs)
+#define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_buckets)
 #define kHeaderWords 9
 
 // A hint to start loading the cache line at p, for gathers whose addresses

@@ -34,39 +34,76 @@ __kernel void radix_scatter(__global const ulong* keys_in, __global ulong* keys_
   }
 }
 
-// The end of a sort of the top code bits only (BuildRun::sort_keys): keys_in
-// is ordered by the bits at and above run_shift and, within each run of equal
-// such bits, by triangle id (the passes are stable). Ordering every run by the
-// whole key gives exactly the order a sort of every code bit gives, as the
-// whole key is (code, id). One work-item per block writes the runs that start
-// in it to keys_out, each ordered by insertion (a run is a few keys: about one
-// triangle per cell at the sorted bits); a run longer than max_run is copied
-// as it is and its length put in header[kHeaderLongRun], and the build sorts
-// every code bit instead. Each run is read and written by one work-item only.
-__kernel void sort_runs(__global const ulong* keys_in, __global ulong* keys_out, uint n, uint chunk,
-                        uint blocks, uint run_shift, uint max_run, __global uint* header) {
-  uint g = get_global_id(0);
-  if (g >= blocks) return;
-  uint begin = g * chunk, end = min(n, begin + chunk);
-  uint i = begin;
-  if (i > 0 && i < end) {
-    // Skip the end of the run that started in the block before.
-    ulong before = keys_in[i - 1] >> run_shift;
-    while (i < end && (keys_in[i] >> run_shift) == before) ++i;
+// The rest of a sort of the top code bits only (BuildRun::sort_keys), after
+// one radix_scatter pass on the top digit: that pass leaves every bucket of
+// equal top digit contiguous (offsets is its scanned histogram), and one
+// work-item per bucket sorts it alone by the lower sorted digits, first_bit
+// upward, with stable LSD passes over the bucket's range only. A bucket is a
+// few thousand keys, so after its first pass it stays in cache, where a pass
+// of the whole array per digit streamed every key through memory (dragon, 2
+// cores: the sort's kernels took ~half the samples).
+//
+// The keys are then ordered by the bits at and above first_bit and, within a
+// run of equal such bits, by triangle id (every pass is stable). Ordering
+// each run by the whole key gives exactly the order of sorting every code
+// bit, as the whole key is (code, id): by insertion, a run being a few keys
+// (about one triangle per cell at the sorted bits). A run longer than max_run
+// is left as it is and its length put in header[kHeaderLongRun]; the build
+// then sorts every code bit instead. The sorted keys end in `keys`; scratch
+// is the other buffer of the sort.
+__kernel void sort_buckets(__global ulong* keys, __global ulong* scratch, uint n, uint blocks,
+                           uint first_bit, uint passes, __global const uint* offsets, uint max_run,
+                           __global uint* header) {
+  uint d = get_global_id(0);
+  if (d >= kRadix) return;
+  uint begin = offsets[d * blocks];
+  uint end = d + 1 < kRadix ? offsets[(d + 1) * blocks] : n;
+  if (begin == end) return;
+  __global ulong* from = keys;
+  __global ulong* to = scratch;
+  // A pass's histogram does not depend on the keys' order, so each scatter
+  // also counts the next pass's digits (count) instead of reading the bucket
+  // once more for them.
+  uint next[kRadix], count[kRadix];
+  for (uint q = 0; q < kRadix; ++q) count[q] = 0;
+  if (passes > 0) {
+    for (uint i = begin; i < end; ++i) count[(uint)(from[i] >> first_bit) & (kRadix - 1u)] += 1;
   }
-  while (i < end) {
-    ulong top = keys_in[i] >> run_shift;
+  for (uint p = 0; p < passes; ++p) {
+    uint shift = first_bit + p * RADIX_BITS;
+    uint sum = begin;
+    for (uint q = 0; q < kRadix; ++q) {
+      next[q] = sum;
+      sum += count[q];
+      count[q] = 0;
+    }
+    uint next_shift = shift + RADIX_BITS;
+    for (uint i = begin; i < end; ++i) {
+      ulong k = from[i];
+      to[next[(uint)(k >> shift) & (kRadix - 1u)]++] = k;
+      count[(uint)(k >> next_shift) & (kRadix - 1u)] += 1;
+    }
+    __global ulong* t = from;
+    from = to;
+    to = t;
+  }
+  // Runs of equal sorted bits, from `from` into `keys` (in place when they
+  // are the same buffer: insertion reads each key before it moves any).
+  for (uint i = begin; i < end;) {
+    ulong top = from[i] >> first_bit;
     uint j = i + 1;
-    while (j < n && (keys_in[j] >> run_shift) == top) ++j;
+    while (j < end && (from[j] >> first_bit) == top) ++j;
     if (j - i <= max_run) {
       for (uint k = i; k < j; ++k) {
-        ulong key = keys_in[k];
+        ulong key = from[k];
         uint m = k;
-        for (; m > i && keys_out[m - 1] > key; --m) keys_out[m] = keys_out[m - 1];
-        keys_out[m] = key;
+        for (; m > i && keys[m - 1] > key; --m) keys[m] = keys[m - 1];
+        keys[m] = key;
       }
     } else {
-      for (uint k = i; k < j; ++k) keys_out[k] = keys_in[k];
+      if (from != keys) {
+        for (uint k = i; k < j; ++k) keys[k] = from[k];
+      }
       atomic_max(&header[kHeaderLongRun], j - i);
     }
     i = j;

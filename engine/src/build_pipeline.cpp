@@ -108,9 +108,10 @@ void BuildRun::bounds_and_keys() {
 // is stable, so equal codes stay in id order). A scene's codes are mostly
 // distinct well above their lowest bits, so by default only the top bits are
 // sorted, enough for about 2^kSortSlackBits cells per triangle, and each run
-// of equal top bits (a few keys) is then ordered by its whole key
-// (sort_runs): the same order as sorting every bit, in fewer passes (the
-// dragon: 4 passes of 8 bits instead of 6). A scene with a run too long for
+// of equal top bits (a few keys) is then ordered by its whole key: the same
+// order as sorting every bit, in fewer passes (the dragon: 32 of its 44 bits).
+// Only the top digit's pass goes over the whole array; the lower digits are
+// sorted bucket by bucket (sort_buckets). A scene with a run too long for
 // that (clustered centroids) sorts every bit, from that frame on.
 void BuildRun::sort_keys() {
   Scene::Impl& s = scene;
@@ -120,13 +121,16 @@ void BuildRun::sort_keys() {
   if (s.sort_all_code_bits || top >= code_budget) {
     sort_all_bits();
   } else {
+    // One pass on the top digit over the whole array, then each bucket of
+    // equal top digit sorted alone by the lower digits and its runs ordered
+    // (sort_buckets), from the scanned histogram the pass leaves.
     const uint32_t first_bit = id_bits + code_budget - top;
-    cl::Buffer* by_top = radix_sort(s.queue, s.k.sort, &s.keys_a, &s.keys_b, n, first_bit, top,
-                                    radix, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
-    sorted = by_top == &s.keys_a ? &s.keys_b : &s.keys_a;
-    set_args(s.k.sort_runs, *by_top, *sorted, n, chunk, blocks, first_bit, kMaxSortedRun, s.header);
-    enqueue(s.queue, s.k.sort_runs, blocks, 1);
-    codes = by_top;  // free now: holds the distinct codes
+    sorted = radix_sort(s.queue, s.k.sort, &s.keys_a, &s.keys_b, n, first_bit + top - radix, radix,
+                        radix, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
+    codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // scratch, then the distinct codes
+    set_args(s.k.sort_buckets, *sorted, *codes, n, blocks, first_bit, top / radix - 1, s.histogram,
+             kMaxSortedRun, s.header);
+    enqueue(s.queue, s.k.sort_buckets, size_t(1) << radix, 1);
     sorted_top_bits = true;
   }
   stage("sort");

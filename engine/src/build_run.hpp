@@ -15,7 +15,7 @@ namespace pathkd::detail {
 /// Code bits a sort of the top bits takes beyond the id's: about 2^12 cells of
 /// the grid per triangle, so runs of equal top bits hold a few triangles.
 inline constexpr uint32_t kSortSlackBits = 12;
-/// The longest run of equal top bits sort_runs orders alone (by insertion).
+/// The longest run of equal top bits sort_buckets orders alone (by insertion).
 inline constexpr uint32_t kMaxSortedRun = 64;
 
 struct BuildRun {
@@ -33,7 +33,7 @@ struct BuildRun {
   uint32_t leaf_total = 0;       // leaves
   cl::Buffer* sorted = nullptr;  // sorted keys (then the binary tree's child words)
   cl::Buffer* codes = nullptr;   // distinct codes
-  bool sorted_top_bits = false;  // the sort took the top code bits, then sort_runs
+  bool sorted_top_bits = false;  // the sort took the top code bits, then sort_buckets
   uint32_t head[kHeaderWords] = {};
 
   explicit BuildRun(Scene::Impl& s);

@@ -162,7 +162,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.sort = detail::SortKernels(scan, sort);
     k.unique_count = cl::Kernel(tree, "unique_count");
     k.unique_compact = cl::Kernel(tree, "unique_compact");
-    k.sort_runs = cl::Kernel(sort, "sort_runs");
+    k.sort_buckets = cl::Kernel(sort, "sort_buckets");
     k.link_bottom_up = cl::Kernel(tree, "link_bottom_up");
     k.compact_tree = cl::Kernel(tree, "compact_tree");
     k.compact_root = cl::Kernel(tree, "compact_root");

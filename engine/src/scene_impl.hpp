@@ -41,7 +41,7 @@ struct Scene::Impl {
         unique_compact, link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists,
         sort_node_lists, mark_node_lists, leaf_content_boxes, count_references, write_references,
         bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root, bvh_area_partial,
-        sorted_corners, bvh_refit_boxes, sorted_ranks, scatter_triangles, sort_runs;
+        sorted_corners, bvh_refit_boxes, sorted_ranks, scatter_triangles, sort_buckets;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
@@ -62,7 +62,7 @@ struct Scene::Impl {
 
   /// Keep the sorted Morton keys in each Frame (engine/inspect, for tests).
   bool keep_keys = false;
-  /// A frame's codes had a run of equal top bits too long for sort_runs: this
+  /// A frame's codes had a run of equal top bits too long for sort_buckets: this
   /// scene's builds sort every code bit (BuildRun::sort_keys).
   bool sort_all_code_bits = false;
 
