@@ -34,22 +34,27 @@ __kernel void unique_count(__global const ulong* keys, uint n, uint chunk, uint 
   sums[g] = count;
 }
 
-// Writes the distinct codes in order and where each run starts in the sorted
-// keys (trunk_start); the scan total is the number of distinct codes.
+// Writes the distinct codes in order, where each run starts in the sorted
+// keys (trunk_start), and the highest differing bit of each two adjacent
+// distinct codes (split_bits[j] for codes j and j + 1: split node j's bit);
+// the scan total is the number of distinct codes.
 __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uint blocks,
                              uint id_bits, __global const uint* offsets, __global ulong* codes,
-                             __global uint* trunk_start) {
+                             __global uint* trunk_start, __global uchar* split_bits) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint out = offsets[g];
+  ulong before = begin > 0 ? key_code(keys[begin - 1], id_bits) : 0;
   for (uint i = begin; i < end; ++i) {
     ulong c = key_code(keys[i], id_bits);
-    if (i == 0 || c != key_code(keys[i - 1], id_bits)) {
+    if (i == 0 || c != before) {
       codes[out] = c;
       trunk_start[out] = i;
+      if (out > 0) split_bits[out - 1] = (uchar)highest_differing_bit(before, c);
       ++out;
     }
+    before = c;
   }
 }
 
@@ -81,7 +86,9 @@ inline float split_plane(__global const Grid* grid, __global const uint* extract
 // climbs: the parent of the node covering runs [l, r] is split node r when
 // bit(r) < bit(l - 1) (it is then the left child), else split node l - 1 (the
 // right child), where bit(j) is the highest differing bit of codes j and
-// j + 1: the nearer essential ancestor is the one on the lower bit. Each child
+// j + 1 (split_bits, from unique_compact: a byte each instead of two 8-byte
+// codes each, which took 10-25% off this kernel's samples on the dragon): the
+// nearer essential ancestor is the one on the lower bit. Each child
 // writes its reference into its side of the parent, then swaps its outer
 // bound into the parent's bound word: the first to arrive stops, the second
 // learns the parent's whole range and climbs on. Every split node is reached
@@ -93,10 +100,10 @@ inline float split_plane(__global const Grid* grid, __global const uint* extract
 // k starts one of its leaves. Which work-item climbs on is decided by timing,
 // but every value written is a function of the codes alone, so the result is
 // the same on every run.
-__kernel void link_bottom_up(__global const ulong* codes, __global const uint* trunk_start, uint n,
-                             uint max_leaf_size, __global uint* children, __global uint* bounds,
-                             __global uint* in_tree, __global uint* leaf_used,
-                             __global uint* header) {
+__kernel void link_bottom_up(__global const uchar* split_bits, __global const uint* trunk_start,
+                             uint n, uint max_leaf_size, __global uint* children,
+                             __global uint* bounds, __global uint* in_tree,
+                             __global uint* leaf_used, __global uint* header) {
   uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
   if (k >= count) return;
@@ -116,8 +123,7 @@ __kernel void link_bottom_up(__global const ulong* codes, __global const uint* t
     } else if (r + 1 == count) {
       as_left = false;
     } else {
-      as_left = highest_differing_bit(codes[r], codes[r + 1]) <
-                highest_differing_bit(codes[l - 1], codes[l]);
+      as_left = split_bits[r] < split_bits[l - 1];
     }
     uint parent = as_left ? r : l - 1;
     // Two plain words, not the halves of a uint2: a vector component store

@@ -174,7 +174,7 @@ void BuildRun::enqueue_runs_and_triangles() {
   enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
   cl::Buffer& trunk_start = s.tri_leaves;
   set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
-           trunk_start);
+           trunk_start, s.split_bits);
   enqueue(s.queue, s.k.unique_compact, blocks, 1);
   if (!frame->sorted_tris()) {
     frame->sorted_tris = frame_buffer(size_t(n) * 36);
@@ -204,8 +204,8 @@ void BuildRun::radix_tree() {
   cl::Buffer& bounds = s.leaf_count;  // free until the reference count
   if (runs > 1) s.queue.enqueueFillBuffer(bounds, no_bound, 0, size_t(runs - 1) * 4);
   s.queue.enqueueFillBuffer(s.leaf_used, zero, 0, size_t(runs) * 4);
-  set_args(s.k.link_bottom_up, *codes, trunk_start, n, leaf_size_of(s.config), children, bounds,
-           s.in_tree, s.leaf_used, s.header);
+  set_args(s.k.link_bottom_up, s.split_bits, trunk_start, n, leaf_size_of(s.config), children,
+           bounds, s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.link_bottom_up, runs);
   if (runs > 1) s.exclusive_scan(s.in_tree, s.in_tree, runs - 1, s.header, kHeaderNodes);
   s.exclusive_scan(s.leaf_used, s.leaf_used, runs, s.header, kHeaderLeafCount);

@@ -148,6 +148,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     tri_leaves = buffer(size_t(n) * 4, &persistent_bytes);
     in_tree = buffer(size_t(n) * 4, &persistent_bytes);
     leaf_used = buffer(size_t(n) * 4, &persistent_bytes);
+    split_bits = buffer(size_t(n), &persistent_bytes);
 
     detail::ProgramCache& programs = *engine.programs;
     cl::Program bounds = programs.get("bounds.cl"), morton = programs.get("morton.cl"),

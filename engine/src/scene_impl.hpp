@@ -29,7 +29,7 @@ struct Scene::Impl {
   cl::Buffer local_pos, tri_vertices, transform_buffer, mesh_tri_first_buffer;
   // Scratch, reused by every build.
   cl::Buffer partials, key_storage, keys_a, keys_b, histogram, block_sums, deposit, extract, header,
-      leaf_count, tri_leaves, in_tree, leaf_used;
+      leaf_count, tri_leaves, in_tree, leaf_used, split_bits;
   size_t key_storage_bytes = 0;   // both key halves
   uint64_t persistent_bytes = 0;  // everything above
   /// The frames' own buffers, recycled from build to build.
