@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 SYSTEM_COLORS = {"pathkd": "tab:red", "embree": "tab:blue"}
 EMBREE_MARKERS = {"LOW+DYNAMIC": "o", "LOW+DYNAMIC packet16": "P", "MEDIUM": "s", "HIGH": "^",
-                  "MEDIUM+ROBUST (reference)": "D"}
+                  "MEDIUM+ROBUST (reference)": "D", "LOW+DYNAMIC geometry REFIT": "v"}
 
 
 def label(r):

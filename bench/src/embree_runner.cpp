@@ -63,6 +63,7 @@ nlohmann::json EmbreeRunner::params() const {
   return {{"quality", quality_name(config_.quality)},
           {"dynamic", (config_.flags & RTC_SCENE_FLAG_DYNAMIC) != 0},
           {"robust", (config_.flags & RTC_SCENE_FLAG_ROBUST) != 0},
+          {"refit", config_.refit},
           {"packets16", config_.packets16},
           {"threads", config_.threads}};
 }
@@ -77,7 +78,7 @@ void EmbreeRunner::build_cold() {
   rtcSetSceneFlags(scene_, config_.flags);
   rtcSetSceneBuildQuality(scene_, config_.quality);
   geometry_ = rtcNewGeometry(device_.handle(), RTC_GEOMETRY_TYPE_TRIANGLE);
-  rtcSetGeometryBuildQuality(geometry_, config_.quality);
+  rtcSetGeometryBuildQuality(geometry_, config_.refit ? RTC_BUILD_QUALITY_REFIT : config_.quality);
   rtcSetSharedGeometryBuffer(geometry_, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                              vertices_.data(), 0, 3 * sizeof(float), mesh_.vertex_count());
   rtcSetSharedGeometryBuffer(geometry_, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,

@@ -46,6 +46,9 @@ struct EmbreeConfig {
   RTCBuildQuality quality = RTC_BUILD_QUALITY_LOW;
   /// Scene flags (DYNAMIC, ROBUST).
   RTCSceneFlags flags = RTC_SCENE_FLAG_DYNAMIC;
+  /// The geometry's build quality REFIT (the scene's stays `quality`, which
+  /// must then be LOW): rebuilds after the cold build refit its BVH.
+  bool refit = false;
   /// Trace 16-ray packets (rtcIntersect16 / rtcOccluded16) instead of single rays.
   bool packets16 = false;
   /// Threads tracing rays (std::thread, rays split in chunks).

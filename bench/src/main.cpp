@@ -170,6 +170,13 @@ struct EmbreePlan {
   bool cold_build_only = false;
 };
 
+/// Embree's refitting BVH, the yardstick of pathkd's refit rows.
+constexpr const char* kEmbreeRefitName = "LOW+DYNAMIC geometry REFIT";
+EmbreePlan refit_plan(EmbreePlan plan) {
+  plan.config.refit = true;
+  return plan;
+}
+
 std::vector<EmbreePlan> embree_plans(unsigned threads) {
   auto make = [&](const char* name, RTCBuildQuality q, RTCSceneFlags f, bool packets,
                   RecordRole role, bool cold_only) {
@@ -189,6 +196,8 @@ std::vector<EmbreePlan> embree_plans(unsigned threads) {
       make("MEDIUM", RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE, false, {}, false),
       make("HIGH", RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, false, {}, false),
       make("LOW+DYNAMIC packet16", RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, true, {}, true),
+      refit_plan(
+          make(kEmbreeRefitName, RTC_BUILD_QUALITY_LOW, RTC_SCENE_FLAG_DYNAMIC, false, {}, false)),
   };
 }
 
@@ -411,9 +420,11 @@ int run(const Options& opt, const std::string& command_line) {
 
   meta["elapsed_s"] = seconds_since(started);
   write_results_json(opt.out, meta, records, skipped);
-  std::string summary = summary_markdown(records, config_name(BuildConfig{})) + "\n" +
-                        summary_markdown(records, config_name(bvh_config(false))) + "\n" +
-                        summary_markdown(records, config_name(bvh_config(true)));
+  std::string summary =
+      summary_markdown(records, config_name(BuildConfig{})) + "\n" +
+      summary_markdown(records, config_name(bvh_config(false))) + "\n" +
+      summary_markdown(records, config_name(bvh_config(true))) + "\n" +
+      refit_summary_markdown(records, config_name(bvh_config(true)), kEmbreeRefitName);
   {
     std::ofstream md(std::filesystem::path(opt.out) / "results.md");
     md << "pathkd-bench, " << meta["date"].get<std::string>() << ", "

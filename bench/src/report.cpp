@@ -222,6 +222,35 @@ std::string summary_markdown(const std::vector<nlohmann::json>& records,
   return md.str();
 }
 
+std::string refit_summary_markdown(const std::vector<nlohmann::json>& records,
+                                   const std::string& pathkd_config,
+                                   const std::string& embree_config) {
+  std::ostringstream md;
+  md << "pathkd " << pathkd_config << " against Embree " << embree_config
+     << " (both refit each frame after a cold build; the trace reads each one's refitted tree):\n\n"
+     << "| scene | refit ms pathkd / Embree (ratio) | primary ms pathkd / Embree (ratio) | "
+        "incoherent ms pathkd / Embree (ratio) |\n"
+     << "|---|---|---|---|\n";
+  for (const std::string& scene : scenes_in_order(records)) {
+    const nlohmann::json* p = nullptr;
+    const nlohmann::json* e = nullptr;
+    for (const auto& r : records) {
+      if (r["scene"] != scene) continue;
+      if (r["system"] == "pathkd" && r["config"] == pathkd_config) p = &r;
+      if (r["system"] == "embree" && r["config"] == embree_config) e = &r;
+    }
+    if (!p || !e) continue;
+    auto pair = [&](const char* key, int digits) {
+      return fixed(num(*p, key), digits) + " / " + fixed(num(*e, key), digits) + " (**" +
+             ratio(num(*p, key), num(*e, key)) + "**)";
+    };
+    bool subsampled = (*p)["subsampled"].get<bool>() || (*e)["subsampled"].get<bool>();
+    md << "| " << scene << (subsampled ? " ~" : "") << " | " << pair("build_ms_median", 2) << " | "
+       << pair("primary_ms", 1) << " | " << pair("incoherent_ms", 1) << " |\n";
+  }
+  return md.str();
+}
+
 std::string records_markdown(const std::vector<nlohmann::json>& records) {
   std::ostringstream md;
   for (const std::string& scene : scenes_in_order(records)) {

@@ -49,6 +49,12 @@ void print_scene_table(std::ostream& out, const std::vector<nlohmann::json>& rec
 std::string summary_markdown(const std::vector<nlohmann::json>& records,
                              const std::string& pathkd_config);
 
+/// Markdown: per scene, a pathkd refit configuration against an Embree
+/// configuration that refits too (time ratios, below 1 means pathkd is faster).
+std::string refit_summary_markdown(const std::vector<nlohmann::json>& records,
+                                   const std::string& pathkd_config,
+                                   const std::string& embree_config);
+
 /// Markdown: every record, one table per scene.
 std::string records_markdown(const std::vector<nlohmann::json>& records);
 

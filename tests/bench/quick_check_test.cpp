@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <string>
@@ -50,6 +51,24 @@ TEST(BenchQuick, BothSystemsOnEveryScene) {
     EXPECT_TRUE(s.count("pathkd")) << scene;
     EXPECT_TRUE(s.count("embree")) << scene;
   }
+}
+
+// The refit rows have a yardstick that refits too: Embree's geometry REFIT
+// row, timed rebuilds included, on every scene, and its summary in results.md.
+TEST(BenchQuick, EmbreeRefitRowOnEveryScene) {
+  nlohmann::json doc = load_results();
+  std::map<std::string, int> refit_rows;
+  for (const auto& r : doc["records"]) {
+    refit_rows[r["scene"]] += 0;
+    if (r["system"] != "embree" || !r["params"].value("refit", false)) continue;
+    EXPECT_GT(r["build_ms_median"].get<double>(), 0.0) << r["scene"];
+    refit_rows[r["scene"]] += 1;
+  }
+  ASSERT_FALSE(refit_rows.empty());
+  for (const auto& [scene, n] : refit_rows) EXPECT_EQ(n, 1) << scene;
+  std::ifstream md(g_out / "results.md");
+  std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("against Embree LOW+DYNAMIC geometry REFIT"), std::string::npos);
 }
 
 TEST(BenchQuick, PathkdAgreesWithTheOracleOnEveryRay) {
