@@ -21,33 +21,38 @@ inline ulong key_code(ulong key, uint id_bits) { return key >> id_bits; }
 // Highest differing bit of two distinct codes.
 inline uint highest_differing_bit(ulong a, ulong b) { return 63u - (uint)clz(a ^ b); }
 
-// Per block: how many keys start a new code (the first key always does).
+// Runs are keys equal at and above bit run_shift: id_bits for the kd-tree
+// (runs of equal codes, the paper's trunks), 0 for the BVH (every triangle a
+// run of its own, so that triangles sharing a code are split by id below it,
+// as Embree's Morton builder splits them, instead of making one leaf).
+
+// Per block: how many keys start a new run (the first key always does).
 __kernel void unique_count(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                           uint id_bits, __global uint* sums) {
+                           uint run_shift, __global uint* sums) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint count = 0;
   for (uint i = begin; i < end; ++i) {
-    count += (i == 0 || key_code(keys[i], id_bits) != key_code(keys[i - 1], id_bits)) ? 1u : 0u;
+    count += (i == 0 || key_code(keys[i], run_shift) != key_code(keys[i - 1], run_shift)) ? 1u : 0u;
   }
   sums[g] = count;
 }
 
-// Writes the distinct codes in order, where each run starts in the sorted
-// keys (trunk_start), and the highest differing bit of each two adjacent
-// distinct codes (split_bits[j] for codes j and j + 1: split node j's bit);
-// the scan total is the number of distinct codes.
+// Writes each run's key bits at and above run_shift ("codes") in order, where
+// each run starts in the sorted keys (trunk_start), and the highest differing
+// bit of each two adjacent runs' codes (split_bits[j] for runs j and j + 1:
+// split node j's bit); the scan total is the number of runs.
 __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                             uint id_bits, __global const uint* offsets, __global ulong* codes,
+                             uint run_shift, __global const uint* offsets, __global ulong* codes,
                              __global uint* trunk_start, __global uchar* split_bits) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint out = offsets[g];
-  ulong before = begin > 0 ? key_code(keys[begin - 1], id_bits) : 0;
+  ulong before = begin > 0 ? key_code(keys[begin - 1], run_shift) : 0;
   for (uint i = begin; i < end; ++i) {
-    ulong c = key_code(keys[i], id_bits);
+    ulong c = key_code(keys[i], run_shift);
     if (i == 0 || c != before) {
       codes[out] = c;
       trunk_start[out] = i;
@@ -170,12 +175,12 @@ inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total
 // split node k when it is in the tree: its plane from the highest differing
 // bit of codes k and k + 1 (the paper's Observation 1), its children's
 // compact references and its split leaf.
-__kernel void compact_tree(__global const ulong* codes, __global const uint* trunk_start, uint n,
-                           __global const Grid* grid, __global const uint* extract,
-                           __global const uint* children, __global const uint* node_ids,
-                           __global const uint* leaf_ids, __global KdNode* nodes,
-                           __global uint* leaf_home, __global uint* split_leaf,
-                           __global uint* header) {
+__kernel void compact_tree(__global const ulong* codes, uint code_shift,
+                           __global const uint* trunk_start, uint n, __global const Grid* grid,
+                           __global const uint* extract, __global const uint* children,
+                           __global const uint* node_ids, __global const uint* leaf_ids,
+                           __global KdNode* nodes, __global uint* leaf_home,
+                           __global uint* split_leaf, __global uint* header) {
   uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
   if (k >= count) return;
@@ -187,8 +192,15 @@ __kernel void compact_tree(__global const ulong* codes, __global const uint* tru
   uint bit = highest_differing_bit(codes[k], codes[k + 1]);
   uint2 c = (uint2)(children[2 * k], children[2 * k + 1]);
   KdNode node;
-  node.plane = split_plane(grid, extract, codes[k + 1], bit);
-  node.axis_left = ((uint)grid->axis_of_bit[bit] << 30) | compact_ref(c.x, node_ids, leaf_ids);
+  // The BVH's runs carry their ids below the code (code_shift bits): a node
+  // splitting on an id bit has no plane (the BVH reads only its children).
+  uint axis = 0;
+  node.plane = 0.0f;
+  if (bit >= code_shift) {
+    axis = grid->axis_of_bit[bit - code_shift];
+    node.plane = split_plane(grid, extract, codes[k + 1] >> code_shift, bit - code_shift);
+  }
+  node.axis_left = (axis << 30) | compact_ref(c.x, node_ids, leaf_ids);
   node.right = compact_ref(c.y, node_ids, leaf_ids);
   nodes[node_ids[k]] = node;
   // The right subtree's leftmost leaf starts at run k + 1: the left subtree

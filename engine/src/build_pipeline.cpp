@@ -57,6 +57,7 @@ BuildRun::BuildRun(Scene::Impl& s) : scene(s), frame(std::make_unique<Frame::Imp
   frame->stats.structure = scene.config.structure;
   frame->stats.triangles = n = scene.tri_count;
   id_bits = std::max(1u, ceil_log2(n));
+  run_shift = scene.config.structure == Structure::kBvh ? 0u : id_bits;
   code_budget = std::min(scene.config.max_code_bits, 64u - id_bits);
   blocks = block_count(n);
   chunk = chunk_size(n, blocks);
@@ -147,8 +148,9 @@ void BuildRun::sort_all_bits() {
   sorted_top_bits = false;
 }
 
-// 3. Runs of equal codes (the paper's trunks) and the triangles in Morton
-// order, each as 9 floats, with their global ids.
+// 3. Runs (of equal codes for the kd-tree, the paper's trunks; of single
+// triangles for the BVH) and the triangles in Morton order, each as 9
+// floats, with their global ids.
 void BuildRun::runs_and_triangles() {
   enqueue_runs_and_triangles();
   read_header();
@@ -168,12 +170,12 @@ void BuildRun::runs_and_triangles() {
 
 void BuildRun::enqueue_runs_and_triangles() {
   Scene::Impl& s = scene;
-  set_args(s.k.unique_count, *sorted, n, chunk, blocks, id_bits, s.block_sums);
+  set_args(s.k.unique_count, *sorted, n, chunk, blocks, run_shift, s.block_sums);
   enqueue(s.queue, s.k.unique_count, blocks, 1);
   set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
   enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
   cl::Buffer& trunk_start = s.tri_leaves;
-  set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
+  set_args(s.k.unique_compact, *sorted, n, chunk, blocks, run_shift, s.block_sums, *codes,
            trunk_start, s.split_bits);
   enqueue(s.queue, s.k.unique_compact, blocks, 1);
   if (!frame->sorted_tris()) {
@@ -218,8 +220,9 @@ void BuildRun::radix_tree() {
   // The scans ran in place: compact_tree reads each flag back as the
   // difference of consecutive ids. It also writes each node's split leaf
   // into `bounds`, which the top-down walks read.
-  set_args(s.k.compact_tree, *codes, trunk_start, n, frame->grid_buffer, s.extract, children,
-           s.in_tree, s.leaf_used, frame->nodes, frame->leaf_home, bounds, s.header);
+  set_args(s.k.compact_tree, *codes, id_bits - run_shift, trunk_start, n, frame->grid_buffer,
+           s.extract, children, s.in_tree, s.leaf_used, frame->nodes, frame->leaf_home, bounds,
+           s.header);
   enqueue(s.queue, s.k.compact_tree, runs);
   set_args(s.k.compact_root, s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.compact_root, 1, 1);

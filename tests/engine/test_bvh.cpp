@@ -154,6 +154,65 @@ TEST(Bvh, SameHitsAsTheKdTree) {
   }
 }
 
+TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
+  // With 9 code bits (an 8^3 grid over the unit scene) 600 triangles clustered within 0.05 of
+  // the origin share one cell, as a detailed object does in a scene far larger than it at the
+  // full code bits. The kd-tree keeps a run of equal codes in one leaf; the BVH splits such a
+  // run by triangle id below the code, so its leaves stay within max_leaf_size.
+  TestScene s = random_soup(81, 1000);
+  const TestScene cluster = random_soup(82, 600, {0.05f, 0.2f, 0.5f});
+  s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
+  s.name += " with a cluster of 600 in one cell";
+  BuildConfig kd_cfg;
+  kd_cfg.max_code_bits = 9;
+  BuildConfig cfg = kd_cfg;
+  cfg.structure = Structure::kBvh;
+  // The precondition, from the kd-tree's sorted keys: a run of equal codes longer than a leaf.
+  Scene kd(engine(), s.meshes, kd_cfg);
+  keep_sorted_keys(kd, true);
+  const HostTree tree = download_tree(*kd.build());
+  const uint32_t id_bits = tree.grid.id_bits;
+  uint32_t longest = 0;
+  for (size_t i = 0, j = 0; i < tree.sorted_keys.size(); i = j) {
+    for (j = i + 1; j < tree.sorted_keys.size() &&
+                    tree.sorted_keys[j] >> id_bits == tree.sorted_keys[i] >> id_bits;
+         ++j) {
+    }
+    longest = std::max(longest, uint32_t(j - i));
+  }
+  ASSERT_GE(longest, 600u) << "no long run of equal codes: the test proves nothing";
+
+  Scene bvh(engine(), s.meshes, cfg);
+  const auto frame = bvh.build();
+  const OracleScene oracle_scene = make_oracle_scene(s.meshes);
+  const HostBvh b = download_bvh(*frame);
+  const TreeReport r = check_bvh(b, frame->stats(), oracle_scene);
+  EXPECT_TRUE(r.ok()) << r.text();
+  uint32_t largest = 0;
+  for (size_t k = 0; k + 1 < b.leaf_first.size(); ++k)
+    largest = std::max(largest, b.leaf_first[k + 1] - b.leaf_first[k]);
+  EXPECT_LE(largest, leaf_size_of(cfg));
+  EXPECT_TRUE(frame_bytes(*frame) == frame_bytes(*bvh.build())) << "two builds differ";
+
+  // Rays at the cluster (from points around it, through random points inside it), and the
+  // usual mix over the whole scene.
+  Rng rng(83);
+  std::uniform_real_distribution<double> around(-0.15, 0.2), inside(0.0, 0.05);
+  std::vector<Ray> rays = mixed_rays(81, 100, s);
+  for (int k = 0; k < 400; ++k) {
+    Ray ray{};
+    for (int a = 0; a < 3; ++a) {
+      ray.org[a] = float(around(rng));
+      ray.dir[a] = float(inside(rng)) - ray.org[a];
+    }
+    ray.tmin = 0.0f;
+    ray.tmax = INFINITY;
+    rays.push_back(ray);
+  }
+  Oracle oracle(oracle_scene);
+  expect_hits_match_both(*frame, oracle, rays, s.name + " [bvh]");
+}
+
 TEST(Bvh, ConfigurationsRefused) {
   const TestScene s = random_soup(70, 100);
   BuildConfig refit_kd;
