@@ -189,6 +189,17 @@ inline void prefetch_foreign(__global const float* tris, __global const uint* re
   }
 }
 
+// 10 bits of v spread to every third bit (3D Morton codes of 10 bits an axis:
+// ray_order.cl's ray keys, tree.cl's sub codes).
+inline uint spread10(uint v) {
+  v &= 0x3FFu;
+  v = (v | (v << 16)) & 0x030000FFu;
+  v = (v | (v << 8)) & 0x0300F00Fu;
+  v = (v | (v << 4)) & 0x030C30C3u;
+  v = (v | (v << 2)) & 0x09249249u;
+  return v;
+}
+
 // World-space vertices of global triangle t.
 inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, float3* c) {
   load_world_corners(in, t, vload3(t, in.tri_vertices), a, b, c);

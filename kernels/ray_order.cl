@@ -5,16 +5,6 @@
 // triangles one ray loads are in cache for the next (engine/src/ray_order.cpp
 // decides when a batch is reordered). The sort itself is radix_sort.cl's.
 
-// 10 bits of v spread to every third bit.
-inline uint spread10(uint v) {
-  v &= 0x3FFu;
-  v = (v | (v << 16)) & 0x030000FFu;
-  v = (v | (v << 8)) & 0x0300F00Fu;
-  v = (v | (v << 4)) & 0x030C30C3u;
-  v = (v | (v << 2)) & 0x09249249u;
-  return v;
-}
-
 // keys[i] = (octant << 30 | Morton code of the origin) << id_bits | i. An origin
 // outside the bounds (or NaN) is clamped into the outermost cells.
 __kernel void ray_order_keys(__global const float* rays, uint n, float lo_x, float lo_y, float lo_z,

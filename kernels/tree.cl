@@ -21,38 +21,34 @@ inline ulong key_code(ulong key, uint id_bits) { return key >> id_bits; }
 // Highest differing bit of two distinct codes.
 inline uint highest_differing_bit(ulong a, ulong b) { return 63u - (uint)clz(a ^ b); }
 
-// Runs are keys equal at and above bit run_shift: id_bits for the kd-tree
-// (runs of equal codes, the paper's trunks), 0 for the BVH (every triangle a
-// run of its own, so that triangles sharing a code are split by id below it,
-// as Embree's Morton builder splits them, instead of making one leaf).
-
-// Per block: how many keys start a new run (the first key always does).
+// Per block: how many keys start a new code (the first key always does).
 __kernel void unique_count(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                           uint run_shift, __global uint* sums) {
+                           uint id_bits, __global uint* sums) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint count = 0;
   for (uint i = begin; i < end; ++i) {
-    count += (i == 0 || key_code(keys[i], run_shift) != key_code(keys[i - 1], run_shift)) ? 1u : 0u;
+    count += (i == 0 || key_code(keys[i], id_bits) != key_code(keys[i - 1], id_bits)) ? 1u : 0u;
   }
   sums[g] = count;
 }
 
-// Writes each run's key bits at and above run_shift ("codes") in order, where
-// each run starts in the sorted keys (trunk_start), and the highest differing
-// bit of each two adjacent runs' codes (split_bits[j] for runs j and j + 1:
-// split node j's bit); the scan total is the number of runs.
+// The kd-tree's runs (the paper's trunks): writes the distinct codes in
+// order, where each run of equal codes starts in the sorted keys
+// (trunk_start), and the highest differing bit of each two adjacent distinct
+// codes (split_bits[j] for codes j and j + 1: split node j's bit); the scan
+// total is the number of distinct codes.
 __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                             uint run_shift, __global const uint* offsets, __global ulong* codes,
+                             uint id_bits, __global const uint* offsets, __global ulong* codes,
                              __global uint* trunk_start, __global uchar* split_bits) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint out = offsets[g];
-  ulong before = begin > 0 ? key_code(keys[begin - 1], run_shift) : 0;
+  ulong before = begin > 0 ? key_code(keys[begin - 1], id_bits) : 0;
   for (uint i = begin; i < end; ++i) {
-    ulong c = key_code(keys[i], run_shift);
+    ulong c = key_code(keys[i], id_bits);
     if (i == 0 || c != before) {
       codes[out] = c;
       trunk_start[out] = i;
@@ -61,6 +57,130 @@ __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uin
     }
     before = c;
   }
+}
+
+// The BVH's runs: every triangle is a run of its own, so that triangles
+// sharing a code are split below it instead of making one leaf (as Embree's
+// Morton builder splits them). A run of equal codes longer than a leaf is
+// first ordered by a code of its own: 10 bits per axis on the bounds of its
+// centroids (order_long_runs); the radix tree is then over the sorted values
+// (code, sub code, id), its splits on code bits, then sub code bits, then id
+// bits (exact duplicates). Sub codes live in `subs` (0 outside long runs).
+// The BVH's nodes need no planes, so none are derived from these bits.
+#define kSubBits 30u
+
+// The sub code of centre c in a run whose centres span lo + [0, 1024 / scale].
+inline uint sub_code(float3 c, float3 lo, float3 scale) {
+  float3 q = clamp((c - lo) * scale, 0.0f, 1023.0f);
+  return (spread10((uint)q.x) << 2) | (spread10((uint)q.y) << 1) | spread10((uint)q.z);
+}
+
+// One work-item per block, for the runs of equal codes that start in it (a
+// run is read and written by one work-item only): a run longer than
+// max_leaf_size gets sub codes on its own centres' bounds (each triangle's
+// box centre, as the bounds pass computes it) and is reordered by (sub code,
+// id) with a stable LSD radix sort of 10 bits a pass, between scratch and
+// its own range of keys; the keys of other runs stay, with the sub code 0
+// the host filled in.
+__kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uint n, uint chunk,
+                              uint blocks, uint id_bits, uint max_leaf_size,
+                              __global const float* local_pos, __global const uint* tri_vertices,
+                              __global const float* transforms, __global const uint* mesh_tri_first,
+                              uint mesh_count, __global uint* subs) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  ulong id_mask = (((ulong)1) << id_bits) - 1;
+  SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
+  uint i = begin;
+  if (i > 0 && i < end) {
+    // Skip the end of the run that started in the block before.
+    ulong before = key_code(keys[i - 1], id_bits);
+    while (i < end && key_code(keys[i], id_bits) == before) ++i;
+  }
+  while (i < end) {
+    ulong code = key_code(keys[i], id_bits);
+    uint j = i + 1;
+    while (j < n && key_code(keys[j], id_bits) == code) ++j;
+    if (j - i <= max_leaf_size) {  // its sub codes stay 0
+      i = j;
+      continue;
+    }
+    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+    for (uint k = i; k < j; ++k) {
+      float3 a, b, c, tlo, thi;
+      load_world_triangle(in, (uint)(keys[k] & id_mask), &a, &b, &c);
+      triangle_box(a, b, c, &tlo, &thi);
+      float3 centre = 0.5f * (tlo + thi);
+      lo = min_finite(lo, centre);
+      hi = max_finite(hi, centre);
+    }
+    // 1024 cells an axis (none on an axis whose centres are all equal, or
+    // too close for a finite scale).
+    float3 scale = 1024.0f / (hi - lo);
+    scale = select((float3)(0.0f), scale, (hi > lo) & isfinite(scale));
+    for (uint k = i; k < j; ++k) {
+      uint id = (uint)(keys[k] & id_mask);
+      float3 a, b, c, tlo, thi;
+      load_world_triangle(in, id, &a, &b, &c);
+      triangle_box(a, b, c, &tlo, &thi);
+      scratch[k] = ((ulong)sub_code(0.5f * (tlo + thi), lo, scale) << 32) | id;
+    }
+    // Three passes: scratch -> keys -> scratch -> keys; ids start in order,
+    // so each run ends ordered by (sub code, id).
+    __global ulong* from = scratch;
+    __global ulong* to = keys;
+    uint next[1024];
+    for (uint pass = 0; pass < 3; ++pass) {
+      uint shift = 32 + 10 * pass;
+      for (uint q = 0; q < 1024; ++q) next[q] = 0;
+      for (uint k = i; k < j; ++k) next[(uint)(from[k] >> shift) & 1023u] += 1;
+      uint sum = i;
+      for (uint q = 0; q < 1024; ++q) {
+        uint count = next[q];
+        next[q] = sum;
+        sum += count;
+      }
+      for (uint k = i; k < j; ++k) {
+        ulong v = from[k];
+        to[next[(uint)(v >> shift) & 1023u]++] = v;
+      }
+      __global ulong* t = from;
+      from = to;
+      to = t;
+    }
+    for (uint k = i; k < j; ++k) {
+      ulong v = keys[k];
+      subs[k] = (uint)(v >> 32);
+      keys[k] = (code << id_bits) | (v & 0xFFFFFFFFul);
+    }
+    i = j;
+  }
+}
+
+// The BVH's split bit between sorted triangles a and b: of the values
+// (code, sub code, id) laid out as code bits above kSubBits sub code bits
+// above id_bits id bits.
+inline uint bvh_split_bit(ulong key_a, uint sub_a, ulong key_b, uint sub_b, uint id_bits) {
+  ulong ca = key_a >> id_bits, cb = key_b >> id_bits;
+  if (ca != cb) return id_bits + kSubBits + highest_differing_bit(ca, cb);
+  if (sub_a != sub_b) return id_bits + 31u - (uint)clz(sub_a ^ sub_b);
+  return highest_differing_bit(key_a, key_b);
+}
+
+// The BVH's runs, one per triangle: trunk_start the identity, split_bits each
+// adjacent pair's split bit; the count goes to header[kHeaderLeaves]. (The
+// BVH's nodes need no planes, so no codes are kept.)
+__kernel void bvh_runs(__global const ulong* keys, __global const uint* subs, uint n, uint id_bits,
+                       __global uint* trunk_start, __global uchar* split_bits,
+                       __global uint* header) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  if (i == 0) header[kHeaderLeaves] = n;
+  ulong key = keys[i];
+  trunk_start[i] = i;
+  if (i + 1 < n)
+    split_bits[i] = (uchar)bvh_split_bit(key, subs[i], keys[i + 1], subs[i + 1], id_bits);
 }
 
 // Triangles (by centroid) in the runs [l, r].
@@ -91,7 +211,7 @@ inline float split_plane(__global const Grid* grid, __global const uint* extract
 // climbs: the parent of the node covering runs [l, r] is split node r when
 // bit(r) < bit(l - 1) (it is then the left child), else split node l - 1 (the
 // right child), where bit(j) is the highest differing bit of codes j and
-// j + 1 (split_bits, from unique_compact: a byte each instead of two 8-byte
+// j + 1 (split_bits, from unique_compact or bvh_runs: a byte each instead of two 8-byte
 // codes each, which took 10-25% off this kernel's samples on the dragon): the
 // nearer essential ancestor is the one on the lower bit. Each child
 // writes its reference into its side of the parent, then swaps its outer
@@ -175,12 +295,13 @@ inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total
 // split node k when it is in the tree: its plane from the highest differing
 // bit of codes k and k + 1 (the paper's Observation 1), its children's
 // compact references and its split leaf.
-__kernel void compact_tree(__global const ulong* codes, uint code_shift,
-                           __global const uint* trunk_start, uint n, __global const Grid* grid,
-                           __global const uint* extract, __global const uint* children,
-                           __global const uint* node_ids, __global const uint* leaf_ids,
-                           __global KdNode* nodes, __global uint* leaf_home,
-                           __global uint* split_leaf, __global uint* header) {
+__kernel void compact_tree(__global const ulong* codes, __global const uchar* split_bits,
+                           uint planes, __global const uint* trunk_start, uint n,
+                           __global const Grid* grid, __global const uint* extract,
+                           __global const uint* children, __global const uint* node_ids,
+                           __global const uint* leaf_ids, __global KdNode* nodes,
+                           __global uint* leaf_home, __global uint* split_leaf,
+                           __global uint* header) {
   uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
   if (k >= count) return;
@@ -189,16 +310,15 @@ __kernel void compact_tree(__global const ulong* codes, uint code_shift,
   if (k == 0) leaf_home[leaf_total] = n;
   if (k + 1 >= count) return;
   if (!flag_of_scan(node_ids, k, count - 1, header[kHeaderNodes])) return;
-  uint bit = highest_differing_bit(codes[k], codes[k + 1]);
   uint2 c = (uint2)(children[2 * k], children[2 * k + 1]);
   KdNode node;
-  // The BVH's runs carry their ids below the code (code_shift bits): a node
-  // splitting on an id bit has no plane (the BVH reads only its children).
+  // The BVH reads only a node's children (planes 0): its nodes get no plane.
   uint axis = 0;
   node.plane = 0.0f;
-  if (bit >= code_shift) {
-    axis = grid->axis_of_bit[bit - code_shift];
-    node.plane = split_plane(grid, extract, codes[k + 1] >> code_shift, bit - code_shift);
+  if (planes) {
+    uint bit = split_bits[k];
+    axis = grid->axis_of_bit[bit];
+    node.plane = split_plane(grid, extract, codes[k + 1], bit);
   }
   node.axis_left = (axis << 30) | compact_ref(c.x, node_ids, leaf_ids);
   node.right = compact_ref(c.y, node_ids, leaf_ids);

@@ -57,7 +57,7 @@ BuildRun::BuildRun(Scene::Impl& s) : scene(s), frame(std::make_unique<Frame::Imp
   frame->stats.structure = scene.config.structure;
   frame->stats.triangles = n = scene.tri_count;
   id_bits = std::max(1u, ceil_log2(n));
-  run_shift = scene.config.structure == Structure::kBvh ? 0u : id_bits;
+  bvh = scene.config.structure == Structure::kBvh;
   code_budget = std::min(scene.config.max_code_bits, 64u - id_bits);
   blocks = block_count(n);
   chunk = chunk_size(n, blocks);
@@ -149,8 +149,9 @@ void BuildRun::sort_all_bits() {
 }
 
 // 3. Runs (of equal codes for the kd-tree, the paper's trunks; of single
-// triangles for the BVH) and the triangles in Morton order, each as 9
-// floats, with their global ids.
+// triangles for the BVH, long runs of equal codes ordered by their own sub
+// codes) and the triangles in Morton order, each as 9 floats, with their
+// global ids.
 void BuildRun::runs_and_triangles() {
   enqueue_runs_and_triangles();
   read_header();
@@ -170,14 +171,28 @@ void BuildRun::runs_and_triangles() {
 
 void BuildRun::enqueue_runs_and_triangles() {
   Scene::Impl& s = scene;
-  set_args(s.k.unique_count, *sorted, n, chunk, blocks, run_shift, s.block_sums);
-  enqueue(s.queue, s.k.unique_count, blocks, 1);
-  set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
-  enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
   cl::Buffer& trunk_start = s.tri_leaves;
-  set_args(s.k.unique_compact, *sorted, n, chunk, blocks, run_shift, s.block_sums, *codes,
-           trunk_start, s.split_bits);
-  enqueue(s.queue, s.k.unique_compact, blocks, 1);
+  if (bvh) {
+    // Every triangle a run, long runs of equal codes ordered by their own
+    // sub codes first (tree.cl). leaf_used is free until the radix tree.
+    cl::Buffer& subs = s.leaf_used;
+    const uint32_t zero = 0;
+    s.queue.enqueueFillBuffer(subs, zero, 0, size_t(n) * 4);
+    set_args(s.k.order_long_runs, *sorted, *codes, n, chunk, blocks, id_bits,
+             leaf_size_of(s.config), s.local_pos, s.tri_vertices, s.transform_buffer,
+             s.mesh_tri_first_buffer, s.mesh_count, subs);
+    enqueue(s.queue, s.k.order_long_runs, blocks, 1);
+    set_args(s.k.bvh_runs, *sorted, subs, n, id_bits, trunk_start, s.split_bits, s.header);
+    enqueue(s.queue, s.k.bvh_runs, n);
+  } else {
+    set_args(s.k.unique_count, *sorted, n, chunk, blocks, id_bits, s.block_sums);
+    enqueue(s.queue, s.k.unique_count, blocks, 1);
+    set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
+    enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
+    set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
+             trunk_start, s.split_bits);
+    enqueue(s.queue, s.k.unique_compact, blocks, 1);
+  }
   if (!frame->sorted_tris()) {
     frame->sorted_tris = frame_buffer(size_t(n) * 36);
     frame->sorted_ids = frame_buffer(size_t(n) * 4);
@@ -220,9 +235,10 @@ void BuildRun::radix_tree() {
   // The scans ran in place: compact_tree reads each flag back as the
   // difference of consecutive ids. It also writes each node's split leaf
   // into `bounds`, which the top-down walks read.
-  set_args(s.k.compact_tree, *codes, id_bits - run_shift, trunk_start, n, frame->grid_buffer,
-           s.extract, children, s.in_tree, s.leaf_used, frame->nodes, frame->leaf_home, bounds,
-           s.header);
+  // The kd-tree's planes from its codes' split bits; the BVH needs none.
+  set_args(s.k.compact_tree, *codes, s.split_bits, uint32_t(bvh ? 0 : 1), trunk_start, n,
+           frame->grid_buffer, s.extract, children, s.in_tree, s.leaf_used, frame->nodes,
+           frame->leaf_home, bounds, s.header);
   enqueue(s.queue, s.k.compact_tree, runs);
   set_args(s.k.compact_root, s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.compact_root, 1, 1);

@@ -27,16 +27,16 @@ struct BuildRun {
   uint32_t n = 0;            // triangles
   uint32_t id_bits = 0;      // low key bits holding the triangle id
   uint32_t code_budget = 0;  // Morton code bits at most
-  // Runs (the radix tree's leaves before collapsing) are keys equal at and
-  // above this bit: id_bits for the kd-tree (equal codes), 0 for the BVH
-  // (each triangle; equal codes are split by id).
-  uint32_t run_shift = 0;
+  // The radix tree's leaves before collapsing (runs) are runs of equal codes
+  // for the kd-tree, single triangles for the BVH (whose long runs of equal
+  // codes are first ordered by sub codes of their own: tree.cl).
+  bool bvh = false;
   uint32_t blocks = 0, chunk = 0;
   uint32_t runs = 0;             // runs: distinct codes (kd-tree), triangles (BVH)
   uint32_t node_total = 0;       // binary nodes in the tree
   uint32_t leaf_total = 0;       // leaves
   cl::Buffer* sorted = nullptr;  // sorted keys (then the binary tree's child words)
-  cl::Buffer* codes = nullptr;   // the runs' key bits at and above run_shift
+  cl::Buffer* codes = nullptr;   // the kd-tree's distinct codes (scratch for the BVH)
   bool sorted_top_bits = false;  // the sort took the top code bits, then sort_buckets
   uint32_t head[kHeaderWords] = {};
 

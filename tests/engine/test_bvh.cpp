@@ -157,10 +157,12 @@ TEST(Bvh, SameHitsAsTheKdTree) {
 TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   // With 9 code bits (an 8^3 grid over the unit scene) 600 triangles clustered within 0.05 of
   // the origin share one cell, as a detailed object does in a scene far larger than it at the
-  // full code bits. The kd-tree keeps a run of equal codes in one leaf; the BVH splits such a
-  // run by triangle id below the code, so its leaves stay within max_leaf_size.
+  // full code bits. The kd-tree keeps a run of equal codes in one leaf; the BVH orders such a
+  // run by codes on its own bounds and splits it below the code, so its leaves stay within
+  // max_leaf_size and compact (the cluster's ids are in random places: split by id alone, a
+  // leaf's box would span most of the cluster).
   TestScene s = random_soup(81, 1000);
-  const TestScene cluster = random_soup(82, 600, {0.05f, 0.2f, 0.5f});
+  const TestScene cluster = random_soup(82, 600, {0.05f, 0.01f, 0.02f});
   s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
   s.name += " with a cluster of 600 in one cell";
   BuildConfig kd_cfg;
@@ -189,9 +191,34 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   const TreeReport r = check_bvh(b, frame->stats(), oracle_scene);
   EXPECT_TRUE(r.ok()) << r.text();
   uint32_t largest = 0;
-  for (size_t k = 0; k + 1 < b.leaf_first.size(); ++k)
+  double diagonal_sum = 0.0;
+  int cluster_leaves = 0;
+  for (size_t k = 0; k + 1 < b.leaf_first.size(); ++k) {
     largest = std::max(largest, b.leaf_first[k + 1] - b.leaf_first[k]);
+    // The box of a leaf of the cluster's triangles (global ids from 1000 on).
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    bool in_cluster = true;
+    for (uint32_t slot = b.leaf_first[k]; slot < b.leaf_first[k + 1]; ++slot) {
+      const uint32_t id = b.sorted_ids[slot];
+      in_cluster = in_cluster && id >= 1000;
+      for (int v = 0; v < 9; ++v) {
+        const double x = b.triangles[size_t(id) * 9 + size_t(v)];
+        lo[v % 3] = std::min(lo[v % 3], x);
+        hi[v % 3] = std::max(hi[v % 3], x);
+      }
+    }
+    if (!in_cluster) continue;
+    diagonal_sum +=
+        std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                  (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    ++cluster_leaves;
+  }
   EXPECT_LE(largest, leaf_size_of(cfg));
+  ASSERT_GT(cluster_leaves, 40);
+  // Leaves of the cluster in Morton order on its own grid span about a fifth of its diagonal
+  // on average (0.015 of 0.087 here); split by id alone, 8 triangles in random places span
+  // most of it (0.070).
+  EXPECT_LT(diagonal_sum / cluster_leaves, 0.4 * 0.05 * std::sqrt(3.0));
   EXPECT_TRUE(frame_bytes(*frame) == frame_bytes(*bvh.build())) << "two builds differ";
 
   // Rays at the cluster (from points around it, through random points inside it), and the
