@@ -63,7 +63,7 @@ __kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uin
 // sharing a code are split below it instead of making one leaf (as Embree's
 // Morton builder splits them). A run of equal codes longer than a leaf is
 // first ordered by a code of its own: 10 bits per axis on the bounds of its
-// centroids (order_long_runs); the radix tree is then over the sorted values
+// centroids (mark_long_runs, order_long_runs); the radix tree is then over the sorted values
 // (code, sub code, id), its splits on code bits, then sub code bits, then id
 // bits (exact duplicates). Sub codes live in `subs` (0 outside long runs).
 // The BVH's nodes need no planes, so none are derived from these bits.
@@ -75,18 +75,21 @@ inline uint sub_code(float3 c, float3 lo, float3 scale) {
   return (spread10((uint)q.x) << 2) | (spread10((uint)q.y) << 1) | spread10((uint)q.z);
 }
 
-// One work-item per block, for the runs of equal codes that start in it (a
-// run is read and written by one work-item only): a run longer than
-// max_leaf_size gets sub codes on its own centres' bounds (each triangle's
-// box centre, as the bounds pass computes it) and is reordered by (sub code,
-// id) with a stable LSD radix sort of 10 bits a pass, between scratch and
-// its own range of keys; the keys of other runs stay, with the sub code 0
-// the host filled in.
-__kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uint n, uint chunk,
-                              uint blocks, uint id_bits, uint max_leaf_size,
-                              __global const float* local_pos, __global const uint* tri_vertices,
-                              __global const float* transforms, __global const uint* mesh_tri_first,
-                              uint mesh_count, __global uint* subs) {
+// Two passes, one work-item per block each, so that no work-item reads keys
+// another is rewriting. mark_long_runs finds the runs of equal codes that
+// start in its block (reading the keys only). Each run longer than
+// max_leaf_size is listed by its first position in the block's own part of
+// `runs` (runs[begin + m]: fewer runs start in a block than it has keys),
+// their number in run_count[block], its length in subs at its first position
+// (the host zeroed subs), and gets, at each of its positions in scratch, its
+// sub code (on the bounds of the run's centres, each triangle's box centre
+// as the bounds pass computes it) above its id.
+__kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch, uint n,
+                             uint chunk, uint blocks, uint id_bits, uint max_leaf_size,
+                             __global const float* local_pos, __global const uint* tri_vertices,
+                             __global const float* transforms, __global const uint* mesh_tri_first,
+                             uint mesh_count, __global uint* runs, __global uint* run_count,
+                             __global uint* subs) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
@@ -98,39 +101,60 @@ __kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uin
     ulong before = key_code(keys[i - 1], id_bits);
     while (i < end && key_code(keys[i], id_bits) == before) ++i;
   }
+  uint listed = 0;
   while (i < end) {
     ulong code = key_code(keys[i], id_bits);
     uint j = i + 1;
     while (j < n && key_code(keys[j], id_bits) == code) ++j;
-    if (j - i <= max_leaf_size) {  // its sub codes stay 0
-      i = j;
-      continue;
+    if (j - i > max_leaf_size) {
+      runs[begin + listed] = i;
+      subs[i] = j - i;
+      ++listed;
+      float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+      for (uint k = i; k < j; ++k) {
+        float3 a, b, c, tlo, thi;
+        load_world_triangle(in, (uint)(keys[k] & id_mask), &a, &b, &c);
+        triangle_box(a, b, c, &tlo, &thi);
+        float3 centre = 0.5f * (tlo + thi);
+        lo = min_finite(lo, centre);
+        hi = max_finite(hi, centre);
+      }
+      // 1024 cells an axis (none on an axis whose centres are all equal, or
+      // too close for a finite scale).
+      float3 scale = 1024.0f / (hi - lo);
+      scale = select((float3)(0.0f), scale, (hi > lo) & isfinite(scale));
+      for (uint k = i; k < j; ++k) {
+        uint id = (uint)(keys[k] & id_mask);
+        float3 a, b, c, tlo, thi;
+        load_world_triangle(in, id, &a, &b, &c);
+        triangle_box(a, b, c, &tlo, &thi);
+        scratch[k] = ((ulong)sub_code(0.5f * (tlo + thi), lo, scale) << 32) | id;
+      }
     }
-    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-    for (uint k = i; k < j; ++k) {
-      float3 a, b, c, tlo, thi;
-      load_world_triangle(in, (uint)(keys[k] & id_mask), &a, &b, &c);
-      triangle_box(a, b, c, &tlo, &thi);
-      float3 centre = 0.5f * (tlo + thi);
-      lo = min_finite(lo, centre);
-      hi = max_finite(hi, centre);
-    }
-    // 1024 cells an axis (none on an axis whose centres are all equal, or
-    // too close for a finite scale).
-    float3 scale = 1024.0f / (hi - lo);
-    scale = select((float3)(0.0f), scale, (hi > lo) & isfinite(scale));
-    for (uint k = i; k < j; ++k) {
-      uint id = (uint)(keys[k] & id_mask);
-      float3 a, b, c, tlo, thi;
-      load_world_triangle(in, id, &a, &b, &c);
-      triangle_box(a, b, c, &tlo, &thi);
-      scratch[k] = ((ulong)sub_code(0.5f * (tlo + thi), lo, scale) << 32) | id;
-    }
+    i = j;
+  }
+  run_count[g] = listed;
+}
+
+// Then order_long_runs reorders each run its block listed by (sub code, id)
+// with a stable LSD radix sort of 10 bits a pass, between scratch and the
+// run's own range of keys, and writes its keys back (same code, ids in the
+// new order) with their sub codes; every other key keeps its place and the
+// sub code 0 the host filled in.
+__kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uint chunk,
+                              uint blocks, uint id_bits, __global const uint* runs,
+                              __global const uint* run_count, __global uint* subs) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk;
+  uint next[1024];
+  for (uint m = 0; m < run_count[g]; ++m) {
+    uint i = runs[begin + m], j = i + subs[i];
+    ulong code = key_code(keys[i], id_bits);
     // Three passes: scratch -> keys -> scratch -> keys; ids start in order,
-    // so each run ends ordered by (sub code, id).
+    // so the run ends ordered by (sub code, id).
     __global ulong* from = scratch;
     __global ulong* to = keys;
-    uint next[1024];
     for (uint pass = 0; pass < 3; ++pass) {
       uint shift = 32 + 10 * pass;
       for (uint q = 0; q < 1024; ++q) next[q] = 0;
@@ -154,7 +178,6 @@ __kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uin
       subs[k] = (uint)(v >> 32);
       keys[k] = (code << id_bits) | (v & 0xFFFFFFFFul);
     }
-    i = j;
   }
 }
 

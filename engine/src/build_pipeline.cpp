@@ -174,13 +174,18 @@ void BuildRun::enqueue_runs_and_triangles() {
   cl::Buffer& trunk_start = s.tri_leaves;
   if (bvh) {
     // Every triangle a run, long runs of equal codes ordered by their own
-    // sub codes first (tree.cl). leaf_used is free until the radix tree.
+    // sub codes first (tree.cl). leaf_used, in_tree and block_sums are free
+    // until the radix tree.
     cl::Buffer& subs = s.leaf_used;
+    cl::Buffer& long_runs = s.in_tree;
     const uint32_t zero = 0;
     s.queue.enqueueFillBuffer(subs, zero, 0, size_t(n) * 4);
-    set_args(s.k.order_long_runs, *sorted, *codes, n, chunk, blocks, id_bits,
-             leaf_size_of(s.config), s.local_pos, s.tri_vertices, s.transform_buffer,
-             s.mesh_tri_first_buffer, s.mesh_count, subs);
+    set_args(s.k.mark_long_runs, *sorted, *codes, n, chunk, blocks, id_bits, leaf_size_of(s.config),
+             s.local_pos, s.tri_vertices, s.transform_buffer, s.mesh_tri_first_buffer, s.mesh_count,
+             long_runs, s.block_sums, subs);
+    enqueue(s.queue, s.k.mark_long_runs, blocks, 1);
+    set_args(s.k.order_long_runs, *sorted, *codes, chunk, blocks, id_bits, long_runs, s.block_sums,
+             subs);
     enqueue(s.queue, s.k.order_long_runs, blocks, 1);
     set_args(s.k.bvh_runs, *sorted, subs, n, id_bits, trunk_start, s.split_bits, s.header);
     enqueue(s.queue, s.k.bvh_runs, n);

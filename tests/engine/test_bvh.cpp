@@ -155,16 +155,17 @@ TEST(Bvh, SameHitsAsTheKdTree) {
 }
 
 TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
-  // With 9 code bits (an 8^3 grid over the unit scene) 600 triangles clustered within 0.05 of
-  // the origin share one cell, as a detailed object does in a scene far larger than it at the
-  // full code bits. The kd-tree keeps a run of equal codes in one leaf; the BVH orders such a
-  // run by codes on its own bounds and splits it below the code, so its leaves stay within
-  // max_leaf_size and compact (the cluster's ids are in random places: split by id alone, a
-  // leaf's box would span most of the cluster).
+  // With 9 code bits (an 8^3 grid over the unit scene) 12,000 triangles clustered within 0.05
+  // of the origin share one cell, as a detailed object does in a scene far larger than it at
+  // the full code bits; their run crosses the build's blocks of keys (8,192 triangles each at
+  // most), so the passes that find and reorder it meet it from two work-items. The kd-tree keeps a
+  // run of equal codes in one leaf; the BVH orders such a run by codes on its own bounds and splits
+  // it below the code, so its leaves stay within max_leaf_size and compact (the cluster's ids are
+  // in random places: split by id alone, a leaf's box would span most of the cluster).
   TestScene s = random_soup(81, 1000);
-  const TestScene cluster = random_soup(82, 600, {0.05f, 0.01f, 0.02f});
+  const TestScene cluster = random_soup(82, 12000, {0.05f, 0.01f, 0.02f});
   s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
-  s.name += " with a cluster of 600 in one cell";
+  s.name += " with a cluster of 12000 in one cell";
   BuildConfig kd_cfg;
   kd_cfg.max_code_bits = 9;
   BuildConfig cfg = kd_cfg;
@@ -182,7 +183,7 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
     }
     longest = std::max(longest, uint32_t(j - i));
   }
-  ASSERT_GE(longest, 600u) << "no long run of equal codes: the test proves nothing";
+  ASSERT_GE(longest, 12000u) << "no long run of equal codes: the test proves nothing";
 
   Scene bvh(engine(), s.meshes, cfg);
   const auto frame = bvh.build();
@@ -215,9 +216,9 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   }
   EXPECT_LE(largest, leaf_size_of(cfg));
   ASSERT_GT(cluster_leaves, 40);
-  // Leaves of the cluster in Morton order on its own grid span about a fifth of its diagonal
-  // on average (0.015 of 0.087 here); split by id alone, 8 triangles in random places span
-  // most of it (0.070).
+  // Leaves of the cluster in Morton order on its own grid span a small part of its diagonal
+  // on average (0.006 of 0.087 here); split by id alone, 8 triangles in random places span
+  // most of it (0.069).
   EXPECT_LT(diagonal_sum / cluster_leaves, 0.4 * 0.05 * std::sqrt(3.0));
   EXPECT_TRUE(frame_bytes(*frame) == frame_bytes(*bvh.build())) << "two builds differ";
 
