@@ -174,16 +174,8 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   Scene kd(engine(), s.meshes, kd_cfg);
   keep_sorted_keys(kd, true);
   const HostTree tree = download_tree(*kd.build());
-  const uint32_t id_bits = tree.grid.id_bits;
-  uint32_t longest = 0;
-  for (size_t i = 0, j = 0; i < tree.sorted_keys.size(); i = j) {
-    for (j = i + 1; j < tree.sorted_keys.size() &&
-                    tree.sorted_keys[j] >> id_bits == tree.sorted_keys[i] >> id_bits;
-         ++j) {
-    }
-    longest = std::max(longest, uint32_t(j - i));
-  }
-  ASSERT_GE(longest, 12000u) << "no long run of equal codes: the test proves nothing";
+  ASSERT_GE(longest_run(tree.sorted_keys, tree.grid.id_bits), 12000u)
+      << "no long run of equal codes: the test proves nothing";
 
   Scene bvh(engine(), s.meshes, cfg);
   const auto frame = bvh.build();

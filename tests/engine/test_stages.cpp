@@ -128,15 +128,8 @@ TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
   ASSERT_EQ(tree.grid.code_bits, 53u);  // the run below is measured at these bits
   // The precondition: some run of equal top 24 code bits is longer than 64 keys.
   const uint32_t shift = tree.grid.id_bits + tree.grid.code_bits - 24;
-  uint32_t longest = 0;
-  for (size_t i = 0, j = 0; i < tree.sorted_keys.size(); i = j) {
-    for (j = i + 1; j < tree.sorted_keys.size() &&
-                    tree.sorted_keys[j] >> shift == tree.sorted_keys[i] >> shift;
-         ++j) {
-    }
-    longest = std::max(longest, uint32_t(j - i));
-  }
-  EXPECT_GT(longest, 64u) << "the cluster no longer makes a long run: the test proves nothing";
+  EXPECT_GT(longest_run(tree.sorted_keys, shift), 64u)
+      << "the cluster no longer makes a long run: the test proves nothing";
   EXPECT_TRUE(frame_bytes(*first) == frame_bytes(*second)) << "the two builds differ";
   Oracle oracle(oracle_scene);
   const std::vector<Ray> rays = mixed_rays(31, 150, s);

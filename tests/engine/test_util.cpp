@@ -1,6 +1,7 @@
 // Helpers shared by the engine tests; see test_util.hpp.
 #include "test_util.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdio>
 #include <cstring>
@@ -79,6 +80,17 @@ TreeReport check_frame(const Frame& frame, const OracleScene& scene,
     return check_bvh(download_bvh(frame), frame.stats(), scene);
   }
   return check_tree(download_tree(frame), frame.stats(), scene, options);
+}
+
+uint32_t longest_run(const std::vector<uint64_t>& sorted_keys, uint32_t shift) {
+  uint32_t longest = 0;
+  for (size_t i = 0, j = 0; i < sorted_keys.size(); i = j) {
+    for (j = i + 1; j < sorted_keys.size() && sorted_keys[j] >> shift == sorted_keys[i] >> shift;
+         ++j) {
+    }
+    longest = std::max(longest, uint32_t(j - i));
+  }
+  return longest;
 }
 
 std::string frame_bytes(const Frame& frame) {

@@ -66,6 +66,9 @@ TreeReport check_frame(const Frame& frame, const OracleScene& scene,
                        const TreeCheckOptions& options);
 /// Every array of the frame's downloaded structure as bytes, so that two builds compare exactly.
 std::string frame_bytes(const Frame& frame);
+/// The longest run of sorted keys equal at and above bit `shift` (the precondition of the
+/// tests on runs of equal codes or top bits).
+uint32_t longest_run(const std::vector<uint64_t>& sorted_keys, uint32_t shift);
 
 /// The folder of the shared meshes (PATHKD_SHARED_DATA), or empty when it does not exist.
 std::string shared_data_dir();
