@@ -122,7 +122,11 @@ TEST(Cli, BadListenAddressIsRefused) {
 }
 
 TEST(Cli, PortZeroIsReportedAndSigtermStopsCleanlyWithAClientConnected) {
-  Child child({"--listen", "127.0.0.1:0", "--log-level", "warn"});
+  // SIGTERM serves the open connection for the drain grace, then closes it and lingers up to
+  // 2 s for the client (which reads only after stop) to close its side. With the default grace
+  // (10 s) that took 12 of stop()'s 15 s, and a loaded CI machine once needed the rest; a 1 s
+  // grace keeps the same sequence well inside the wait.
+  Child child({"--listen", "127.0.0.1:0", "--log-level", "warn", "--drain-grace", "1"});
   const std::string line = child.wait_line("listening on ");
   ASSERT_NE(line, "") << "no 'listening on' line";
   const uint16_t port = port_of(line);
