@@ -22,7 +22,8 @@
 #define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
 #define kHeaderLeafCount 6  // leaves in use
 #define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_buckets)
-#define kHeaderWords 9
+#define kHeaderSubCodes 8   // some run of equal codes got sub codes (mark_long_runs, tree.cl)
+#define kHeaderWords 10
 
 // A hint to start loading the cache line at p, for gathers whose addresses
 // are known some iterations ahead. PoCL's prefetch() is an empty function, so

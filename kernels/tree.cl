@@ -15,64 +15,111 @@
 // bits, and the parent is the lower of the two, since the higher one is also
 // an ancestor of the lower. A leaf is the run [k, k]. link_bottom_up climbs
 // from every leaf at once (compare Karras 2012 and Apetrei 2014).
+//
+// Where more triangles than a leaf holds share a code (their centres in one
+// cell: a detailed object in a much larger scene, a dense cluster), the code
+// is extended below its lowest bit by a sub code on that cell (below), so
+// that both structures split such a run instead of keeping it as one leaf.
 
 inline ulong key_code(ulong key, uint id_bits) { return key >> id_bits; }
 
 // Highest differing bit of two distinct codes.
 inline uint highest_differing_bit(ulong a, ulong b) { return 63u - (uint)clz(a ^ b); }
 
-// Per block: how many keys start a new code (the first key always does).
-__kernel void unique_count(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                           uint id_bits, __global uint* sums) {
-  uint g = get_global_id(0);
-  if (g >= blocks) return;
-  uint begin = g * chunk, end = min(n, begin + chunk);
-  uint count = 0;
-  for (uint i = begin; i < end; ++i) {
-    count += (i == 0 || key_code(keys[i], id_bits) != key_code(keys[i - 1], id_bits)) ? 1u : 0u;
-  }
-  sums[g] = count;
+// The cell index on axis a held by the code bits of `code`.
+inline uint code_axis(__global const uint* extract, uint a, ulong code) {
+  __global const uint* t = extract + a * 8 * 256;
+  uint k = 0;
+  for (uint byte = 0; byte < 8; ++byte) k |= t[byte * 256 + (uint)((code >> (8 * byte)) & 255)];
+  return k;
 }
 
-// The kd-tree's runs (the paper's trunks): writes the distinct codes in
-// order, where each run of equal codes starts in the sorted keys
-// (trunk_start), and the highest differing bit of each two adjacent distinct
-// codes (split_bits[j] for codes j and j + 1: split node j's bit); the scan
-// total is the number of distinct codes.
-__kernel void unique_compact(__global const ulong* keys, uint n, uint chunk, uint blocks,
-                             uint id_bits, __global const uint* offsets, __global ulong* codes,
-                             __global uint* trunk_start, __global uchar* split_bits) {
-  uint g = get_global_id(0);
-  if (g >= blocks) return;
-  uint begin = g * chunk, end = min(n, begin + chunk);
-  uint out = offsets[g];
-  ulong before = begin > 0 ? key_code(keys[begin - 1], id_bits) : 0;
-  for (uint i = begin; i < end; ++i) {
-    ulong c = key_code(keys[i], id_bits);
-    if (i == 0 || c != before) {
-      codes[out] = c;
-      trunk_start[out] = i;
-      if (out > 0) split_bits[out - 1] = (uchar)highest_differing_bit(before, c);
-      ++out;
-    }
-    before = c;
-  }
+// Cell boundary k on axis a, clamped into the root region so that float
+// rounding never puts a plane outside it.
+inline float cell_boundary(__global const Grid* grid, uint a, uint k) {
+  float p = grid->origin[a] + (float)k * grid->cell[a];
+  return clamp(p, grid->bounds_lo[a], grid->bounds_hi[a]);
 }
 
-// The BVH's runs: every triangle is a run of its own, so that triangles
-// sharing a code are split below it instead of making one leaf (as Embree's
-// Morton builder splits them). A run of equal codes longer than a leaf is
-// first ordered by a code of its own: 10 bits per axis on the bounds of its
-// centroids (mark_long_runs, order_long_runs); the radix tree is then over the sorted values
-// (code, sub code, id), its splits on code bits, then sub code bits, then id
-// bits (exact duplicates). Sub codes live in `subs` (0 outside long runs).
-// The BVH's nodes need no planes, so none are derived from these bits.
+// The plane position of a split on code bit `bit` whose right side starts
+// with code `right`: the right code's cell index on that axis, cut to the
+// levels at and above the bit, mapped back to space.
+inline float split_plane(__global const Grid* grid, __global const uint* extract, ulong right,
+                         uint bit) {
+  uint a = grid->axis_of_bit[bit];
+  ulong masked = right & ~((((ulong)1) << bit) - 1);
+  return cell_boundary(grid, a, code_axis(extract, a, masked));
+}
+
+// Sub codes. A run of equal codes longer than max_leaf_size is ordered by a
+// second Morton code of its triangles' box centres on its own cell: 10 bits
+// an axis (x at bits 3i + 2, y at 3i + 1, z at 3i for level i, 9 the top),
+// as Embree's Morton builder re-encodes such a run on its own bounds. The
+// cell, not the run's centroid bounds, is the sub grid's frame so that a
+// split on a sub code bit has a plane a function of the code and the sub code
+// alone, nested in the code's cell (the kd-tree needs the plane; the BVH
+// only the order). An axis gets only the sub levels float32 resolves at the
+// cell's coordinates (cells no smaller than about 4 ulps, as grid_setup
+// caps the code's): the rest stay 0. Together with the code, that reaches
+// float resolution on the scene's own scale (the dragon's 44 code bits leave
+// cells of 2^-15 of the scene, the sub code 2^-25).
 #define kSubBits 30u
 
-// The sub code of centre c in a run whose centres span lo + [0, 1024 / scale].
-inline uint sub_code(float3 c, float3 lo, float3 scale) {
-  float3 q = clamp((c - lo) * scale, 0.0f, 1023.0f);
-  return (spread10((uint)q.x) << 2) | (spread10((uint)q.y) << 1) | spread10((uint)q.z);
+inline uint sub_axis(uint bit) { return 2u - bit % 3u; }
+inline uint sub_level(uint bit) { return bit / 3u; }
+
+// The 10-bit cell index on axis a held by sub code `sub`.
+inline uint sub_code_axis(uint sub, uint a) {
+  uint q = 0;
+  for (uint i = 0; i < 10; ++i) q |= ((sub >> (3u * i + 2u - a)) & 1u) << i;
+  return q;
+}
+
+// The frame of the sub grid of code `code`'s cell on each axis: its lower
+// side, the sub cells per unit length (0 on an axis without code bits or
+// without float resolution to spare), and the unused low levels.
+typedef struct {
+  float lo[3];
+  float scale[3];
+  uint shift[3];
+} SubGrid;
+
+inline SubGrid sub_grid_of(__global const Grid* grid, __global const uint* extract, ulong code) {
+  SubGrid s;
+  for (uint a = 0; a < 3; ++a) {
+    float cell = grid->cell[a];
+    float lo = cell_boundary(grid, a, code_axis(extract, a, code));
+    float magnitude = fmax(fabs(lo), fabs(lo + cell));
+    float ratio = cell / fmax(magnitude * 0x1.0p-21f, FLT_MIN);
+    uint levels = (grid->bits[a] > 0 && ratio >= 2.0f) ? min(10u, (uint)floor(log2(ratio))) : 0u;
+    s.lo[a] = lo;
+    s.scale[a] = levels ? (float)(1u << levels) / cell : 0.0f;
+    s.shift[a] = 10u - levels;
+  }
+  return s;
+}
+
+inline uint sub_code(SubGrid s, float3 centre) {
+  float c[3] = {centre.x, centre.y, centre.z};
+  uint sub = 0;
+  for (uint a = 0; a < 3; ++a) {
+    float top = (float)((1023u >> s.shift[a]));
+    uint q = (uint)clamp((c[a] - s.lo[a]) * s.scale[a], 0.0f, top) << s.shift[a];
+    sub |= spread10(q) << (2u - a);
+  }
+  return sub;
+}
+
+// The plane of a split on sub code bit `bit` whose right side starts with
+// (code, sub): the sub cell boundary on that axis, cut to the levels at and
+// above the bit, inside the code's cell.
+inline float sub_plane(__global const Grid* grid, __global const uint* extract, ulong code,
+                       uint sub, uint bit) {
+  uint a = sub_axis(bit), level = sub_level(bit);
+  uint k = code_axis(extract, a, code);
+  float lo = cell_boundary(grid, a, k), hi = cell_boundary(grid, a, k + 1);
+  uint q = (sub_code_axis(sub, a) >> level) << level;
+  return clamp(lo + (float)q * (grid->cell[a] * (1.0f / 1024.0f)), lo, hi);
 }
 
 // Two passes, one work-item per block each, so that no work-item reads keys
@@ -80,16 +127,19 @@ inline uint sub_code(float3 c, float3 lo, float3 scale) {
 // start in its block (reading the keys only). Each run longer than
 // max_leaf_size is listed by its first position in the block's own part of
 // `runs` (runs[begin + m]: fewer runs start in a block than it has keys),
-// their number in run_count[block], its length in subs at its first position
-// (the host zeroed subs), and gets, at each of its positions in scratch, its
-// sub code (on the bounds of the run's centres, each triangle's box centre
-// as the bounds pass computes it) above its id.
+// their number in run_count[block], its length in subs at its first position,
+// and gets, at each of its positions in scratch, its sub code (of each
+// triangle's box centre as the bounds pass computes it) above its id. The
+// other runs that start in the block get sub code 0 in subs. Any long run
+// sets header[kHeaderSubCodes]; without one, the passes after it need not
+// read subs.
 __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch, uint n,
                              uint chunk, uint blocks, uint id_bits, uint max_leaf_size,
+                             __global const Grid* grid, __global const uint* extract,
                              __global const float* local_pos, __global const uint* tri_vertices,
                              __global const float* transforms, __global const uint* mesh_tri_first,
                              uint mesh_count, __global uint* runs, __global uint* run_count,
-                             __global uint* subs) {
+                             __global uint* subs, __global uint* header) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(n, begin + chunk);
@@ -110,30 +160,21 @@ __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch
       runs[begin + listed] = i;
       subs[i] = j - i;
       ++listed;
-      float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-      for (uint k = i; k < j; ++k) {
-        float3 a, b, c, tlo, thi;
-        load_world_triangle(in, (uint)(keys[k] & id_mask), &a, &b, &c);
-        triangle_box(a, b, c, &tlo, &thi);
-        float3 centre = 0.5f * (tlo + thi);
-        lo = min_finite(lo, centre);
-        hi = max_finite(hi, centre);
-      }
-      // 1024 cells an axis (none on an axis whose centres are all equal, or
-      // too close for a finite scale).
-      float3 scale = 1024.0f / (hi - lo);
-      scale = select((float3)(0.0f), scale, (hi > lo) & isfinite(scale));
+      SubGrid frame = sub_grid_of(grid, extract, code);
       for (uint k = i; k < j; ++k) {
         uint id = (uint)(keys[k] & id_mask);
         float3 a, b, c, tlo, thi;
         load_world_triangle(in, id, &a, &b, &c);
         triangle_box(a, b, c, &tlo, &thi);
-        scratch[k] = ((ulong)sub_code(0.5f * (tlo + thi), lo, scale) << 32) | id;
+        scratch[k] = ((ulong)sub_code(frame, 0.5f * (tlo + thi)) << 32) | id;
       }
+    } else {
+      for (uint k = i; k < j; ++k) subs[k] = 0u;
     }
     i = j;
   }
   run_count[g] = listed;
+  if (listed > 0) atomic_or(&header[kHeaderSubCodes], 1u);
 }
 
 // Then order_long_runs reorders each run its block listed by (sub code, id)
@@ -181,6 +222,80 @@ __kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uin
   }
 }
 
+// The kd-tree's runs: of equal (code, sub code), the sub code 0 outside the
+// long runs. Per block: how many keys start a new run (the first key always
+// does).
+__kernel void unique_count(__global const ulong* keys, __global const uint* subs, uint n,
+                           uint chunk, uint blocks, uint id_bits, __global const uint* header,
+                           __global uint* sums) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  uint count = 0;
+  if (header[kHeaderSubCodes]) {
+    for (uint i = begin; i < end; ++i) {
+      count += (i == 0 || key_code(keys[i], id_bits) != key_code(keys[i - 1], id_bits) ||
+                subs[i] != subs[i - 1])
+                   ? 1u
+                   : 0u;
+    }
+  } else {
+    for (uint i = begin; i < end; ++i)
+      count += (i == 0 || key_code(keys[i], id_bits) != key_code(keys[i - 1], id_bits)) ? 1u : 0u;
+  }
+  sums[g] = count;
+}
+
+// The kd-tree's split byte between two adjacent runs: code bit b as
+// kSubBits + b, above every sub code bit; link_bottom_up only compares them.
+inline uint kd_split_bit(ulong code_a, uint sub_a, ulong code_b, uint sub_b) {
+  if (code_a != code_b) return kSubBits + highest_differing_bit(code_a, code_b);
+  return 31u - (uint)clz(sub_a ^ sub_b);
+}
+
+// Writes, for each run in order, where it starts in the sorted keys
+// (trunk_start), the split byte of each two adjacent runs (split_bits[j] for
+// runs j and j + 1: split node j's), and what compact_tree derives split node
+// j's plane from (plane_keys[j + 1]): run j + 1's code for a split on a code
+// bit, or the plane itself (its float's bits) for a split on a sub code bit,
+// whose plane needs the sub code too. The scan total is the number of runs.
+__kernel void unique_compact(__global const ulong* keys, __global const uint* subs, uint n,
+                             uint chunk, uint blocks, uint id_bits, __global const uint* header,
+                             __global const uint* offsets, __global const Grid* grid,
+                             __global const uint* extract, __global ulong* plane_keys,
+                             __global uint* trunk_start, __global uchar* split_bits) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  uint out = offsets[g];
+  bool live = header[kHeaderSubCodes] != 0;
+  ulong before = begin > 0 ? key_code(keys[begin - 1], id_bits) : 0;
+  uint sub_before = (live && begin > 0) ? subs[begin - 1] : 0u;
+  for (uint i = begin; i < end; ++i) {
+    ulong c = key_code(keys[i], id_bits);
+    uint sub = live ? subs[i] : 0u;
+    if (i == 0 || c != before || sub != sub_before) {
+      ulong plane_key = c;
+      if (out > 0) {
+        uint bit = kd_split_bit(before, sub_before, c, sub);
+        split_bits[out - 1] = (uchar)bit;
+        if (bit < kSubBits) plane_key = as_uint(sub_plane(grid, extract, c, sub, bit));
+      }
+      plane_keys[out] = plane_key;
+      trunk_start[out] = i;
+      ++out;
+    }
+    before = c;
+    sub_before = sub;
+  }
+}
+
+// The BVH's runs: every triangle is a run of its own, so that triangles
+// sharing a code are split below it instead of making one leaf (as Embree's
+// Morton builder splits them); the radix tree is over the sorted values
+// (code, sub code, id), its splits on code bits, then sub code bits, then id
+// bits (exact duplicates). The BVH's nodes need no planes, so none are
+// derived from these bits.
 // The BVH's split bit between sorted triangles a and b: of the values
 // (code, sub code, id) laid out as code bits above kSubBits sub code bits
 // above id_bits id bits.
@@ -202,28 +317,15 @@ __kernel void bvh_runs(__global const ulong* keys, __global const uint* subs, ui
   if (i == 0) header[kHeaderLeaves] = n;
   ulong key = keys[i];
   trunk_start[i] = i;
+  bool live = header[kHeaderSubCodes] != 0;
   if (i + 1 < n)
-    split_bits[i] = (uchar)bvh_split_bit(key, subs[i], keys[i + 1], subs[i + 1], id_bits);
+    split_bits[i] = (uchar)bvh_split_bit(key, live ? subs[i] : 0u, keys[i + 1],
+                                         live ? subs[i + 1] : 0u, id_bits);
 }
 
 // Triangles (by centroid) in the runs [l, r].
 inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, uint l, uint r) {
   return (r + 1 < count ? trunk_start[r + 1] : n) - trunk_start[l];
-}
-
-// The plane position of a split on bit `bit` whose right side starts with
-// code `right`: the right code's cell index on that axis, cut to the levels
-// at and above the bit, mapped back to space. Clamped into the root region so
-// that float rounding never puts a plane outside it.
-inline float split_plane(__global const Grid* grid, __global const uint* extract, ulong right,
-                         uint bit) {
-  uint a = grid->axis_of_bit[bit];
-  ulong masked = right & ~((((ulong)1) << bit) - 1);
-  __global const uint* t = extract + a * 8 * 256;
-  uint k = 0;
-  for (uint byte = 0; byte < 8; ++byte) k |= t[byte * 256 + (uint)((masked >> (8 * byte)) & 255)];
-  float p = grid->origin[a] + (float)k * grid->cell[a];
-  return clamp(p, grid->bounds_lo[a], grid->bounds_hi[a]);
 }
 
 #define kNoBound 0xFFFFFFFFu
@@ -316,9 +418,10 @@ inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total
 // in-order (Morton) order without gaps. One work-item per run k writes the
 // first triangle of leaf k's runs (leaf_home) when run k starts a leaf, and
 // split node k when it is in the tree: its plane from the highest differing
-// bit of codes k and k + 1 (the paper's Observation 1), its children's
-// compact references and its split leaf.
-__kernel void compact_tree(__global const ulong* codes, __global const uchar* split_bits,
+// bit of runs k and k + 1 (the paper's Observation 1; for a split on a sub
+// code bit, the plane unique_compact computed), its children's compact
+// references and its split leaf.
+__kernel void compact_tree(__global const ulong* plane_keys, __global const uchar* split_bits,
                            uint planes, __global const uint* trunk_start, uint n,
                            __global const Grid* grid, __global const uint* extract,
                            __global const uint* children, __global const uint* node_ids,
@@ -340,8 +443,14 @@ __kernel void compact_tree(__global const ulong* codes, __global const uchar* sp
   node.plane = 0.0f;
   if (planes) {
     uint bit = split_bits[k];
-    axis = grid->axis_of_bit[bit];
-    node.plane = split_plane(grid, extract, codes[k + 1], bit);
+    ulong plane_key = plane_keys[k + 1];
+    if (bit >= kSubBits) {
+      axis = grid->axis_of_bit[bit - kSubBits];
+      node.plane = split_plane(grid, extract, plane_key, bit - kSubBits);
+    } else {
+      axis = sub_axis(bit);
+      node.plane = as_float((uint)plane_key);
+    }
   }
   node.axis_left = (axis << 30) | compact_ref(c.x, node_ids, leaf_ids);
   node.right = compact_ref(c.y, node_ids, leaf_ids);

@@ -149,9 +149,9 @@ void BuildRun::sort_all_bits() {
 }
 
 // 3. Runs (of equal codes for the kd-tree, the paper's trunks; of single
-// triangles for the BVH, long runs of equal codes ordered by their own sub
-// codes) and the triangles in Morton order, each as 9 floats, with their
-// global ids.
+// triangles for the BVH), long runs of equal codes first ordered by sub codes
+// on their cell, and the triangles in Morton order, each as 9 floats, with
+// their global ids.
 void BuildRun::runs_and_triangles() {
   enqueue_runs_and_triangles();
   read_header();
@@ -172,30 +172,29 @@ void BuildRun::runs_and_triangles() {
 void BuildRun::enqueue_runs_and_triangles() {
   Scene::Impl& s = scene;
   cl::Buffer& trunk_start = s.tri_leaves;
+  // A run of equal codes longer than a leaf ordered by (sub code, id), the
+  // others getting sub code 0 (tree.cl). leaf_used, in_tree and block_sums
+  // are free until the radix tree (block_sums again after order_long_runs).
+  cl::Buffer& subs = s.leaf_used;
+  cl::Buffer& long_runs = s.in_tree;
+  set_args(s.k.mark_long_runs, *sorted, *codes, n, chunk, blocks, id_bits, leaf_size_of(s.config),
+           frame->grid_buffer, s.extract, s.local_pos, s.tri_vertices, s.transform_buffer,
+           s.mesh_tri_first_buffer, s.mesh_count, long_runs, s.block_sums, subs, s.header);
+  enqueue(s.queue, s.k.mark_long_runs, blocks, 1);
+  set_args(s.k.order_long_runs, *sorted, *codes, chunk, blocks, id_bits, long_runs, s.block_sums,
+           subs);
+  enqueue(s.queue, s.k.order_long_runs, blocks, 1);
   if (bvh) {
-    // Every triangle a run, long runs of equal codes ordered by their own
-    // sub codes first (tree.cl). leaf_used, in_tree and block_sums are free
-    // until the radix tree.
-    cl::Buffer& subs = s.leaf_used;
-    cl::Buffer& long_runs = s.in_tree;
-    const uint32_t zero = 0;
-    s.queue.enqueueFillBuffer(subs, zero, 0, size_t(n) * 4);
-    set_args(s.k.mark_long_runs, *sorted, *codes, n, chunk, blocks, id_bits, leaf_size_of(s.config),
-             s.local_pos, s.tri_vertices, s.transform_buffer, s.mesh_tri_first_buffer, s.mesh_count,
-             long_runs, s.block_sums, subs);
-    enqueue(s.queue, s.k.mark_long_runs, blocks, 1);
-    set_args(s.k.order_long_runs, *sorted, *codes, chunk, blocks, id_bits, long_runs, s.block_sums,
-             subs);
-    enqueue(s.queue, s.k.order_long_runs, blocks, 1);
+    // Every triangle a run.
     set_args(s.k.bvh_runs, *sorted, subs, n, id_bits, trunk_start, s.split_bits, s.header);
     enqueue(s.queue, s.k.bvh_runs, n);
   } else {
-    set_args(s.k.unique_count, *sorted, n, chunk, blocks, id_bits, s.block_sums);
+    set_args(s.k.unique_count, *sorted, subs, n, chunk, blocks, id_bits, s.header, s.block_sums);
     enqueue(s.queue, s.k.unique_count, blocks, 1);
     set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
     enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
-    set_args(s.k.unique_compact, *sorted, n, chunk, blocks, id_bits, s.block_sums, *codes,
-             trunk_start, s.split_bits);
+    set_args(s.k.unique_compact, *sorted, subs, n, chunk, blocks, id_bits, s.header, s.block_sums,
+             frame->grid_buffer, s.extract, *codes, trunk_start, s.split_bits);
     enqueue(s.queue, s.k.unique_compact, blocks, 1);
   }
   if (!frame->sorted_tris()) {
@@ -211,8 +210,12 @@ void BuildRun::enqueue_runs_and_triangles() {
            s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris);
   enqueue(s.queue, s.k.scatter_triangles, n);
   if (s.keep_keys) {
-    if (!frame->sorted_keys()) frame->sorted_keys = frame_buffer(size_t(n) * 8);
+    if (!frame->sorted_keys()) {
+      frame->sorted_keys = frame_buffer(size_t(n) * 8);
+      frame->sorted_subs = frame_buffer(size_t(n) * 4);
+    }
     s.queue.enqueueCopyBuffer(*sorted, frame->sorted_keys, 0, 0, size_t(n) * 8);
+    s.queue.enqueueCopyBuffer(subs, frame->sorted_subs, 0, 0, size_t(n) * 4);
   }
 }
 
@@ -240,7 +243,8 @@ void BuildRun::radix_tree() {
   // The scans ran in place: compact_tree reads each flag back as the
   // difference of consecutive ids. It also writes each node's split leaf
   // into `bounds`, which the top-down walks read.
-  // The kd-tree's planes from its codes' split bits; the BVH needs none.
+  // The kd-tree's planes from its runs' split bits and plane keys; the BVH
+  // needs none.
   set_args(s.k.compact_tree, *codes, s.split_bits, uint32_t(bvh ? 0 : 1), trunk_start, n,
            frame->grid_buffer, s.extract, children, s.in_tree, s.leaf_used, frame->nodes,
            frame->leaf_home, bounds, s.header);

@@ -27,16 +27,17 @@ struct BuildRun {
   uint32_t n = 0;            // triangles
   uint32_t id_bits = 0;      // low key bits holding the triangle id
   uint32_t code_budget = 0;  // Morton code bits at most
-  // The radix tree's leaves before collapsing (runs) are runs of equal codes
-  // for the kd-tree, single triangles for the BVH (whose long runs of equal
-  // codes are first ordered by sub codes of their own: tree.cl).
+  // The radix tree's leaves before collapsing (runs) are runs of equal
+  // (code, sub code) for the kd-tree, single triangles for the BVH; both
+  // first order a run of equal codes longer than a leaf by sub codes on its
+  // cell (tree.cl).
   bool bvh = false;
   uint32_t blocks = 0, chunk = 0;
-  uint32_t runs = 0;             // runs: distinct codes (kd-tree), triangles (BVH)
+  uint32_t runs = 0;             // runs: distinct (code, sub code) (kd-tree), triangles (BVH)
   uint32_t node_total = 0;       // binary nodes in the tree
   uint32_t leaf_total = 0;       // leaves
   cl::Buffer* sorted = nullptr;  // sorted keys (then the binary tree's child words)
-  cl::Buffer* codes = nullptr;   // the kd-tree's distinct codes (scratch for the BVH)
+  cl::Buffer* codes = nullptr;   // the kd-tree's plane keys per run (scratch for the BVH)
   bool sorted_top_bits = false;  // the sort took the top code bits, then sort_buckets
   uint32_t head[kHeaderWords] = {};
 

@@ -51,7 +51,8 @@ enum HeaderWord : uint32_t {
   kHeaderNodes = 5,
   kHeaderLeafCount = 6,
   kHeaderLongRun = 7,
-  kHeaderWords = 9,
+  kHeaderSubCodes = 8,
+  kHeaderWords = 10,
 };
 
 // Words per hit written by trace_rays: t, prim, u, v, mesh.

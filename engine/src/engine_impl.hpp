@@ -102,6 +102,7 @@ struct Frame::Impl {
   cl::Buffer sorted_ids;      // uint[triangles], global id of each sorted triangle
   cl::Buffer mesh_tri_first;  // uint[mesh_count + 1]
   cl::Buffer sorted_keys;     // ulong[triangles], only with keep_sorted_keys (engine/inspect)
+  cl::Buffer sorted_subs;     // uint[triangles], their sub codes (tree.cl), the same
   // BVH only.
   cl::Buffer wide_nodes;  // Bvh4Node[wide_count]
   uint32_t wide_count = 0;

@@ -505,4 +505,29 @@ std::vector<Ray> mixed_rays(uint64_t seed, size_t per_kind, const TestScene& sce
   return all;
 }
 
+TestScene soup_with_dense_cluster() {
+  TestScene s = random_soup(81, 1000);
+  const TestScene cluster = random_soup(82, 12000, {0.05f, 0.01f, 0.02f});
+  s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
+  s.name += " with a cluster of 12000 in one cell";
+  return s;
+}
+
+std::vector<Ray> rays_at_dense_cluster(const TestScene& scene) {
+  Rng rng(83);
+  std::uniform_real_distribution<double> around(-0.15, 0.2), inside(0.0, 0.05);
+  std::vector<Ray> rays = mixed_rays(81, 100, scene);
+  for (int k = 0; k < 400; ++k) {
+    Ray ray{};
+    for (int a = 0; a < 3; ++a) {
+      ray.org[a] = float(around(rng));
+      ray.dir[a] = float(inside(rng)) - ray.org[a];
+    }
+    ray.tmin = 0.0f;
+    ray.tmax = INFINITY;
+    rays.push_back(ray);
+  }
+  return rays;
+}
+
 }  // namespace pathkd::test

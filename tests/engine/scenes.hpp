@@ -44,6 +44,10 @@ TestScene copies_of_one_triangle(uint32_t copies = 10000);
 /// `count` triangles of varied shape whose centroids coincide (to float rounding) inside one
 /// finest Morton cell, plus two corner triangles that stretch the grid.
 TestScene one_finest_cell(uint64_t seed, uint32_t count = 2000);
+/// 1,000 random triangles over the unit scene and a cluster of 12,000 small ones within 0.05 of
+/// the origin (ids from 1000 on): at 9 code bits (an 8^3 grid) the cluster's centroids share one
+/// cell, a run of equal codes that crosses the build's blocks of keys (8,192 at most each).
+TestScene soup_with_dense_cluster();
 /// Closed unit boxes on a checkerboard of an n^3 lattice: every face lies on an integer plane,
 /// the bounds are [0, n]^3 (grid-cell boundaries when n is a power of two), and touching boxes
 /// share coplanar faces.
@@ -88,6 +92,10 @@ std::vector<Ray> rays_on_planes(uint64_t seed, size_t count,
                                 std::span<const std::pair<uint32_t, float>> planes, const Box& box);
 /// A mix of every kind, `per_kind` rays each.
 std::vector<Ray> mixed_rays(uint64_t seed, size_t per_kind, const TestScene& scene);
+
+/// mixed_rays over soup_with_dense_cluster() and 400 rays from points around its cluster through
+/// random points inside it.
+std::vector<Ray> rays_at_dense_cluster(const TestScene& scene);
 
 /// Name of a ray kind.
 const char* ray_kind_name(RayKind kind);

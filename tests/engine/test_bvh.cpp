@@ -158,14 +158,12 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   // With 9 code bits (an 8^3 grid over the unit scene) 12,000 triangles clustered within 0.05
   // of the origin share one cell, as a detailed object does in a scene far larger than it at
   // the full code bits; their run crosses the build's blocks of keys (8,192 triangles each at
-  // most), so the passes that find and reorder it meet it from two work-items. The kd-tree keeps a
-  // run of equal codes in one leaf; the BVH orders such a run by codes on its own bounds and splits
-  // it below the code, so its leaves stay within max_leaf_size and compact (the cluster's ids are
-  // in random places: split by id alone, a leaf's box would span most of the cluster).
-  TestScene s = random_soup(81, 1000);
-  const TestScene cluster = random_soup(82, 12000, {0.05f, 0.01f, 0.02f});
-  s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
-  s.name += " with a cluster of 12000 in one cell";
+  // most), so the passes that find and reorder it meet it from two work-items. Both structures
+  // order such a run by sub codes on its cell and split it below the code (the kd-tree's case is
+  // Stages.KdTreeSplitsTrianglesSharingACode); the BVH's leaves stay within max_leaf_size and
+  // compact (the cluster's ids are in random places: split by id alone, a leaf's box would span
+  // most of the cluster).
+  const TestScene s = soup_with_dense_cluster();
   BuildConfig kd_cfg;
   kd_cfg.max_code_bits = 9;
   BuildConfig cfg = kd_cfg;
@@ -214,22 +212,8 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   EXPECT_LT(diagonal_sum / cluster_leaves, 0.4 * 0.05 * std::sqrt(3.0));
   EXPECT_TRUE(frame_bytes(*frame) == frame_bytes(*bvh.build())) << "two builds differ";
 
-  // Rays at the cluster (from points around it, through random points inside it), and the
-  // usual mix over the whole scene.
-  Rng rng(83);
-  std::uniform_real_distribution<double> around(-0.15, 0.2), inside(0.0, 0.05);
-  std::vector<Ray> rays = mixed_rays(81, 100, s);
-  for (int k = 0; k < 400; ++k) {
-    Ray ray{};
-    for (int a = 0; a < 3; ++a) {
-      ray.org[a] = float(around(rng));
-      ray.dir[a] = float(inside(rng)) - ray.org[a];
-    }
-    ray.tmin = 0.0f;
-    ray.tmax = INFINITY;
-    rays.push_back(ray);
-  }
   Oracle oracle(oracle_scene);
+  const std::vector<Ray> rays = rays_at_dense_cluster(s);
   expect_hits_match_both(*frame, oracle, rays, s.name + " [bvh]");
 }
 

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <set>
 
 #include "test_util.hpp"
 
@@ -106,6 +108,23 @@ TEST(Stages, FewCodeBitsForceEqualCodes) {
   expect_hits_match_both(*b.frame, oracle, rays, s.name + " max_code_bits 9");
 }
 
+// Two kd builds of one scene with its sorted keys kept, the first checked (expect_kd_tree_ok)
+// and downloaded.
+struct TwoBuilds {
+  std::shared_ptr<const Frame> first, second;
+  OracleScene oracle_scene;
+  HostTree tree;
+  std::unique_ptr<Scene> scene;
+  TwoBuilds(const TestScene& s, const BuildConfig& cfg)
+      : scene(std::make_unique<Scene>(engine(), s.meshes, cfg)) {
+    keep_sorted_keys(*scene, true);
+    first = scene->build();
+    second = scene->build();
+    oracle_scene = make_oracle_scene(s.meshes);
+    tree = expect_kd_tree_ok(*first, oracle_scene, options_for(cfg, s.triangles()), s.name);
+  }
+};
+
 TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
   // A build sorts the codes' top bits (id bits + 12, rounded up to the digit width: 24 of the
   // 53 code bits here, a 256^3 grid) and orders each run of equal top bits alone, up to 64
@@ -118,12 +137,8 @@ TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
   s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
   s.name += " with a cluster of 200";
   const BuildConfig cfg;  // kd
-  Scene scene(engine(), s.meshes, cfg);
-  keep_sorted_keys(scene, true);
-  const auto first = scene.build(), second = scene.build();
-  const OracleScene oracle_scene = make_oracle_scene(s.meshes);
-  const HostTree tree =
-      expect_kd_tree_ok(*first, oracle_scene, options_for(cfg, s.triangles()), s.name);
+  const TwoBuilds b(s, cfg);
+  const auto& [first, second, oracle_scene, tree, scene] = b;
   expect_kd_tree_ok(*second, oracle_scene, options_for(cfg, s.triangles()), s.name + " again");
   ASSERT_EQ(tree.grid.code_bits, 53u);  // the run below is measured at these bits
   // The precondition: some run of equal top 24 code bits is longer than 64 keys.
@@ -134,6 +149,46 @@ TEST(Stages, ClusterTooDenseForTheTopBitsSortsEveryBit) {
   Oracle oracle(oracle_scene);
   const std::vector<Ray> rays = mixed_rays(31, 150, s);
   expect_hits_match_both(*second, oracle, rays, s.name);
+}
+
+TEST(Stages, KdTreeSplitsTrianglesSharingACode) {
+  // soup_with_dense_cluster at 9 code bits: 12,000 triangles share one cell. The run is ordered
+  // by sub codes on that cell and the tree splits it at their planes (tree.cl), so no leaf holds
+  // the whole cluster and the cluster's leaves are small; the tree checks recompute the sub codes
+  // and every plane. Without the sub codes the cluster was one leaf of 12,000 references.
+  const TestScene s = soup_with_dense_cluster();
+  BuildConfig cfg;  // kd
+  cfg.max_code_bits = 9;
+  const TwoBuilds b(s, cfg);
+  const auto& [first, second, oracle_scene, tree, scene] = b;
+  ASSERT_GE(longest_run(tree.sorted_keys, tree.grid.id_bits), 12000u)
+      << "no long run of equal codes: the test proves nothing";
+  const std::set<uint32_t> subs(tree.sorted_subs.begin(), tree.sorted_subs.end());
+  EXPECT_GT(subs.size(), 6000u) << "the cluster's sub codes do not tell its triangles apart";
+  uint32_t largest = 0;
+  double diagonal_sum = 0.0;
+  int cluster_leaves = 0;
+  for (size_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
+    largest = std::max(largest, tree.leaf_first[k + 1] - tree.leaf_first[k]);
+    bool in_cluster = tree.leaf_first[k + 1] > tree.leaf_first[k];
+    for (uint32_t slot = tree.leaf_first[k]; slot < tree.leaf_first[k + 1]; ++slot)
+      in_cluster = in_cluster && tree.refs[slot] >= 1000;  // the cluster's global ids
+    if (!in_cluster) continue;
+    const float* box = &tree.leaf_boxes[6 * k];
+    diagonal_sum +=
+        std::hypot(double(box[3] - box[0]), double(box[4] - box[1]), double(box[5] - box[2]));
+    ++cluster_leaves;
+  }
+  // Leaves hold their runs plus the triangles reaching in from beside them (at most 25 here).
+  EXPECT_LE(largest, 2 * leaf_size_of(cfg));
+  ASSERT_GT(cluster_leaves, 400);
+  // The contents of a cluster leaf span a small part of the cluster's diagonal (0.0089 of 0.087
+  // here; with planes one sub level too coarse, 0.028).
+  EXPECT_LT(diagonal_sum / cluster_leaves, 0.2 * 0.05 * std::sqrt(3.0))
+      << diagonal_sum / cluster_leaves;
+  EXPECT_TRUE(frame_bytes(*first) == frame_bytes(*second)) << "two builds differ";
+  Oracle oracle(oracle_scene);
+  expect_hits_match_both(*second, oracle, rays_at_dense_cluster(s), s.name);
 }
 
 TEST(Stages, ReferenceBoundIsHonoured) {

@@ -140,6 +140,14 @@ uint64_t decode_axis(const GridView& g, uint64_t code, uint32_t axis) {
   return q;
 }
 
+// The sub code's 10-bit cell index on axis a (kernels/tree.cl: x at bits 3i + 2, y at 3i + 1,
+// z at 3i).
+uint32_t sub_axis_value(uint32_t sub, uint32_t a) {
+  uint32_t q = 0;
+  for (uint32_t i = 0; i < 10; ++i) q |= ((sub >> (3 * i + 2 - a)) & 1u) << i;
+  return q;
+}
+
 double float_ulp(double x) {
   const float f = float(std::fabs(x));
   return double(std::nextafter(f, INFINITY)) - double(f);
@@ -217,6 +225,44 @@ void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport&
   }
 }
 
+namespace {
+
+// The sub code of sorted key i (triangle id, centre c on axis a, in cell q) against the host's
+// quantization on its cell's sub grid (kernels/tree.cl, sub_grid_of: the levels float resolves
+// there, at most 10), tolerating a centre within 1e-6 relative of a sub cell boundary.
+void check_sub_code(const HostTree& tree, const GridView& g, size_t i, uint64_t id, uint32_t a,
+                    double c, uint64_t q, uint32_t sub, TreeReport& report) {
+  const float cell = g.cell[a];
+  const float lo_f =
+      std::clamp(g.origin[a] + float(q) * cell, tree.bounds_lo[a], tree.bounds_hi[a]);
+  const float magnitude = std::max(std::fabs(lo_f), std::fabs(lo_f + cell));
+  const float ratio = cell / std::max(magnitude * 0x1.0p-21f, FLT_MIN);
+  const uint32_t levels = ratio >= 2.0f ? std::min(10u, uint32_t(std::floor(std::log2(ratio)))) : 0;
+  const uint32_t got = sub_axis_value(sub, a);
+  const uint32_t shift = 10 - levels;
+  if ((got & ((1u << shift) - 1)) != 0) {
+    report.error("key " + std::to_string(i) + " axis " + std::to_string(a) + ": sub code " +
+                 std::to_string(got) + " has bits below its " + std::to_string(levels) + " levels");
+    return;
+  }
+  if (levels == 0) return;
+  const double sub_cell = double(cell) / double(1u << levels);
+  const double top = double((1u << levels) - 1);
+  const double tol = 1e-6 * std::max({std::fabs(c), std::fabs(double(lo_f)), double(cell)});
+  const double q_lo = std::clamp(std::floor((c - tol - double(lo_f)) / sub_cell), 0.0, top);
+  const double q_hi = std::clamp(std::floor((c + tol - double(lo_f)) / sub_cell), 0.0, top);
+  const double value = double(got >> shift);
+  if (value < q_lo || value > q_hi) {
+    std::ostringstream os;
+    os.precision(12);
+    os << "triangle " << id << " axis " << a << ": centre " << c << " has sub cell " << value
+       << " of its cell [" << lo_f << ", +" << cell << "], the host's is " << q_lo << ".." << q_hi;
+    report.error(os.str());
+  }
+}
+
+}  // namespace
+
 void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
                          const TreeCheckOptions& options, TreeReport& report) {
   const GridView& g = tree.grid;
@@ -276,10 +322,38 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
     return;
   }
   const uint64_t id_mask = g.id_bits >= 64 ? ~uint64_t(0) : (uint64_t(1) << g.id_bits) - 1;
+  const std::vector<uint32_t>& subs = tree.sorted_subs;
+  if (subs.size() != n) {
+    report.error("sorted_subs holds " + std::to_string(subs.size()) + " sub codes, expected " +
+                 std::to_string(n));
+    return;
+  }
+  // Keys are ordered by (code, sub code, id); sub codes are 0 outside the runs of equal codes
+  // longer than a leaf.
+  std::vector<uint8_t> in_long_run(n, 0);
+  for (size_t i = 0; i < n;) {
+    size_t j = i + 1;
+    while (j < n && keys[j] >> g.id_bits == keys[i] >> g.id_bits) ++j;
+    if (j - i > leaf_size_of(options.config))
+      std::fill(&in_long_run[i], &in_long_run[j - 1] + 1, 1);
+    i = j;
+  }
   std::vector<uint8_t> seen(n, 0);
   for (size_t i = 0; i < n; ++i) {
-    if (i > 0 && !(keys[i - 1] < keys[i])) {
-      report.error("sorted_keys not strictly increasing at " + std::to_string(i));
+    const uint64_t code_now = keys[i] >> g.id_bits;
+    if (i > 0) {
+      const uint64_t code_before = keys[i - 1] >> g.id_bits;
+      const bool ordered =
+          code_before < code_now ||
+          (code_before == code_now &&
+           (subs[i - 1] < subs[i] || (subs[i - 1] == subs[i] && keys[i - 1] < keys[i])));
+      if (!ordered)
+        report.error("sorted keys not strictly increasing by (code, sub code, id) at " +
+                     std::to_string(i));
+    }
+    if (!in_long_run[i] && subs[i] != 0) {
+      report.error("key " + std::to_string(i) + " has sub code " + std::to_string(subs[i]) +
+                   " outside a run of equal codes longer than a leaf");
     }
     const uint64_t id = keys[i] & id_mask;
     if (id >= n) {
@@ -301,6 +375,7 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
                               std::max({t[0][ax], t[1][ax], t[2][ax]}));
       const uint64_t q = decode_axis(g, code, a);
       if (g.bits[a] == 0) continue;
+      if (in_long_run[i]) check_sub_code(tree, g, i, id, a, c, q, subs[i], report);
       const uint64_t qmax = (uint64_t(1) << g.bits[a]) - 1;
       const double origin = g.origin[a], cell = g.cell[a];
       const double lo = q == 0 ? -INFINITY : origin + double(q) * cell;
@@ -502,12 +577,17 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
   const uint32_t n = stats.triangles;
   const GridView& g = tree.grid;
   if (n == 0 || tree.sorted_keys.size() != n || g.id_bits >= 64) return;
+  if (tree.sorted_subs.size() != n) return;  // check_grid_and_keys reports
+  // The runs: of distinct (code, sub code).
   std::vector<uint64_t> codes;
-  std::vector<uint32_t> first_key;  // first key index of each distinct code, plus n
+  std::vector<uint32_t> run_subs;
+  std::vector<uint32_t> first_key;  // first key index of each run, plus n
   for (uint32_t i = 0; i < n; ++i) {
     const uint64_t c = tree.sorted_keys[i] >> g.id_bits;
-    if (codes.empty() || codes.back() != c) {
+    const uint32_t sub = tree.sorted_subs[i];
+    if (codes.empty() || codes.back() != c || run_subs.back() != sub) {
       codes.push_back(c);
+      run_subs.push_back(sub);
       first_key.push_back(i);
     }
   }
@@ -517,27 +597,41 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
   if (w.malformed || w.in_order.size() % 2 == 0) return;  // check_structure reports
   std::unordered_set<uint64_t> oversized(tree.node_lists.begin(), tree.node_lists.end());
   const uint64_t id_mask = (uint64_t(1) << g.id_bits) - 1;
-  // Expected (axis, plane) of the split between distinct codes a and a + 1.
+  // Expected (axis, plane) of the split between runs a and a + 1: at their codes' highest
+  // differing bit (its cell boundary), or, in a run of equal codes, at their sub codes' (that
+  // sub cell boundary in the code's cell; bit numbered below the code's bits, as the kd_split_bit
+  // of kernels/tree.cl).
   auto split_of = [&](size_t a, uint32_t* axis, double* plane, uint32_t* bit) {
-    const uint64_t x = codes[a] ^ codes[a + 1];
-    *bit = 63 - uint32_t(std::countl_zero(x));
-    *axis = g.axis_of_bit[*bit];
-    const uint32_t level = g.level_of_bit[*bit];
-    const uint64_t q = (decode_axis(g, codes[a + 1], *axis) >> level) << level;
-    *plane = double(g.origin[*axis]) + double(q) * double(g.cell[*axis]);
+    if (codes[a] != codes[a + 1]) {
+      const uint64_t x = codes[a] ^ codes[a + 1];
+      const uint32_t code_bit = 63 - uint32_t(std::countl_zero(x));
+      *bit = 30 + code_bit;
+      *axis = g.axis_of_bit[code_bit];
+      const uint32_t level = g.level_of_bit[code_bit];
+      const uint64_t q = (decode_axis(g, codes[a + 1], *axis) >> level) << level;
+      *plane = double(g.origin[*axis]) + double(q) * double(g.cell[*axis]);
+      return;
+    }
+    *bit = 31 - uint32_t(std::countl_zero(run_subs[a] ^ run_subs[a + 1]));
+    *axis = 2 - *bit % 3;
+    const uint32_t level = *bit / 3;
+    const uint32_t q = (sub_axis_value(run_subs[a + 1], *axis) >> level) << level;
+    const double k = double(decode_axis(g, codes[a + 1], *axis));
+    *plane = double(g.origin[*axis]) + k * double(g.cell[*axis]) +
+             double(q) * double(g.cell[*axis]) / 1024.0;
   };
-  // In-order, the tree alternates leaf, node, leaf, ...; each leaf covers a run of distinct
-  // codes, and the node after it splits the run's last code from the next one. Inside a
-  // collapsed run every split is below its neighbours' bits, so the node's pair is the first
+  // In-order, the tree alternates leaf, node, leaf, ...; each leaf covers consecutive runs,
+  // and the node after it splits the last of them from the next one. Inside a
+  // collapsed leaf every split is below its neighbours' bits, so the node's pair is the first
   // later pair with the node's axis and plane.
-  size_t next_code = 0;  // first distinct code of the current leaf's run
+  size_t next_code = 0;  // first run of the current leaf
   for (size_t pos = 0; pos < w.in_order.size(); pos += 2) {
     const Walk::Item& leaf = w.in_order[pos];
     if (!leaf.leaf || (pos + 1 < w.in_order.size() && w.in_order[pos + 1].leaf)) {
       report.error("in-order position " + std::to_string(pos) + " is not alternating leaf/node");
       return;
     }
-    size_t last = codes.size() - 1;  // last distinct code of this leaf's run
+    size_t last = codes.size() - 1;  // last run of this leaf
     if (pos + 1 < w.in_order.size()) {
       const HostTree::Node& nd = tree.nodes[w.in_order[pos + 1].index];
       bool found = false;
@@ -561,7 +655,7 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
         double plane = 0;
         if (next_code + 1 < codes.size()) split_of(next_code, &axis, &plane, &bit);
         os << "node " << w.in_order[pos + 1].index << " (axis " << nd.axis << ", plane " << nd.plane
-           << ") after distinct code " << next_code
+           << ") after run " << next_code
            << " matches no later split of adjacent codes; the next pair splits axis " << axis
            << " at " << plane << " (bit " << bit << ")";
         report.error(os.str());
@@ -573,7 +667,7 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
                                       tree.refs.begin() + tree.leaf_first[leaf.index + 1]);
     const uint32_t run_tris = first_key[last + 1] - first_key[next_code];
     if (last > next_code && run_tris > leaf_size_of(config)) {
-      report.error("leaf " + std::to_string(leaf.index) + " covers distinct codes " +
+      report.error("leaf " + std::to_string(leaf.index) + " covers runs " +
                    std::to_string(next_code) + ".." + std::to_string(last) + " holding " +
                    std::to_string(run_tris) + " triangles > max_leaf_size " +
                    std::to_string(leaf_size_of(config)));
@@ -586,16 +680,16 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
       const uint32_t id = uint32_t(tree.sorted_keys[key] & id_mask);
       if (!refs.count(id) && !oversized.count(id) &&
           triangle_box_overlap(triangle(tree, id), region)) {
-        report.error("leaf " + std::to_string(leaf.index) + " (distinct codes " +
-                     std::to_string(next_code) + ".." + std::to_string(last) +
-                     ") does not reference triangle " + std::to_string(id) + " of its codes");
+        report.error("leaf " + std::to_string(leaf.index) + " (runs " + std::to_string(next_code) +
+                     ".." + std::to_string(last) + ") does not reference triangle " +
+                     std::to_string(id) + " of its codes");
       }
     }
     next_code = last + 1;
   }
   if (next_code != codes.size()) {
     report.error("the tree's leaves cover " + std::to_string(next_code) + " of " +
-                 std::to_string(codes.size()) + " distinct codes");
+                 std::to_string(codes.size()) + " runs");
   }
 }
 

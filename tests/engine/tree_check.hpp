@@ -44,8 +44,10 @@ struct TreeReport {
 
 /// World-space triangles of the download against the oracle's (transforms applied in double).
 void check_triangles(const HostTree& tree, const OracleScene& scene, TreeReport& report);
-/// GridView fields, and (with keys_kept) the sorted keys: strictly sorted, ids a permutation,
-/// each code equal to the host's quantization of the triangle's centroid.
+/// GridView fields, and (with keys_kept) the sorted keys: strictly sorted by (code, sub code,
+/// id), ids a permutation, each code equal to the host's quantization of the triangle's
+/// centroid, sub codes 0 except in runs of equal codes longer than a leaf, where each is the
+/// host's quantization on its cell's sub grid.
 void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
                          const TreeCheckOptions& options, TreeReport& report);
 /// Shape (from the root, a proper binary tree reaching no slot twice, with stats.nodes nodes and
@@ -53,12 +55,13 @@ void check_grid_and_keys(const HostTree& tree, const TreeStats& stats,
 /// planes inside their node's closed region, counts, reference bounds.
 void check_structure(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
                      TreeReport& report);
-/// With keys_kept: the tree is the binary radix tree over the distinct sorted codes with some
-/// subtrees collapsed into leaves: in-order, each leaf covers a run of distinct codes (a run of
-/// several holds at most max_leaf_size triangles) and references all their triangles, and the
-/// node between two leaves splits the adjacent codes at their highest differing bit, at that
-/// cell boundary. (Only triangles whose surface overlaps the leaf's shrunk region are required:
-/// a bounding-box centre need not lie on its triangle.)
+/// With keys_kept: the tree is the binary radix tree over the runs of distinct sorted (code,
+/// sub code) with some subtrees collapsed into leaves: in-order, each leaf covers consecutive
+/// runs (several hold at most max_leaf_size triangles) and references all their triangles, and
+/// the node between two leaves splits the adjacent runs at their highest differing bit, at that
+/// cell boundary (of the code's grid, or of the sub grid in the code's cell). (Only triangles whose
+/// surface overlaps the leaf's shrunk region are required: a bounding-box centre need not lie on
+/// its triangle.)
 void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
                       TreeReport& report);
 /// Every triangle not oversized is referenced by a leaf containing its centroid (a point on its

@@ -39,7 +39,7 @@ FrameBuffers frame_buffers(const Frame& frame) {
   for (const cl::Buffer* x : {&f.nodes, &f.leaf_home, &f.leaf_first, &f.node_first, &f.sorted_ids})
     add(b.topology, *x);
   for (const cl::Buffer* x : {&f.grid_buffer, &f.leaf_lo, &f.leaf_hi, &f.refs, &f.node_refs,
-                              &f.sorted_tris, &f.sorted_keys, &f.wide_nodes})
+                              &f.sorted_tris, &f.sorted_keys, &f.sorted_subs, &f.wide_nodes})
     add(b.contents, *x);
   return b;
 }
@@ -124,6 +124,8 @@ HostTree download_tree(const Frame& frame) {
     if (f.sorted_keys()) {
       tree.sorted_keys.resize(n);
       queue.enqueueReadBuffer(f.sorted_keys, CL_TRUE, 0, size_t(n) * 8, tree.sorted_keys.data());
+      tree.sorted_subs.resize(n);
+      queue.enqueueReadBuffer(f.sorted_subs, CL_TRUE, 0, size_t(n) * 4, tree.sorted_subs.data());
     }
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "downloading a frame");

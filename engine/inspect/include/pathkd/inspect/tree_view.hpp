@@ -35,7 +35,7 @@ struct HostTree {
     uint32_t left;   ///< child reference
     uint32_t right;  ///< child reference
   };
-  /// Split node slots, one per adjacent pair of distinct codes. Slots inside
+  /// Split node slots, one per adjacent pair of runs (of distinct code and sub code). Slots inside
   /// a collapsed subtree are unused: walk from `root` to see the tree.
   std::vector<Node> nodes;
   /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]).
@@ -52,6 +52,9 @@ struct HostTree {
   /// Sorted 64-bit keys (code << id_bits | global id); empty unless
   /// keep_sorted_keys was set on the scene before the build.
   std::vector<uint64_t> sorted_keys;
+  /// The sub code of each sorted key (kernels/tree.cl): 0 except in runs of equal codes longer
+  /// than max_leaf_size, which are ordered by (sub code, id); kept with sorted_keys.
+  std::vector<uint32_t> sorted_subs;
   /// World-space positions of every triangle, by global id (9 floats each).
   std::vector<float> triangles;
   /// Box of each leaf's contents (6 floats: lo xyz, hi xyz), which traversal tests before the
