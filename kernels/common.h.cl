@@ -76,7 +76,12 @@ inline uint node_axis(KdNode n) { return n.axis_left >> 30; }
 // The right word's top bit: the node holds a list of triangles, tested when a
 // ray enters it (references.cl). Child references stay below 2^31.
 #define kNodeHasList 0x80000000u
-inline uint node_right(KdNode n) { return n.right & ~kNodeHasList; }
+// The right word's next bit: traversal clips a ray to the box of the node's
+// contents (references.cl, node_content_boxes). Child references stay below
+// 2^30.
+#define kNodeClips 0x40000000u
+inline uint node_right(KdNode n) { return n.right & ~(kNodeHasList | kNodeClips); }
+inline bool node_clips(KdNode n) { return (n.right & kNodeClips) != 0; }
 inline bool node_has_list(KdNode n) { return (n.right & kNodeHasList) != 0; }
 inline uint node_left(KdNode n) { return n.axis_left & 0x3FFFFFFFu; }
 inline bool ref_is_leaf(uint ref) { return (ref & 1u) != 0; }

@@ -643,6 +643,60 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
   vstore3(hi, leaf, leaf_hi);
 }
 
+// The box of each node's contents, bottom up: the union of its children's
+// content boxes and of its own list's triangles' boxes clipped to its region.
+// Traversal clips a ray's interval to it on entering the node, which skips
+// the empty space the node's region holds beyond its contents (a detailed
+// object in a much larger scene leaves regions reaching far past it). One
+// work-item per leaf climbs; at each node the first child to arrive stops and
+// the second, which knows both children are done, writes the node's box
+// (bvh.cl's boxes_up). visits is zero on entry.
+#define kClipFraction 0.5f
+__kernel void node_content_boxes(__global const float* tris, __global const Grid* grid,
+                                 __global KdNode* nodes, __global const uint* leaf_parent,
+                                 __global const uint* node_parent, __global const Box* node_region,
+                                 __global const uint* node_first, __global const uint* node_refs,
+                                 __global const float* leaf_lo, __global const float* leaf_hi,
+                                 uint leaf_count, __global uint* visits, __global float* node_lo,
+                                 __global float* node_hi) {
+  uint leaf = get_global_id(0);
+  if (leaf >= leaf_count) return;
+  uint p = leaf_parent[leaf];
+  uint node = p == kNoParent ? kNoParent : p >> 1;
+  while (node != kNoParent) {
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (atomic_inc(&visits[node]) == 0u) return;
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    KdNode n = nodes[node];
+    uint c[2] = {node_left(n), node_right(n)};
+    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+    for (uint i = 0; i < 2; ++i) {
+      uint j = ref_index(c[i]);
+      bool is_leaf = ref_is_leaf(c[i]);
+      lo = min_finite(lo, vload3(j, is_leaf ? leaf_lo : node_lo));
+      hi = max_finite(hi, vload3(j, is_leaf ? leaf_hi : node_hi));
+    }
+    uint end = node_first[node + 1];
+    float3 rlo, rhi;
+    load_region(node_region, node, &rlo, &rhi);
+    clamp_to_root(grid, &rlo, &rhi);
+    if (node_first[node] != end) {
+      for (uint k = node_first[node]; k < end; ++k) {
+        float3 a, b, cc, tlo, thi;
+        load_triangle(tris, node_refs[k], &a, &b, &cc);
+        triangle_box(a, b, cc, &tlo, &thi);
+        lo = min_finite(lo, max_finite(tlo, rlo));
+        hi = max_finite(hi, min_finite(thi, rhi));
+      }
+    }
+    vstore3(lo, node, node_lo);
+    vstore3(hi, node, node_hi);
+    // Worth a clip where the contents leave much of the region empty.
+    if (all(hi - lo < kClipFraction * (rhi - rlo))) nodes[node].right |= kNodeClips;
+    node = node_parent[node];
+  }
+}
+
 // Flags the nodes that hold a list (kNodeHasList in the right word), so that
 // traversal reads node_first only for them.
 __kernel void mark_node_lists(__global const uint* node_first, uint node_count,

@@ -47,6 +47,8 @@ typedef struct {
 // The kd-tree's buffers, as the traversals read them.
 typedef struct {
   __global const KdNode* nodes;
+  __global const float* node_lo;
+  __global const float* node_hi;
   __global const uint* leaf_home;
   __global const uint* leaf_first;
   __global const float* leaf_lo;
@@ -91,8 +93,18 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
     t0 = stack[top].t0;
     t1 = fmin(stack[top].t1, t_best);
     if (t0 > t1) continue;
+    bool empty = false;  // the interval misses a node's contents
     while (!ref_is_leaf(ref)) {
-      KdNode node = kd->nodes[ref_index(ref)];
+      // The box of the node's contents: the interval shrinks to it, or the
+      // node is skipped (path compression leaves regions reaching far past
+      // what they hold).
+      uint ni = ref_index(ref);
+      KdNode node = kd->nodes[ni];
+      if (node_clips(node) &&
+          !clip_to_box(o, d, inv_d, vload3(ni, kd->node_lo), vload3(ni, kd->node_hi), &t0, &t1)) {
+        empty = true;
+        break;
+      }
       if (node_has_list(node)) {
         // Triangles too big for the leaves, stored at this node: a ray that
         // hits one enters the node's region first.
@@ -142,6 +154,7 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
       }
     }
     if (done) break;
+    if (empty) continue;
     uint leaf = ref_index(ref);
     // Path compression leaves much empty space in a leaf's region: skip the
     // leaf when the ray's interval misses the box of its contents.
@@ -176,6 +189,7 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
 // hit found. out: 5 words per ray (t, prim, u, v, mesh), or with bytes != 0
 // one byte per ray (1 hit, 0 miss).
 __kernel void trace_kd(__global const float* rays, uint ray_count, __global const KdNode* nodes,
+                       __global const float* node_lo, __global const float* node_hi,
                        __global const uint* leaf_home, __global const uint* leaf_first,
                        __global const float* leaf_lo, __global const float* leaf_hi,
                        __global const uint* refs, __global const float* tris,
@@ -191,8 +205,8 @@ __kernel void trace_kd(__global const float* rays, uint ray_count, __global cons
   float best_t = INFINITY, best_u = 0.0f, best_v = 0.0f;
   uint best = kNoChild;
   if (tri_count > 0) {
-    KdTree kd = {nodes, leaf_home,  leaf_first, leaf_lo,   leaf_hi, refs,
-                 tris,  sorted_ids, node_first, node_refs, grid,    root};
+    KdTree kd = {nodes, node_lo, node_hi,    leaf_home,  leaf_first, leaf_lo, leaf_hi,
+                 refs,  tris,    sorted_ids, node_first, node_refs,  grid,    root};
     best = kd_traverse(&kd, o, d, tmin, tmax, any_hit, &best_t, &best_u, &best_v);
   }
   write_hit(ray, best, best_t, best_u, best_v, sorted_ids, mesh_tri_first, mesh_count, bytes,

@@ -36,7 +36,8 @@ typedef struct {
 } PacketEntry;
 
 __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
-                              __global const KdNode* nodes, __global const uint* leaf_home,
+                              __global const KdNode* nodes, __global const float* node_lo,
+                              __global const float* node_hi, __global const uint* leaf_home,
                               __global const uint* leaf_first, __global const float* leaf_lo,
                               __global const float* leaf_hi, __global const uint* refs,
                               __global const float* tris, __global const uint* sorted_ids,
@@ -46,8 +47,8 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
                               uint any_hit, uint bytes, __global uint* out_words) {
   uint first = get_global_id(0) * kLanes;
   if (first >= ray_count) return;
-  KdTree kd = {nodes, leaf_home,  leaf_first, leaf_lo,   leaf_hi, refs,
-               tris,  sorted_ids, node_first, node_refs, grid,    root};
+  KdTree kd = {nodes, node_lo, node_hi,    leaf_home,  leaf_first, leaf_lo, leaf_hi,
+               refs,  tris,    sorted_ids, node_first, node_refs,  grid,    root};
 
   PacketRays in = load_packet_rays(rays, ray_count, first);
   if (!packet_coherent(&in) || tri_count == 0) {
@@ -94,7 +95,14 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
     intP active = (t0 <= t1) & !done;
     bool gone = false;  // every lane finished inside a node list
     while (!ref_is_leaf(ref) && any(active)) {
-      KdNode node = nodes[ref_index(ref)];
+      // The box of the node's contents (trace_kd).
+      uint ni = ref_index(ref);
+      KdNode node = nodes[ni];
+      if (node_clips(node)) {
+        active &= clip_to_box_p(&p, ix, iy, iz, vload3(ni, node_lo), vload3(ni, node_hi), &t0, &t1);
+        t0 = active ? t0 : inf;
+        if (!any(active)) break;
+      }
       if (node_has_list(node)) {
         uint end = node_first[ref_index(ref) + 1];
         for (uint k = node_first[ref_index(ref)]; k < end; ++k) {

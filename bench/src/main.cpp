@@ -303,7 +303,9 @@ int run(const Options& opt, const std::string& command_line) {
                    bounds.diagonal()};
     const double tol = kDistanceToleranceScale * info.diagonal;
 
-    std::vector<Ray> primary = primary_rays(frame_scene(bounds), image, image);
+    // The camera frames the scene, or the object a scene with far corners surrounds.
+    std::vector<Ray> primary =
+        primary_rays(frame_scene(loaded.view.value_or(bounds)), image, image);
     std::vector<uint32_t> sources;
     std::vector<Ray> incoherent = incoherent_rays(mesh, bounds, opt.incoherent, 1234, &sources);
     log(spec->name + ": " + std::to_string(info.triangles) + " triangles, " +

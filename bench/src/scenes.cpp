@@ -44,6 +44,11 @@ std::vector<SceneSpec> make_catalog() {
                          "static/stanford-dragon/dragon_vrip_binary_le.ply", false));
   c.push_back(file_scene("brainstem", "BrainStem glTF, bind pose, 62K",
                          "animated/BrainStem/BrainStem.glb", false));
+  SceneSpec far =
+      file_scene("dragon-res2-far", "Stanford dragon res2 with 8 triangles at 1000x its size, 203K",
+                 "static/stanford-dragon/dragon_vrip_res2.ply.gz", false);
+  far.far_corners = 1000.0;
+  c.push_back(far);
   c.push_back(generated(
       "torus-4m", "bumpy torus, 4.2M triangles", [] { return make_bumpy_torus(2048, 1024); }, false,
       true));
@@ -69,12 +74,21 @@ std::vector<SceneSpec> make_catalog() {
   c.push_back(generated(
       "slivers-small", "3000 axis-aligned crossing slivers, width 3e-3",
       [] { return make_crossing_slivers(3000, 3e-3f, 7); }, true, false));
-  const std::pair<const char*, uint32_t> sizes[] = {
-      {"bunny", 69451},        {"dragon-res4", 11102},  {"dragon-res3", 47794},
-      {"dragon-res2", 202520}, {"dragon", 871414},      {"brainstem", 61666},
-      {"torus-4m", 4194304},   {"stadium-1m", 1048577}, {"boxes-1m", 1022208},
-      {"slivers-1m", 1048576}, {"torus-small", 16384},  {"stadium-small", 9217},
-      {"boxes-small", 12000},  {"slivers-small", 3000}};
+  const std::pair<const char*, uint32_t> sizes[] = {{"bunny", 69451},
+                                                    {"dragon-res4", 11102},
+                                                    {"dragon-res3", 47794},
+                                                    {"dragon-res2", 202520},
+                                                    {"dragon", 871414},
+                                                    {"brainstem", 61666},
+                                                    {"dragon-res2-far", 202528},
+                                                    {"torus-4m", 4194304},
+                                                    {"stadium-1m", 1048577},
+                                                    {"boxes-1m", 1022208},
+                                                    {"slivers-1m", 1048576},
+                                                    {"torus-small", 16384},
+                                                    {"stadium-small", 9217},
+                                                    {"boxes-small", 12000},
+                                                    {"slivers-small", 3000}};
   for (SceneSpec& spec : c)
     for (const auto& [name, triangles] : sizes)
       if (spec.name == name) spec.approx_triangles = triangles;
@@ -96,6 +110,27 @@ TriangleMesh from_mesh_data(const MeshData& data) {
   return mesh;
 }
 #endif
+
+// The scene's mesh as loaded or generated, before any far corners.
+LoadedScene load_mesh_of(const SceneSpec& spec, const std::filesystem::path& data_dir) {
+  LoadedScene out;
+  if (spec.file.empty()) {
+    out.mesh = spec.generate();
+    return out;
+  }
+  std::filesystem::path path = data_dir / spec.file;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    out.skipped = "file not found: " + path.string() + " (shared data absent)";
+    return out;
+  }
+#ifdef PATHKD_BENCH_HAVE_MESHIO
+  out.mesh = from_mesh_data(load_mesh(path.string()));
+#else
+  out.skipped = "built without pathkd_meshio; cannot read " + path.string();
+#endif
+  return out;
+}
 
 }  // namespace
 
@@ -119,22 +154,11 @@ bool can_load_files() {
 }
 
 LoadedScene load_scene(const SceneSpec& spec, const std::filesystem::path& data_dir) {
-  LoadedScene out;
-  if (spec.file.empty()) {
-    out.mesh = spec.generate();
-    return out;
+  LoadedScene out = load_mesh_of(spec, data_dir);
+  if (out.mesh && spec.far_corners > 0.0) {
+    out.view = bounds_of(*out.mesh);
+    add_far_corners(*out.mesh, spec.far_corners);
   }
-  std::filesystem::path path = data_dir / spec.file;
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) {
-    out.skipped = "file not found: " + path.string() + " (shared data absent)";
-    return out;
-  }
-#ifdef PATHKD_BENCH_HAVE_MESHIO
-  out.mesh = from_mesh_data(load_mesh(path.string()));
-#else
-  out.skipped = "built without pathkd_meshio; cannot read " + path.string();
-#endif
   return out;
 }
 

@@ -26,6 +26,9 @@ struct SceneSpec {
   bool quick = false;
   /// Member of the default full set.
   bool full = false;
+  /// add_far_corners at this scale after loading (0: none); the camera then frames the mesh
+  /// itself, not the scene's bounds.
+  double far_corners = 0.0;
 };
 
 /// Every scene the benchmark knows, in report order.
@@ -38,6 +41,8 @@ const SceneSpec* find_scene(const std::string& name);
 struct LoadedScene {
   std::optional<TriangleMesh> mesh;
   std::string skipped;  ///< non-empty when mesh is empty
+  /// What the primary camera frames when not the whole scene (far_corners).
+  std::optional<Bounds> view;
 };
 
 /// Loads (through pathkd_meshio) or generates the scene; world-space

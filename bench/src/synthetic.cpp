@@ -1,5 +1,6 @@
 #include "synthetic.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -70,6 +71,22 @@ TriangleMesh make_teapot_in_stadium(uint32_t object_triangles, float stadium_sca
   push_vertex(mesh, 3 * s, 0.0, -s);
   push_triangle(mesh, base, base + 1, base + 2);
   return mesh;
+}
+
+void add_far_corners(TriangleMesh& mesh, double scale) {
+  const Bounds b = bounds_of(mesh);
+  double extent = 0.0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, b.hi[a] - b.lo[a]);
+  const double half = 0.5 * scale * extent, size = 0.05 * extent;
+  for (int corner = 0; corner < 8; ++corner) {
+    double p[3];
+    for (int a = 0; a < 3; ++a) p[a] = b.center(a) + ((corner >> a) & 1 ? half : -half);
+    const uint32_t base = mesh.vertex_count();
+    push_vertex(mesh, p[0], p[1], p[2]);
+    push_vertex(mesh, p[0] + size, p[1], p[2]);
+    push_vertex(mesh, p[0], p[1] + size, p[2]);
+    push_triangle(mesh, base, base + 1, base + 2);
+  }
 }
 
 TriangleMesh make_box_grid(uint32_t nx, uint32_t ny, uint32_t nz) {

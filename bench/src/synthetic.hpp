@@ -18,6 +18,11 @@ TriangleMesh make_bumpy_torus(uint32_t rings, uint32_t sides);
 /// and unit size, hovering over one ground triangle `stadium_scale` times larger.
 TriangleMesh make_teapot_in_stadium(uint32_t object_triangles, float stadium_scale);
 
+/// Appends 8 small triangles (a twentieth of the mesh's largest extent) at the corners of a
+/// cube around the mesh's centre, `scale` times its largest extent across: the mesh becomes a
+/// detailed object in a far larger scene, sharing few cells of the scene-wide Morton grid.
+void add_far_corners(TriangleMesh& mesh, double scale);
+
 /// nx x ny x nz unit cubes (12 triangles each) on even integer coordinates:
 /// every face lies in an axis-aligned plane that a split may also use.
 TriangleMesh make_box_grid(uint32_t nx, uint32_t ny, uint32_t nz);

@@ -64,6 +64,15 @@ void BuildRun::kd_references() {
   set_args(s.k.leaf_content_boxes, f.sorted_tris, f.grid_buffer, f.leaf_home, f.leaf_first, f.refs,
            f.nodes, leaf_parent, node_region, leaf_total, f.leaf_lo, f.leaf_hi);
   enqueue(s.queue, s.k.leaf_content_boxes, leaf_total);
+  f.node_lo = frame_buffer(std::max<size_t>(node_total, 1) * 12);
+  f.node_hi = frame_buffer(std::max<size_t>(node_total, 1) * 12);
+  if (node_total > 0) {
+    s.queue.enqueueFillBuffer(node_count, zero, 0, size_t(node_total) * 4);  // the visits
+    set_args(s.k.node_content_boxes, f.sorted_tris, f.grid_buffer, f.nodes, leaf_parent,
+             node_parent, node_region, f.node_first, f.node_refs, f.leaf_lo, f.leaf_hi, leaf_total,
+             node_count, f.node_lo, f.node_hi);
+    enqueue(s.queue, s.k.node_content_boxes, leaf_total);
+  }
   stage("write refs");
 
   TreeStats& stats = f.stats;
@@ -71,10 +80,10 @@ void BuildRun::kd_references() {
   stats.leaves = leaf_total;
   stats.references = uint64_t(n) + foreign_refs;  // home references are implicit
   stats.oversized = node_refs;
-  // Nodes, the node and leaf tables, content boxes, foreign and node-list
+  // Nodes, the node and leaf tables, leaf and node content boxes, foreign and node-list
   // references.
   stats.tree_bytes = uint64_t(node_total) * sizeof(DeviceNode) + (uint64_t(node_total) + 1) * 4 +
-                     (uint64_t(leaf_total) + 1) * 8 + uint64_t(leaf_total) * 24 +
+                     (uint64_t(leaf_total) + 1) * 8 + (uint64_t(leaf_total) + node_total) * 24 +
                      uint64_t(foreign_refs) * 4 + uint64_t(node_refs) * 4;
 }
 

@@ -282,7 +282,7 @@ std::shared_ptr<const Frame> Scene::Impl::build() {
       Frame::Impl& f = *run.frame;
       f.nodes = f.wide_nodes = run.frame_buffer(4);
       f.leaf_first = f.leaf_home = run.frame_buffer(8);
-      f.leaf_lo = f.leaf_hi = run.frame_buffer(12);
+      f.leaf_lo = f.leaf_hi = f.node_lo = f.node_hi = run.frame_buffer(12);
       f.refs = f.node_first = f.node_refs = f.sorted_tris = f.sorted_ids = run.frame_buffer(4);
       f.stats.build_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - run.start)

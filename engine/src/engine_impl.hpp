@@ -94,6 +94,8 @@ struct Frame::Impl {
   cl::Buffer leaf_home;       // uint[leaves + 1], first sorted triangle of each leaf's runs
   cl::Buffer leaf_first;      // uint[leaves + 1]
   cl::Buffer leaf_lo;         // float[3 * leaves], box of each leaf's contents
+  cl::Buffer node_lo;         // float[3 * nodes], box of each node's contents (kd-tree)
+  cl::Buffer node_hi;         // float[3 * nodes]
   cl::Buffer leaf_hi;         // float[3 * leaves]
   cl::Buffer refs;            // uint[references], sorted triangle positions
   cl::Buffer node_first;      // uint[nodes + 1]: node k's list is node_refs[node_first[k]..)

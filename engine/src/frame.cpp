@@ -115,10 +115,10 @@ void run_trace(const Frame::Impl& f, std::span<const Ray> rays, TraceMode mode, 
     } else {
       kernel = cl::Kernel(lanes > 1 ? packets : engine.trace_program,
                           lanes > 1 ? "trace_kd_packet" : "trace_kd");
-      detail::set_args(kernel, *trace_rays, count, f.nodes, f.leaf_home, f.leaf_first, f.leaf_lo,
-                       f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids, f.node_first, f.node_refs,
-                       f.root, f.grid_buffer, f.mesh_tri_first, f.mesh_count, f.stats.triangles,
-                       any, bytes ? 1u : 0u, *trace_out);
+      detail::set_args(kernel, *trace_rays, count, f.nodes, f.node_lo, f.node_hi, f.leaf_home,
+                       f.leaf_first, f.leaf_lo, f.leaf_hi, f.refs, f.sorted_tris, f.sorted_ids,
+                       f.node_first, f.node_refs, f.root, f.grid_buffer, f.mesh_tri_first,
+                       f.mesh_count, f.stats.triangles, any, bytes ? 1u : 0u, *trace_out);
     }
     detail::enqueue(queue, kernel, work_items);
     if (reorder) detail::scatter_ordered_hits(engine, ordered, count, bytes, buffers.results);

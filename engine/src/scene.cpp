@@ -172,6 +172,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.sort_node_lists = cl::Kernel(refs, "sort_lists");
     k.mark_node_lists = cl::Kernel(refs, "mark_node_lists");
     k.leaf_content_boxes = cl::Kernel(refs, "leaf_content_boxes");
+    k.node_content_boxes = cl::Kernel(refs, "node_content_boxes");
     k.count_references = cl::Kernel(refs, "count_references");
     cl::Program bvh_program = programs.get("bvh.cl");
     k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");

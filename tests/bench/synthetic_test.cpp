@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -31,6 +32,25 @@ TEST(Synthetic, StadiumGroundDwarfsTheObject) {
   Bounds b = bounds_of(m);
   EXPECT_GT(b.hi[0] - b.lo[0], 1000.0);
   EXPECT_LT(b.hi[1] - b.lo[1], 1.0);
+}
+
+TEST(Synthetic, FarCornersSurroundTheObject) {
+  TriangleMesh m = make_bumpy_torus(64, 32);
+  const Bounds object = bounds_of(m);
+  const uint32_t triangles = m.triangle_count();
+  add_far_corners(m, 1000.0);
+  expect_valid(m);
+  EXPECT_EQ(m.triangle_count(), triangles + 8);
+  // The scene is 1000 times the object's largest extent across, centred on it.
+  double extent = 0.0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, object.hi[a] - object.lo[a]);
+  const Bounds scene = bounds_of(m);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(scene.lo[a], object.center(a) - 500.0 * extent, 1e-3 * extent) << a;
+    EXPECT_NEAR(scene.hi[a], object.center(a) + 500.0 * extent + (a < 2 ? 0.05 * extent : 0.0),
+                1e-3 * extent)
+        << a;
+  }
 }
 
 }  // namespace

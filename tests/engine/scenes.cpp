@@ -505,6 +505,21 @@ std::vector<Ray> mixed_rays(uint64_t seed, size_t per_kind, const TestScene& sce
   return all;
 }
 
+TestScene soup_with_far_corners() {
+  TestScene s = random_soup(91, 2000, {1.0f, 0.01f, 0.1f});
+  s.name += " with 8 triangles at +-4";
+  MeshData& m = s.meshes[0];
+  for (int corner = 0; corner < 8; ++corner) {
+    V3 p;
+    for (int a = 0; a < 3; ++a) p[a] = 0.5 + (((corner >> a) & 1) ? 4.0 : -4.0);
+    V3 q = p, r = p;
+    q[0] += 0.05;
+    r[1] += 0.05;
+    push_triangle(m, p, q, r);
+  }
+  return s;
+}
+
 TestScene soup_with_dense_cluster() {
   TestScene s = random_soup(81, 1000);
   const TestScene cluster = random_soup(82, 12000, {0.05f, 0.01f, 0.02f});

@@ -48,6 +48,9 @@ TestScene one_finest_cell(uint64_t seed, uint32_t count = 2000);
 /// the origin (ids from 1000 on): at 9 code bits (an 8^3 grid) the cluster's centroids share one
 /// cell, a run of equal codes that crosses the build's blocks of keys (8,192 at most each).
 TestScene soup_with_dense_cluster();
+/// 2,000 random triangles in the unit cube and 8 small ones at the corners of a cube 8 units
+/// across around it: a detailed object in a far larger scene, whose kd regions reach far past it.
+TestScene soup_with_far_corners();
 /// Closed unit boxes on a checkerboard of an n^3 lattice: every face lies on an integer plane,
 /// the bounds are [0, n]^3 (grid-cell boundaries when n is a power of two), and touching boxes
 /// share coplanar faces.

@@ -191,6 +191,40 @@ TEST(Stages, KdTreeSplitsTrianglesSharingACode) {
   expect_hits_match_both(*second, oracle, rays_at_dense_cluster(s), s.name);
 }
 
+TEST(Stages, KdNodesClipToTheirContents) {
+  // Around an object in a far larger scene the kd regions reach far past what they hold; nodes
+  // whose contents fill under half their region on every axis clip a ray's interval to their
+  // content box (references.cl, node_content_boxes). The tree checks verify every content box and
+  // flag; hits must equal the oracle's with one ray per work-item and with packets of 8 and 16.
+  const TestScene s = soup_with_far_corners();
+  const OracleScene oracle_scene = make_oracle_scene(s.meshes);
+  Oracle oracle(oracle_scene);
+  std::vector<Ray> rays = mixed_rays(91, 150, s);
+  // Rays from far out at the object: they cross the empty regions first.
+  Rng rng(92);
+  std::uniform_real_distribution<double> far(-3.5, 3.5), inside(0.0, 1.0);
+  for (int k = 0; k < 600; ++k) {
+    Ray ray{};
+    for (int a = 0; a < 3; ++a) {
+      ray.org[a] = float(far(rng));
+      ray.dir[a] = float(inside(rng)) - ray.org[a];
+    }
+    ray.tmin = 0.0f;
+    ray.tmax = INFINITY;
+    rays.push_back(ray);
+  }
+  for (uint32_t lanes : {1u, 8u, 16u}) {
+    BuildConfig cfg;  // kd
+    cfg.rays_per_work_item = lanes;
+    const std::string what = s.name + ", " + std::to_string(lanes) + " rays per work-item";
+    Built b = build_kd(s, cfg);
+    const TreeReport r = check_frame(*b.frame, oracle_scene, options_for(cfg, s.triangles()));
+    EXPECT_TRUE(r.ok()) << what << ": " << r.text();
+    EXPECT_GT(r.clipping_nodes, 0u) << what << ": no node clips";
+    expect_hits_match_both(*b.frame, oracle, rays, what);
+  }
+}
+
 TEST(Stages, ReferenceBoundIsHonoured) {
   // With at most 1 leaf per triangle, every straddling triangle keeps its home leaf only and goes
   // on a node list. 18 is above the leaves the count pass keeps during a walk (16): there a walk

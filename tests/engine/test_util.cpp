@@ -113,6 +113,7 @@ std::string frame_bytes(const Frame& frame) {
   append_bytes(out, t.sorted_keys);
   append_bytes(out, t.triangles);
   append_bytes(out, t.leaf_boxes);
+  append_bytes(out, t.node_boxes);
   out.append(reinterpret_cast<const char*>(&t.root), sizeof t.root);
   return out;
 }

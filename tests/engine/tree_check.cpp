@@ -693,6 +693,132 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
   }
 }
 
+namespace {
+
+// A float box, as the device computes content boxes.
+struct FBox {
+  float lo[3] = {INFINITY, INFINITY, INFINITY};
+  float hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  bool empty() const { return !(lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2]); }
+  void grow(const FBox& b) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], b.lo[a]);
+      hi[a] = std::max(hi[a], b.hi[a]);
+    }
+  }
+  bool holds(const FBox& b) const {
+    if (b.empty()) return true;
+    for (int a = 0; a < 3; ++a)
+      if (b.lo[a] < lo[a] || b.hi[a] > hi[a]) return false;
+    return true;
+  }
+};
+
+FBox stored_box(const std::vector<float>& boxes, size_t k) {
+  FBox b;
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = boxes[6 * k + size_t(a)];
+    b.hi[a] = boxes[6 * k + 3 + size_t(a)];
+  }
+  return b;
+}
+
+// Triangle (global id) `id`'s box clipped to `region`, in float (kernels/references.cl).
+FBox clipped_triangle_box(const HostTree& tree, uint32_t id, const FBox& region) {
+  FBox b;
+  for (int a = 0; a < 3; ++a) {
+    float lo = INFINITY, hi = -INFINITY;
+    for (int v = 0; v < 3; ++v) {
+      const float x = tree.triangles[size_t(id) * 9 + size_t(v) * 3 + size_t(a)];
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    b.lo[a] = std::max(lo, region.lo[a]);
+    b.hi[a] = std::min(hi, region.hi[a]);
+  }
+  return b;
+}
+
+std::string fbox_text(const FBox& b) {
+  std::ostringstream os;
+  os.precision(9);
+  os << "[" << b.lo[0] << " " << b.lo[1] << " " << b.lo[2] << " | " << b.hi[0] << " " << b.hi[1]
+     << " " << b.hi[2] << "]";
+  return os.str();
+}
+
+}  // namespace
+
+void check_content_boxes(const HostTree& tree, TreeReport& report) {
+  const size_t leaves = tree.leaf_first.empty() ? 0 : tree.leaf_first.size() - 1;
+  if (tree.leaf_boxes.size() != 6 * leaves || tree.triangles.empty()) return;
+  const bool with_nodes = tree.node_boxes.size() == 6 * tree.nodes.size() && !tree.nodes.empty();
+  FBox root;
+  for (int a = 0; a < 3; ++a) {
+    root.lo[a] = tree.bounds_lo[a];
+    root.hi[a] = tree.bounds_hi[a];
+  }
+  // Post-order: a node's expected box is its children's stored boxes and its list.
+  struct Item {
+    uint32_t ref;
+    FBox region;
+  };
+  std::vector<Item> stack{{tree.root, root}};
+  size_t visited = 0;
+  while (!stack.empty() && visited++ < 4 * (tree.nodes.size() + leaves) + 4) {
+    const Item it = stack.back();
+    stack.pop_back();
+    const uint32_t index = child_index(it.ref);
+    if (child_is_leaf(it.ref)) {
+      if (index >= leaves) return;  // check_structure reports
+      const FBox stored = stored_box(tree.leaf_boxes, index);
+      for (uint32_t k = tree.leaf_first[index]; k < tree.leaf_first[index + 1]; ++k) {
+        const FBox piece = clipped_triangle_box(tree, tree.refs[k], it.region);
+        if (!stored.holds(piece)) {
+          report.error("leaf " + std::to_string(index) + " content box " + fbox_text(stored) +
+                       " misses triangle " + std::to_string(tree.refs[k]) + "'s piece " +
+                       fbox_text(piece));
+          break;
+        }
+      }
+      continue;
+    }
+    if (index >= tree.nodes.size()) return;
+    const HostTree::Node& n = tree.nodes[index];
+    if (n.axis > 2) return;
+    FBox left = it.region, right = it.region;
+    left.hi[n.axis] = n.plane;
+    right.lo[n.axis] = n.plane;
+    stack.push_back({n.left, left});
+    stack.push_back({n.right, right});
+    if (!with_nodes) continue;
+    FBox expected;
+    for (uint32_t c : {n.left, n.right}) {
+      const std::vector<float>& boxes = child_is_leaf(c) ? tree.leaf_boxes : tree.node_boxes;
+      if (6 * size_t(child_index(c)) + 6 > boxes.size()) return;
+      expected.grow(stored_box(boxes, child_index(c)));
+    }
+    for (uint32_t k = tree.node_list_first[index]; k < tree.node_list_first[index + 1]; ++k)
+      expected.grow(clipped_triangle_box(tree, tree.node_lists[k], it.region));
+    const FBox stored = stored_box(tree.node_boxes, index);
+    if (!stored.holds(expected)) {
+      report.error("node " + std::to_string(index) + " content box " + fbox_text(stored) +
+                   " does not hold its contents " + fbox_text(expected));
+    }
+    if (n.clips) {
+      ++report.clipping_nodes;
+      for (int a = 0; a < 3; ++a) {
+        if (!(stored.hi[a] - stored.lo[a] < 0.5f * (it.region.hi[a] - it.region.lo[a]))) {
+          report.error("node " + std::to_string(index) + " clips, but its content box " +
+                       fbox_text(stored) + " is not under half its region on axis " +
+                       std::to_string(a));
+          break;
+        }
+      }
+    }
+  }
+}
+
 bool triangle_box_overlap(const Tri& tri, const Box& box) {
   const V3 c = 0.5 * (box.lo + box.hi);
   const V3 h = 0.5 * (box.hi - box.lo);
@@ -844,6 +970,7 @@ TreeReport check_tree(const HostTree& tree, const TreeStats& stats, const Oracle
   check_grid_and_keys(tree, stats, options, report);
   check_structure(tree, stats, options, report);
   if (options.keys_kept) check_radix_tree(tree, stats, options, report);
+  check_content_boxes(tree, report);
   check_centroid_leaves(tree, report);
   if (options.exhaustive_refs) check_references(tree, options, report);
   return report;

@@ -36,6 +36,7 @@ struct TreeReport {
   uint64_t tolerated_code_mismatches = 0;  ///< codes off by float rounding at a cell boundary
   uint64_t exact_overlap_pairs = 0;        ///< (leaf, triangle) pairs that overlap exactly
   uint64_t leaves_checked = 0;
+  uint64_t clipping_nodes = 0;  ///< reachable nodes where traversal clips to the content box
   bool ok() const { return error_count == 0; }
   void error(const std::string& message);
   /// All errors kept, one per line, and the count.
@@ -64,6 +65,10 @@ void check_structure(const HostTree& tree, const TreeStats& stats, const TreeChe
 /// its triangle.)
 void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCheckOptions& options,
                       TreeReport& report);
+/// Content boxes: each reachable leaf's holds its triangles' boxes clipped to its region, each
+/// node's its children's and its list's clipped boxes, and a node that clips (HostTree::Node::
+/// clips) has a box under half its region on every axis; counts those in clipping_nodes.
+void check_content_boxes(const HostTree& tree, TreeReport& report);
 /// Every triangle not oversized is referenced by a leaf containing its centroid (a point on its
 /// surface); cheap, for scenes too big for check_references.
 void check_centroid_leaves(const HostTree& tree, TreeReport& report);

@@ -38,8 +38,9 @@ FrameBuffers frame_buffers(const Frame& frame) {
   };
   for (const cl::Buffer* x : {&f.nodes, &f.leaf_home, &f.leaf_first, &f.node_first, &f.sorted_ids})
     add(b.topology, *x);
-  for (const cl::Buffer* x : {&f.grid_buffer, &f.leaf_lo, &f.leaf_hi, &f.refs, &f.node_refs,
-                              &f.sorted_tris, &f.sorted_keys, &f.sorted_subs, &f.wide_nodes})
+  for (const cl::Buffer* x :
+       {&f.grid_buffer, &f.leaf_lo, &f.leaf_hi, &f.refs, &f.node_refs, &f.sorted_tris,
+        &f.sorted_keys, &f.sorted_subs, &f.wide_nodes, &f.node_lo, &f.node_hi})
     add(b.contents, *x);
   return b;
 }
@@ -77,8 +78,18 @@ HostTree download_tree(const Frame& frame) {
       queue.enqueueReadBuffer(f.nodes, CL_TRUE, 0, nodes.size() * sizeof(nodes[0]), nodes.data());
     tree.nodes.reserve(nodes.size());
     for (const auto& d : nodes) {
-      tree.nodes.push_back(
-          {d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu, d.right & 0x7FFFFFFFu});
+      tree.nodes.push_back({d.axis_left >> 30, d.plane, d.axis_left & 0x3FFFFFFFu,
+                            d.right & 0x3FFFFFFFu, (d.right >> 30) & 1u});
+    }
+    if (!nodes.empty() && f.node_lo()) {
+      std::vector<float> nlo(nodes.size() * 3), nhi(nodes.size() * 3);
+      queue.enqueueReadBuffer(f.node_lo, CL_TRUE, 0, nlo.size() * 4, nlo.data());
+      queue.enqueueReadBuffer(f.node_hi, CL_TRUE, 0, nhi.size() * 4, nhi.data());
+      tree.node_boxes.resize(nodes.size() * 6);
+      for (size_t k = 0; k < nodes.size(); ++k) {
+        std::memcpy(&tree.node_boxes[6 * k], &nlo[3 * k], 12);
+        std::memcpy(&tree.node_boxes[6 * k + 3], &nhi[3 * k], 12);
+      }
     }
     // A leaf's references: its home triangles (a range of the sorted ones),
     // then its foreign ones; callers see global ids.

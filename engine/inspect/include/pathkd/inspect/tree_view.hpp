@@ -30,10 +30,11 @@ struct GridView {
 /// A built tree as plain arrays. Triangle ids are global: mesh offsets added.
 struct HostTree {
   struct Node {
-    uint32_t axis;   ///< 0, 1, 2 for x, y, z
-    float plane;     ///< split position; left child holds coordinates <= plane
-    uint32_t left;   ///< child reference
-    uint32_t right;  ///< child reference
+    uint32_t axis;       ///< 0, 1, 2 for x, y, z
+    float plane;         ///< split position; left child holds coordinates <= plane
+    uint32_t left;       ///< child reference
+    uint32_t right;      ///< child reference
+    uint32_t clips = 0;  ///< 1: traversal clips a ray to the node's content box here
   };
   /// Split node slots, one per adjacent pair of runs (of distinct code and sub code). Slots inside
   /// a collapsed subtree are unused: walk from `root` to see the tree.
@@ -60,6 +61,9 @@ struct HostTree {
   /// Box of each leaf's contents (6 floats: lo xyz, hi xyz), which traversal tests before the
   /// leaf's triangles.
   std::vector<float> leaf_boxes;
+  /// Box of each node slot's contents (6 floats: lo xyz, hi xyz): its children's content boxes
+  /// and its list's triangles clipped to its region; tested where the node clips.
+  std::vector<float> node_boxes;
 };
 
 /// A built 4-wide BVH as plain arrays.
