@@ -52,12 +52,7 @@ inline void boxes_up(uint leaf, __global const KdNode* nodes, __global const uin
                      __global const float* leaf_boxes, __global float* node_boxes) {
   uint node = leaf_parent[leaf];
   while (node != kNoParent) {
-    // The box stores before reach memory before the sibling can see this
-    // count, and its stores before ours (x86 atomics are fences; GPUs need
-    // the fences).
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
-    if (atomic_inc(&visits[node]) == 0u) return;
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (!second_arrival(visits, node)) return;
     KdNode n = nodes[node];
     uint c[2] = {node_left(n), node_right(n)};
     float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);

@@ -195,6 +195,18 @@ inline void prefetch_foreign(__global const float* tris, __global const uint* re
   }
 }
 
+// A bottom-up climb's hand-off at a node (a work-item per leaf climbs; at
+// each node the first child to arrive stops, the second, which then knows both
+// children are done, goes on): whether this arrival is the second. The fences
+// order the first arrival's stores before its count and the second's loads
+// after it (x86 atomics are fences; GPUs need them).
+inline bool second_arrival(__global uint* visits, uint node) {
+  mem_fence(CLK_GLOBAL_MEM_FENCE);
+  if (atomic_inc(&visits[node]) == 0u) return false;
+  mem_fence(CLK_GLOBAL_MEM_FENCE);
+  return true;
+}
+
 // 10 bits of v spread to every third bit (3D Morton codes of 10 bits an axis:
 // ray_order.cl's ray keys, tree.cl's sub codes).
 inline uint spread10(uint v) {

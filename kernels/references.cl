@@ -664,9 +664,7 @@ __kernel void node_content_boxes(__global const float* tris, __global const Grid
   uint p = leaf_parent[leaf];
   uint node = p == kNoParent ? kNoParent : p >> 1;
   while (node != kNoParent) {
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
-    if (atomic_inc(&visits[node]) == 0u) return;
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (!second_arrival(visits, node)) return;
     KdNode n = nodes[node];
     uint c[2] = {node_left(n), node_right(n)};
     float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);

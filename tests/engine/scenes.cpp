@@ -528,20 +528,28 @@ TestScene soup_with_dense_cluster() {
   return s;
 }
 
-std::vector<Ray> rays_at_dense_cluster(const TestScene& scene) {
-  Rng rng(83);
-  std::uniform_real_distribution<double> around(-0.15, 0.2), inside(0.0, 0.05);
-  std::vector<Ray> rays = mixed_rays(81, 100, scene);
-  for (int k = 0; k < 400; ++k) {
+std::vector<Ray> rays_between(uint64_t seed, size_t count, double from_lo, double from_hi,
+                              double to_lo, double to_hi) {
+  Rng rng(seed);
+  std::uniform_real_distribution<double> from(from_lo, from_hi), to(to_lo, to_hi);
+  std::vector<Ray> rays;
+  for (size_t k = 0; k < count; ++k) {
     Ray ray{};
     for (int a = 0; a < 3; ++a) {
-      ray.org[a] = float(around(rng));
-      ray.dir[a] = float(inside(rng)) - ray.org[a];
+      ray.org[a] = float(from(rng));
+      ray.dir[a] = float(to(rng)) - ray.org[a];
     }
     ray.tmin = 0.0f;
     ray.tmax = INFINITY;
     rays.push_back(ray);
   }
+  return rays;
+}
+
+std::vector<Ray> rays_at_dense_cluster(const TestScene& scene) {
+  std::vector<Ray> rays = mixed_rays(81, 100, scene);
+  const std::vector<Ray> at = rays_between(83, 400, -0.15, 0.2, 0.0, 0.05);
+  rays.insert(rays.end(), at.begin(), at.end());
   return rays;
 }
 

@@ -96,6 +96,10 @@ std::vector<Ray> rays_on_planes(uint64_t seed, size_t count,
 /// A mix of every kind, `per_kind` rays each.
 std::vector<Ray> mixed_rays(uint64_t seed, size_t per_kind, const TestScene& scene);
 
+/// `count` rays (tmin 0, tmax inf) from points uniform in [from_lo, from_hi]^3 through points
+/// uniform in [to_lo, to_hi]^3.
+std::vector<Ray> rays_between(uint64_t seed, size_t count, double from_lo, double from_hi,
+                              double to_lo, double to_hi);
 /// mixed_rays over soup_with_dense_cluster() and 400 rays from points around its cluster through
 /// random points inside it.
 std::vector<Ray> rays_at_dense_cluster(const TestScene& scene);

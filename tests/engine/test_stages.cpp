@@ -201,18 +201,8 @@ TEST(Stages, KdNodesClipToTheirContents) {
   Oracle oracle(oracle_scene);
   std::vector<Ray> rays = mixed_rays(91, 150, s);
   // Rays from far out at the object: they cross the empty regions first.
-  Rng rng(92);
-  std::uniform_real_distribution<double> far(-3.5, 3.5), inside(0.0, 1.0);
-  for (int k = 0; k < 600; ++k) {
-    Ray ray{};
-    for (int a = 0; a < 3; ++a) {
-      ray.org[a] = float(far(rng));
-      ray.dir[a] = float(inside(rng)) - ray.org[a];
-    }
-    ray.tmin = 0.0f;
-    ray.tmax = INFINITY;
-    rays.push_back(ray);
-  }
+  const std::vector<Ray> at = rays_between(92, 600, -3.5, 3.5, 0.0, 1.0);
+  rays.insert(rays.end(), at.begin(), at.end());
   for (uint32_t lanes : {1u, 8u, 16u}) {
     BuildConfig cfg;  // kd
     cfg.rays_per_work_item = lanes;

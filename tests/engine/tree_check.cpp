@@ -754,11 +754,9 @@ void check_content_boxes(const HostTree& tree, TreeReport& report) {
   if (tree.leaf_boxes.size() != 6 * leaves || tree.triangles.empty()) return;
   const bool with_nodes = tree.node_boxes.size() == 6 * tree.nodes.size() && !tree.nodes.empty();
   FBox root;
-  for (int a = 0; a < 3; ++a) {
-    root.lo[a] = tree.bounds_lo[a];
-    root.hi[a] = tree.bounds_hi[a];
-  }
-  // Post-order: a node's expected box is its children's stored boxes and its list.
+  std::copy(std::begin(tree.bounds_lo), std::end(tree.bounds_lo), root.lo);
+  std::copy(std::begin(tree.bounds_hi), std::end(tree.bounds_hi), root.hi);
+  // Any order: a node's expected box comes from its children's stored boxes and its list.
   struct Item {
     uint32_t ref;
     FBox region;
