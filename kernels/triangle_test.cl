@@ -51,14 +51,31 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
   return f;
 }
 
+// v's components in the order perm names (shuffle with a mask known only at
+// run time). On x86 with AVX that is one vpermilps: PoCL's shuffle() with
+// such a mask stores the vector and loads each component back, and every
+// triangle test waited on those loads (the bunny's incoherent rays: a tenth
+// of the test's samples on the first). Elsewhere, shuffle().
+inline float4 permute_axes(float4 v, uint4 perm) {
+#if defined(__AVX__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_vpermilvarps)
+  return __builtin_ia32_vpermilvarps(v, as_int4(perm));
+#define PATHKD_PERMUTED 1
+#endif
+#endif
+#ifndef PATHKD_PERMUTED
+  return shuffle(v, perm);
+#endif
+}
+
 // Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
 inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
                                float* t_out, float* u_out, float* v_out) {
   // The vertices relative to the origin in the ray's axis order (one shuffle
   // each instead of selecting every component by axis).
-  float4 A = shuffle((float4)(v0 - f->org, 0.0f), f->perm);
-  float4 B = shuffle((float4)(v1 - f->org, 0.0f), f->perm);
-  float4 C = shuffle((float4)(v2 - f->org, 0.0f), f->perm);
+  float4 A = permute_axes((float4)(v0 - f->org, 0.0f), f->perm);
+  float4 B = permute_axes((float4)(v1 - f->org, 0.0f), f->perm);
+  float4 C = permute_axes((float4)(v2 - f->org, 0.0f), f->perm);
   float Az = A.z, Bz = B.z, Cz = C.z;
   float Ax = A.x - f->sx * Az, Ay = A.y - f->sy * Az;
   float Bx = B.x - f->sx * Bz, By = B.y - f->sy * Bz;
@@ -68,13 +85,15 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   float W = Bx * Ay - By * Ax;
 #ifdef PATHKD_HAS_FP64
   // Exactly zero edge functions are re-evaluated in double, as the paper advises.
-  if (U == 0.0f || V == 0.0f || W == 0.0f) {
+  if ((U == 0.0f) | (V == 0.0f) | (W == 0.0f)) {
     U = (float)((double)Cx * (double)By - (double)Cy * (double)Bx);
     V = (float)((double)Ax * (double)Cy - (double)Ay * (double)Cx);
     W = (float)((double)Bx * (double)Ay - (double)By * (double)Ax);
   }
 #endif
-  if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
+  // Signs of all three at once (one branch: a test is mostly a miss, on an
+  // edge no branch predictor can guess).
+  if (((U < 0.0f) | (V < 0.0f) | (W < 0.0f)) & ((U > 0.0f) | (V > 0.0f) | (W > 0.0f))) return false;
   float det = U + V + W;
   if (det == 0.0f) return false;
   float rcp = 1.0f / det;
