@@ -49,11 +49,13 @@ __kernel void radix_scatter(__global const ulong* keys_in, __global ulong* keys_
 // bit, as the whole key is (code, id): by insertion, a run being a few keys
 // (about one triangle per cell at the sorted bits). A run longer than max_run
 // is left as it is and its length put in header[kHeaderLongRun]; the build
-// then sorts every code bit instead. The sorted keys end in `keys`; scratch
-// is the other buffer of the sort.
+// then sorts every code bit instead. A run longer than max_leaf_size sets
+// header[kHeaderMaybeLongRuns]: only then can a run of equal codes be longer
+// than a leaf (mark_long_runs, tree.cl). The sorted keys end in `keys`;
+// scratch is the other buffer of the sort.
 __kernel void sort_buckets(__global ulong* keys, __global ulong* scratch, uint n, uint blocks,
                            uint first_bit, uint passes, __global const uint* offsets, uint max_run,
-                           __global uint* header) {
+                           uint max_leaf_size, __global uint* header) {
   uint d = get_global_id(0);
   if (d >= kRadix) return;
   uint begin = offsets[d * blocks];
@@ -93,6 +95,7 @@ __kernel void sort_buckets(__global ulong* keys, __global ulong* scratch, uint n
     ulong top = from[i] >> first_bit;
     uint j = i + 1;
     while (j < end && (from[j] >> first_bit) == top) ++j;
+    if (j - i > max_leaf_size) header[kHeaderMaybeLongRuns] = 1u;
     if (j - i <= max_run) {
       for (uint k = i; k < j; ++k) {
         ulong key = from[k];

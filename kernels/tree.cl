@@ -132,7 +132,9 @@ inline float sub_plane(__global const Grid* grid, __global const uint* extract, 
 // triangle's box centre as the bounds pass computes it) above its id. The
 // other runs that start in the block get sub code 0 in subs. Any long run
 // sets header[kHeaderSubCodes]; without one, the passes after it need not
-// read subs.
+// read subs. Without a run of equal sorted bits longer than a leaf
+// (header[kHeaderMaybeLongRuns], from the sort) there is no long run, and
+// the pass only says so (on the dragon it read every key for nothing).
 __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch, uint n,
                              uint chunk, uint blocks, uint id_bits, uint max_leaf_size,
                              __global const Grid* grid, __global const uint* extract,
@@ -142,6 +144,10 @@ __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch
                              __global uint* subs, __global uint* header) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
+  if (header[kHeaderMaybeLongRuns] == 0u) {
+    run_count[g] = 0u;
+    return;
+  }
   uint begin = g * chunk, end = min(n, begin + chunk);
   ulong id_mask = (((ulong)1) << id_bits) - 1;
   SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};

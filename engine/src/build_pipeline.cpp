@@ -130,7 +130,7 @@ void BuildRun::sort_keys() {
                         radix, s.histogram, s.block_sums, s.header, kHeaderWords - 1);
     codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // scratch, then the distinct codes
     set_args(s.k.sort_buckets, *sorted, *codes, n, blocks, first_bit, top / radix - 1, s.histogram,
-             kMaxSortedRun, s.header);
+             kMaxSortedRun, leaf_size_of(s.config), s.header);
     enqueue(s.queue, s.k.sort_buckets, size_t(1) << radix, 1);
     sorted_top_bits = true;
   }
@@ -146,6 +146,9 @@ void BuildRun::sort_all_bits() {
                       s.histogram, s.block_sums, s.header, kHeaderWords - 1);
   codes = sorted == &s.keys_a ? &s.keys_b : &s.keys_a;  // free now: holds the distinct codes
   sorted_top_bits = false;
+  // No run lengths known: mark_long_runs looks at every run.
+  const uint32_t one = 1;
+  s.queue.enqueueFillBuffer(s.header, one, kHeaderMaybeLongRuns * 4, 4);
 }
 
 // 3. Runs (of equal codes for the kd-tree, the paper's trunks; of single
@@ -177,6 +180,11 @@ void BuildRun::enqueue_runs_and_triangles() {
   // are free until the radix tree (block_sums again after order_long_runs).
   cl::Buffer& subs = s.leaf_used;
   cl::Buffer& long_runs = s.in_tree;
+  // Without a run of equal sorted bits longer than a leaf, mark_long_runs
+  // writes no sub codes, and the passes after it do not read them; the copy
+  // kept for the tests gets the zeros they would be.
+  const uint32_t zero = 0;
+  if (s.keep_keys) s.queue.enqueueFillBuffer(subs, zero, 0, size_t(n) * 4);
   set_args(s.k.mark_long_runs, *sorted, *codes, n, chunk, blocks, id_bits, leaf_size_of(s.config),
            frame->grid_buffer, s.extract, s.local_pos, s.tri_vertices, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, long_runs, s.block_sums, subs, s.header);

@@ -52,7 +52,8 @@ enum HeaderWord : uint32_t {
   kHeaderLeafCount = 6,
   kHeaderLongRun = 7,
   kHeaderSubCodes = 8,
-  kHeaderWords = 10,
+  kHeaderMaybeLongRuns = 9,
+  kHeaderWords = 11,
 };
 
 // Words per hit written by trace_rays: t, prim, u, v, mesh.

@@ -191,6 +191,45 @@ TEST(Stages, KdTreeSplitsTrianglesSharingACode) {
   expect_hits_match_both(*second, oracle, rays_at_dense_cluster(s), s.name);
 }
 
+TEST(Stages, ShortRunOfEqualCodesIsSplitToo) {
+  // A run of equal codes a little longer than a leaf (40 triangles, leaf 16) fits the sort's
+  // runs of equal top bits (at most 64 keys), so no fallback sorts every bit: the sort itself
+  // says that such a run may exist (sort_buckets), and only then does mark_long_runs give it
+  // sub codes (tree.cl). 27 code bits (9 an axis, cells of about 1/512) and a cluster 5e-4
+  // across: one cell. Without the sort's flag the cluster stays one leaf of 40.
+  TestScene s = random_soup(41, 1000);
+  const TestScene cluster = random_soup(42, 40, {5e-4f, 0.2f, 0.5f});
+  s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
+  s.name += " with a cluster of 40 in one cell";
+  BuildConfig cfg;  // kd, leaf 16
+  cfg.max_code_bits = 27;
+  const TwoBuilds b(s, cfg);
+  const auto& [first, second, oracle_scene, tree, scene] = b;
+  ASSERT_EQ(tree.grid.code_bits, 27u);
+  ASSERT_GE(longest_run(tree.sorted_keys, tree.grid.id_bits), 40u)
+      << "the cluster does not share one code: the test proves nothing";
+  // The top bits the sort orders (id bits + 12, rounded up to 8: 24 of the 27 here) leave the
+  // run to sort_buckets, whose runs it may reorder alone up to 64 keys.
+  ASSERT_LE(longest_run(tree.sorted_keys, tree.grid.id_bits + 3), 64u);
+  const std::set<uint32_t> subs(tree.sorted_subs.begin(), tree.sorted_subs.end());
+  EXPECT_GT(subs.size(), 20u) << "the cluster got no sub codes";
+  uint32_t largest_cluster_leaf = 0;
+  for (size_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
+    uint32_t in_cluster = 0;
+    for (uint32_t slot = tree.leaf_first[k]; slot < tree.leaf_first[k + 1]; ++slot)
+      in_cluster += tree.refs[slot] >= 1000 ? 1u : 0u;  // the cluster's global ids
+    largest_cluster_leaf = std::max(largest_cluster_leaf, in_cluster);
+  }
+  // Its leaves hold their runs and the cluster's triangles reaching in from beside them (23).
+  EXPECT_LE(largest_cluster_leaf, 2 * leaf_size_of(cfg));
+  EXPECT_TRUE(frame_bytes(*first) == frame_bytes(*second)) << "two builds differ";
+  Oracle oracle(oracle_scene);
+  std::vector<Ray> rays = mixed_rays(41, 100, s);
+  const std::vector<Ray> at = rays_between(43, 200, -0.05, 0.05, 0.0, 5e-4);
+  rays.insert(rays.end(), at.begin(), at.end());
+  expect_hits_match_both(*second, oracle, rays, s.name);
+}
+
 TEST(Stages, KdNodesClipToTheirContents) {
   // Around an object in a far larger scene the kd regions reach far past what they hold; nodes
   // whose contents fill under half their region on every axis clip a ray's interval to their
