@@ -243,4 +243,30 @@ inline void grow_box(float3* lo, float3* hi, float3 p) {
   *hi = max_finite(*hi, p);
 }
 
-inline float get_axis(float3 v, uint a) { return a == 0 ? v.x : (a == 1 ? v.y : v.z); }
+// v's components in the order perm names (shuffle with a mask known only at
+// run time). On x86 with AVX that is one vpermilps: PoCL's shuffle() with
+// such a mask stores the vector and loads each component back, and every
+// triangle test waited on those loads (the bunny's incoherent rays: a tenth
+// of the test's samples on the first). Elsewhere, shuffle().
+inline float4 permute_axes(float4 v, uint4 perm) {
+#if defined(__AVX__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_vpermilvarps)
+  return __builtin_ia32_vpermilvarps(v, as_int4(perm));
+#define PATHKD_PERMUTED 1
+#endif
+#endif
+#ifndef PATHKD_PERMUTED
+  return shuffle(v, perm);
+#endif
+}
+
+// Component a of v. With vpermilps no branch depends on the axis: the
+// compiler turned the selects into branches on it, and a kd node's axis is
+// as good as random.
+inline float get_axis(float3 v, uint a) {
+#ifdef PATHKD_PERMUTED
+  return permute_axes((float4)(v, 0.0f), (uint4)(a)).x;
+#else
+  return a == 0 ? v.x : (a == 1 ? v.y : v.z);
+#endif
+}

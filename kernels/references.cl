@@ -87,7 +87,7 @@ inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3
 // v with its `axis` component set to p: boxes stay in registers (an array
 // indexed by the axis lives in memory, and every update waited on a store).
 inline float3 with_axis(float3 v, uint axis, float p) {
-  return (float3)(axis == 0 ? p : v.x, axis == 1 ? p : v.y, axis == 2 ? p : v.z);
+  return select(v, (float3)(p), (int3)((int)axis) == (int3)(0, 1, 2));
 }
 
 // Regions are handled as two corner vectors: a Box's arrays indexed by the

@@ -51,23 +51,6 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
   return f;
 }
 
-// v's components in the order perm names (shuffle with a mask known only at
-// run time). On x86 with AVX that is one vpermilps: PoCL's shuffle() with
-// such a mask stores the vector and loads each component back, and every
-// triangle test waited on those loads (the bunny's incoherent rays: a tenth
-// of the test's samples on the first). Elsewhere, shuffle().
-inline float4 permute_axes(float4 v, uint4 perm) {
-#if defined(__AVX__) && defined(__has_builtin)
-#if __has_builtin(__builtin_ia32_vpermilvarps)
-  return __builtin_ia32_vpermilvarps(v, as_int4(perm));
-#define PATHKD_PERMUTED 1
-#endif
-#endif
-#ifndef PATHKD_PERMUTED
-  return shuffle(v, perm);
-#endif
-}
-
 // Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
 inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
                                float* t_out, float* u_out, float* v_out) {
