@@ -23,7 +23,7 @@
 #define kHeaderLeafCount 6  // leaves in use
 #define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_buckets)
 #define kHeaderSubCodes 8   // some run of equal codes got sub codes (mark_long_runs, tree.cl)
-#define kHeaderMaybeLongRuns 9  // a run of equal sorted bits longer than a leaf exists (sort_buckets)
+#define kHeaderMaybeLongRuns 9  // sort_buckets met a run longer than a leaf
 #define kHeaderWords 11
 
 // A hint to start loading the cache line at p, for gathers whose addresses
