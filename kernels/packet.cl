@@ -26,6 +26,31 @@
 #define convert_intP PK_CAT(convert_int, PATHKD_PACKET)
 #endif
 
+// Whether any lane / every lane of a mask is set (its sign bit, as any() and
+// all() read it). On x86 with AVX one vmovmskps per 8 lanes: PoCL's any()
+// and all() reduce the lanes with a test and a branch for each pair, and the
+// packet traversals ask at every node.
+#if defined(__AVX__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_movmskps256)
+#define PATHKD_LANE_MASKS 1
+#endif
+#endif
+#ifdef PATHKD_LANE_MASKS
+#if PATHKD_PACKET == 16
+inline int lane_bits(intP m) {
+  return __builtin_ia32_movmskps256(as_float8(m.lo)) |
+         (__builtin_ia32_movmskps256(as_float8(m.hi)) << 8);
+}
+#else
+inline int lane_bits(intP m) { return __builtin_ia32_movmskps256(as_float8(m)); }
+#endif
+inline bool any_lane(intP m) { return lane_bits(m) != 0; }
+inline bool all_lane(intP m) { return lane_bits(m) == (1 << kLanes) - 1; }
+#else
+inline bool any_lane(intP m) { return any(m) != 0; }
+inline bool all_lane(intP m) { return all(m) != 0; }
+#endif
+
 // A vector of F(lane, a) for every lane.
 #if PATHKD_PACKET == 16
 #define PK_LANES(F, a)                                                                      \
@@ -190,7 +215,7 @@ inline intP intersect_triangle_p(const RayPacket* p, float3 v0, float3 v1, float
   floatP W = Bx * Ay - By * Ax;
 #ifdef PATHKD_HAS_FP64
   intP zero = (U == 0.0f) | (V == 0.0f) | (W == 0.0f);
-  if (any(zero & active)) {
+  if (any_lane(zero & active)) {
     doubleP dAx = convert_doubleP(Ax), dAy = convert_doubleP(Ay);
     doubleP dBx = convert_doubleP(Bx), dBy = convert_doubleP(By);
     doubleP dCx = convert_doubleP(Cx), dCy = convert_doubleP(Cy);
@@ -206,7 +231,7 @@ inline intP intersect_triangle_p(const RayPacket* p, float3 v0, float3 v1, float
       active & !(((U < 0.0f) | (V < 0.0f) | (W < 0.0f)) & ((U > 0.0f) | (V > 0.0f) | (W > 0.0f)));
   floatP det = U + V + W;
   hit &= det != 0.0f;
-  if (!any(hit)) return hit;
+  if (!any_lane(hit)) return hit;
   floatP rcp = 1.0f / det;
   floatP u = U * rcp, v = V * rcp, w = W * rcp;
 #ifdef PATHKD_HAS_FP64
@@ -261,7 +286,7 @@ inline intP consider_triangle_p(const RayPacket* p, __global const float* tris,
   load_triangle(tris, r, &a, &b, &c);
   floatP t, u, v;
   intP hit = intersect_triangle_p(p, a, b, c, *t_best, active, &t, &u, &v);
-  if (!any(hit)) return hit;
+  if (!any_lane(hit)) return hit;
   uint id = sorted_ids[r];
   hit &= (h->best == kNoChild) | (t < h->t) | (id < h->id);
   h->t = hit ? t : h->t;

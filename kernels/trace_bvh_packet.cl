@@ -72,7 +72,7 @@ __kernel void trace_bvh_packet(__global const float* rays, uint ray_count,
     --top;
     uint ref = stack_ref[top];
     intP active = (stack_t[top] <= t_best) & !done;
-    if (!any(active)) continue;
+    if (!any_lane(active)) continue;
     if (ref_is_leaf(ref)) {
       uint leaf = ref_index(ref);
       uint end = leaf_home[leaf + 1];
@@ -81,7 +81,7 @@ __kernel void trace_bvh_packet(__global const float* rays, uint ray_count,
         if (any_hit) {
           done |= hit;
           active &= !hit;
-          if (!any(active)) break;
+          if (!any_lane(active)) break;
         }
       }
       continue;

@@ -81,7 +81,7 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
 
   PacketEntry stack[kStackSize];
   uint top = 0;
-  if (!all(done)) {
+  if (!all_lane(done)) {
     stack[0].ref = root;
     stack[0].t0 = done ? inf : t0;
     stack[0].t1 = t1;
@@ -94,14 +94,14 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
     t1 = fmin(stack[top].t1, t_best);
     intP active = (t0 <= t1) & !done;
     bool gone = false;  // every lane finished inside a node list
-    while (!ref_is_leaf(ref) && any(active)) {
+    while (!ref_is_leaf(ref) && any_lane(active)) {
       // The box of the node's contents (trace_kd).
       uint ni = ref_index(ref);
       KdNode node = nodes[ni];
       if (node_clips(node)) {
         active &= clip_to_box_p(&p, ix, iy, iz, vload3(ni, node_lo), vload3(ni, node_hi), &t0, &t1);
         t0 = active ? t0 : inf;
-        if (!any(active)) break;
+        if (!any_lane(active)) break;
       }
       if (node_has_list(node)) {
         uint end = node_first[ref_index(ref) + 1];
@@ -110,12 +110,12 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
           if (any_hit) {
             done |= hit;
             active &= !hit;
-            if (!any(active)) break;
+            if (!any_lane(active)) break;
           }
         }
         t1 = fmin(t1, t_best);
         active &= t0 <= t1;
-        if (!any(active)) {
+        if (!any_lane(active)) {
           gone = true;
           break;
         }
@@ -135,8 +135,8 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
       intP near_only = tp - slack > t1;
       intP far_only = !near_only & (tp + slack < t0);
       intP to_near = active & !far_only, to_far = active & !near_only;
-      if (any(to_far)) {
-        if (!any(to_near)) {
+      if (any_lane(to_far)) {
+        if (!any_lane(to_near)) {
           ref = far;
           active = to_far;
           t0 = to_far ? t0 : inf;
@@ -152,12 +152,12 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
       t0 = to_near ? t0 : inf;
       t1 = fmin(t1, tp + slack);
     }
-    if (gone || !any(active)) continue;
+    if (gone || !any_lane(active)) continue;
     uint leaf = ref_index(ref);
     // The box of the leaf's contents (trace_kd).
     floatP b0 = t0, b1 = fmin(t1, t_best);
     active &= clip_to_box_p(&p, ix, iy, iz, vload3(leaf, leaf_lo), vload3(leaf, leaf_hi), &b0, &b1);
-    if (!any(active)) continue;
+    if (!any_lane(active)) continue;
     uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
     uint foreign_end = leaf_first[leaf + 1];
     uint total = home_end - leaf_home[leaf] + foreign_end - foreign_begin;
@@ -169,7 +169,7 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
       if (any_hit) {
         done |= hit;
         active &= !hit;
-        if (!any(active)) break;
+        if (!any_lane(active)) break;
       }
     }
   }
