@@ -260,6 +260,29 @@ inline float4 permute_axes(float4 v, uint4 perm) {
 #endif
 }
 
+// Whether any / every lane of a 3-lane mask is set (the sign bits any() and
+// all() read): one vmovmskps on x86, where PoCL's any() and all() extract the
+// lanes one by one (with a branch each for any()).
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_movmskps)
+#define PATHKD_MASK_BITS 1
+#endif
+#endif
+inline bool any3(int3 m) {
+#ifdef PATHKD_MASK_BITS
+  return (__builtin_ia32_movmskps(as_float4(m)) & 7) != 0;
+#else
+  return any(m) != 0;
+#endif
+}
+inline bool all3(int3 m) {
+#ifdef PATHKD_MASK_BITS
+  return (__builtin_ia32_movmskps(as_float4(m)) & 7) == 7;
+#else
+  return all(m) != 0;
+#endif
+}
+
 // Component a of v. With vpermilps no branch depends on the axis: the
 // compiler turned the selects into branches on it, and a kd node's axis is
 // as good as random.

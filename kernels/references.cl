@@ -39,7 +39,7 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
   float3 mag = (float3)(ae.z * g.y + ae.y * g.z, ae.z * g.x + ae.x * g.z, ae.y * g.x + ae.x * g.y);
   float3 limit = r + rel * mag;
   // Both ends past the same side (p and q are finite: no fmin/fmax needed).
-  return any(p > limit && q > limit) || any(p < -limit && q < -limit);
+  return any3((p > limit && q > limit) | (p < -limit && q < -limit));
 }
 
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
@@ -51,7 +51,7 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
 inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool box_axes) {
   // A vertex inside the closed box settles it (exact comparisons); most
   // triangles meet the leaves they touch with a vertex.
-  if (all(a >= lo && a <= hi) || all(b >= lo && b <= hi) || all(c >= lo && c <= hi)) return true;
+  if (all3(a >= lo && a <= hi) || all3(b >= lo && b <= hi) || all3(c >= lo && c <= hi)) return true;
   float3 half_size = 0.5f * (hi - lo);
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
@@ -59,7 +59,7 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
     float3 tmin, tmax;
     triangle_box(v0, v1, v2, &tmin, &tmax);
     float3 slack = rel * (half_size + max_finite(fabs(tmin), fabs(tmax)));
-    if (any(tmin > half_size + slack) || any(tmax < -half_size - slack)) return false;
+    if (any3((tmin > half_size + slack) | (tmax < -half_size - slack))) return false;
   }
   // The nine edge-cross-axis directions, three at a time: for edge e the
   // axes x*e, y*e, z*e project a point v to cross(e, v) and the box to
@@ -107,7 +107,7 @@ inline void clamp_to_root(__global const Grid* grid, float3* lo, float3* hi) {
 // Is the box [lo, hi] strictly inside the region [rlo, rhi]? A box touching
 // a plane touches the leaf on its other side too; infinite sides never fail.
 inline bool strictly_inside(float3 lo, float3 hi, float3 rlo, float3 rhi) {
-  return all(lo > rlo && hi < rhi);
+  return all3(lo > rlo && hi < rhi);
 }
 
 // A descent's pending node and its box; `known`: the triangle's surface is

@@ -26,7 +26,7 @@ inline float crossing_slack(float p, float o, float inv_d, float t) {
 inline bool clip_to_box(float3 o, float3 d, float3 inv_d, float3 lo, float3 hi, float* t0,
                         float* t1) {
   int3 flat = d == 0.0f;
-  if (any(flat & ((o < lo) | (o > hi)))) return false;
+  if (any3(flat & ((o < lo) | (o > hi)))) return false;
   float3 ta = (lo - o) * inv_d, tb = (hi - o) * inv_d;
   float3 tn = fmin(ta, tb), tf = fmax(ta, tb);
   float3 ai = fabs(inv_d), ao = fabs(o);
