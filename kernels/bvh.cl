@@ -53,15 +53,9 @@ inline void boxes_up(uint leaf, __global const KdNode* nodes, __global const uin
   uint node = leaf_parent[leaf];
   while (node != kNoParent) {
     if (!second_arrival(visits, node)) return;
-    KdNode n = nodes[node];
-    uint c[2] = {node_left(n), node_right(n)};
-    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-    for (uint i = 0; i < 2; ++i) {
-      __global const float* src = ref_is_leaf(c[i]) ? leaf_boxes : node_boxes;
-      uint j = ref_index(c[i]);
-      lo = min_finite(lo, vload3(2 * j, src));
-      hi = max_finite(hi, vload3(2 * j + 1, src));
-    }
+    BoxArray leaves = {leaf_boxes, leaf_boxes + 3, 6}, inner = {node_boxes, node_boxes + 3, 6};
+    float3 lo, hi;
+    children_box(nodes[node], leaves, inner, &lo, &hi);
     store_box(node_boxes, node, lo, hi);
     node = node_parent[node];
   }

@@ -665,15 +665,9 @@ __kernel void node_content_boxes(__global const float* tris, __global const Grid
   uint node = p == kNoParent ? kNoParent : p >> 1;
   while (node != kNoParent) {
     if (!second_arrival(visits, node)) return;
-    KdNode n = nodes[node];
-    uint c[2] = {node_left(n), node_right(n)};
-    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-    for (uint i = 0; i < 2; ++i) {
-      uint j = ref_index(c[i]);
-      bool is_leaf = ref_is_leaf(c[i]);
-      lo = min_finite(lo, vload3(j, is_leaf ? leaf_lo : node_lo));
-      hi = max_finite(hi, vload3(j, is_leaf ? leaf_hi : node_hi));
-    }
+    BoxArray leaves = {leaf_lo, leaf_hi, 3}, inner = {node_lo, node_hi, 3};
+    float3 lo, hi;
+    children_box(nodes[node], leaves, inner, &lo, &hi);
     uint end = node_first[node + 1];
     float3 rlo, rhi;
     load_region(node_region, node, &rlo, &rhi);
