@@ -270,14 +270,15 @@ inline void grow_box(float3* lo, float3* hi, float3 p) {
 // such a mask stores the vector and loads each component back, and every
 // triangle test waited on those loads (the bunny's incoherent rays: a tenth
 // of the test's samples on the first). Elsewhere, shuffle().
-inline float4 permute_axes(float4 v, uint4 perm) {
 #if defined(__AVX__) && defined(__has_builtin)
 #if __has_builtin(__builtin_ia32_vpermilvarps)
-  return __builtin_ia32_vpermilvarps(v, as_int4(perm));
 #define PATHKD_PERMUTED 1
 #endif
 #endif
-#ifndef PATHKD_PERMUTED
+inline float4 permute_axes(float4 v, uint4 perm) {
+#ifdef PATHKD_PERMUTED
+  return __builtin_ia32_vpermilvarps(v, as_int4(perm));
+#else
   return shuffle(v, perm);
 #endif
 }
