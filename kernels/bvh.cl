@@ -82,23 +82,86 @@ __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_ho
   boxes_up(leaf, nodes, node_parent, leaf_parent, visits, leaf_boxes, node_boxes);
 }
 
-// The refit's one pass over the triangles: a work-item per leaf reads its
-// triangles' vertex ids in Morton order (sorted_corners, from the rebuild),
-// writes their new world positions into the frame's sorted copy, and takes
-// its box up the tree as bvh_boxes does. Gathering the triangles by id
+// A refit climbs the 4-wide tree itself: each leaf and each wide node but
+// the root is one child slot of one wide node (leaf_slot, wide_parent_slot:
+// node * 4 + child, written by bvh_wide_nodes at the rebuild).
+#define kWideFloats 28u  // a Bvh4Node as floats: six float4 box sides, then the children
+#define kClimbAhead 4u
+
+inline float min4(float4 v) { return fmin(fmin(v.x, v.y), fmin(v.z, v.w)); }
+inline float max4(float4 v) { return fmax(fmax(v.x, v.y), fmax(v.z, v.w)); }
+
+// Stores the box [lo, hi] into child slot `slot` of the wide nodes.
+inline void store_slot(__global float* wide, uint slot, float3 lo, float3 hi) {
+  __global float* w = wide + kWideFloats * (slot / 4u) + slot % 4u;
+  w[0] = lo.x;
+  w[4] = lo.y;
+  w[8] = lo.z;
+  w[12] = hi.x;
+  w[16] = hi.y;
+  w[20] = hi.z;
+}
+
+// From a leaf whose box is [lo, hi], up the wide tree: the box goes into its
+// slot; the last of a node's children to arrive writes the node whole (its
+// children's references from the rebuild, empty slots as bvh_wide_nodes
+// writes them) and takes the union of its children's boxes to the node's own
+// slot in its parent. The unions are the binary tree's (min and max are
+// exact), so the boxes equal a rebuild's of the same topology.
+inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4Node* rebuilt,
+                          __global const uint* wide_parent_slot, __global uint* visits,
+                          __global float* wide) {
+  while (slot != kNoParent) {
+    store_slot(wide, slot, lo, hi);
+    uint w = slot / 4u;
+    uint4 child = rebuilt[w].child;
+    int4 used = child != (uint4)(kEmptyChild);
+    uint children = (uint)(-(used.x + used.y + used.z + used.w));
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (atomic_inc(&visits[w]) + 1u != children) return;
+    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    __global float* node = wide + kWideFloats * w;
+    float4 sides[6];
+    for (uint k = 0; k < 6; ++k) sides[k] = select((float4)(INFINITY), vload4(k, node), used);
+    for (uint k = 0; k < 6; ++k) vstore4(sides[k], k, node);
+    vstore4(as_float4(child), 6, node);
+    float4 m = (float4)(-INFINITY);
+    float4 hx = select(m, sides[3], used), hy = select(m, sides[4], used),
+           hz = select(m, sides[5], used);
+    lo = (float3)(min4(sides[0]), min4(sides[1]), min4(sides[2]));
+    hi = (float3)(max4(hx), max4(hy), max4(hz));
+    slot = wide_parent_slot[w];
+  }
+}
+
+// The refit's one pass: a work-item per leaf reads its triangles' vertex ids
+// in Morton order (sorted_corners, from the rebuild), writes their new world
+// positions into the frame's sorted copy, and takes its box up the wide tree
+// (wide_boxes_up) into the frame's wide nodes. Gathering the triangles by id
 // instead waited on a scattered load of each triangle's vertex ids (dragon,
 // 2 cores: the gather alone took 17-19 ms; the whole refit 13-15 ms, and the
-// prefetch below took a quarter off this kernel's samples).
-__kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const uint* corners,
-                              __global const float* local_pos, __global const float* transforms,
-                              __global const uint* mesh_tri_first, uint mesh_count,
-                              __global const uint* leaf_home, __global const KdNode* nodes,
-                              __global const uint* node_parent, __global const uint* leaf_parent,
-                              __global uint* visits, __global float* leaf_boxes,
-                              __global float* node_boxes, __global const uint* header,
-                              __global float* tris) {
+// prefetch below took a quarter off this kernel's samples). Climbing the
+// binary tree and collapsing it again (bvh_wide_nodes) took 5.6 of the
+// dragon's 13 ms.
+__kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* corners,
+                        __global const float* local_pos, __global const float* transforms,
+                        __global const uint* mesh_tri_first, uint mesh_count,
+                        __global const uint* leaf_home, __global const uint* header,
+                        __global const uint* leaf_slot, __global const uint* wide_parent_slot,
+                        __global const Bvh4Node* rebuilt, __global uint* visits,
+                        __global float* tris, __global float* wide) {
   uint leaf = get_global_id(0);
   if (leaf >= header[kHeaderLeafCount]) return;
+  // The first node of a climb a few leaves ahead: its children and the
+  // lines its boxes go to load while the triangles do (the climb's atomic
+  // count otherwise waits for the boxes' stores to miss).
+  uint slot = leaf_slot[leaf];
+  uint ahead = leaf_slot[min(leaf + kClimbAhead, header[kHeaderLeafCount] - 1)];
+  if (ahead != kNoParent) {
+    prefetch_line(&rebuilt[ahead / 4u].child);
+    __builtin_prefetch(wide + kWideFloats * (ahead / 4u), 1);
+    __builtin_prefetch(wide + kWideFloats * (ahead / 4u) + 20, 1);
+  }
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint end = leaf_home[leaf + 1];
   SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
@@ -115,8 +178,7 @@ __kernel void bvh_refit_boxes(__global const uint* sorted_ids, __global const ui
     grow_box(&lo, &hi, b);
     grow_box(&lo, &hi, c);
   }
-  store_box(leaf_boxes, leaf, lo, hi);
-  boxes_up(leaf, nodes, node_parent, leaf_parent, visits, leaf_boxes, node_boxes);
+  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide);
 }
 
 // Depth parity of every node, top down: a work-item per block of
@@ -174,9 +236,12 @@ inline uint wide_ref(uint ref, __global const uint* wide_id) {
 // One work-item per binary node: a flagged one writes its 4-wide node at
 // wide_id (the exclusive scan of the flags, done in place; the flag is read
 // back as the difference of consecutive ids).
+// With slots != 0 it also writes each child's slot (node * 4 + child) for
+// refits: leaf_slot per leaf, wide_parent_slot per wide node.
 __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* wide_id,
                              __global const float* node_boxes, __global const float* leaf_boxes,
-                             __global Bvh4Node* wide, __global uint* header) {
+                             __global Bvh4Node* wide, __global uint* header, uint slots,
+                             __global uint* leaf_slot, __global uint* wide_parent_slot) {
   uint k = get_global_id(0);
   uint node_count = header[kHeaderNodes];
   if (k >= node_count) return;
@@ -210,6 +275,14 @@ __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* 
       hi[1][i] = h.y;
       hi[2][i] = h.z;
       child[i] = wide_ref(refs[i], wide_id);
+      if (slots) {
+        uint slot = 4u * wide_id[k] + i;
+        if (ref_is_leaf(refs[i])) {
+          leaf_slot[j] = slot;
+        } else {
+          wide_parent_slot[wide_id[j]] = slot;
+        }
+      }
     } else {
       // An empty slot: a box no ray enters (+inf on every side).
       for (uint a = 0; a < 3; ++a) {
@@ -231,23 +304,35 @@ __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* 
 }
 
 // The root's reference in the wide tree (one work-item, after bvh_wide_nodes):
-// the binary root is at depth 0, so it is flagged.
-__kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header) {
+// the binary root is at depth 0, so it is flagged. With slots != 0, the root
+// (a wide node, or the one leaf of a tree of one leaf) is in no slot.
+__kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header, uint slots,
+                            __global uint* leaf_slot, __global uint* wide_parent_slot) {
   uint root = header[kHeaderRoot];
+  if (slots) {
+    if (ref_is_leaf(root)) {
+      leaf_slot[ref_index(root)] = kNoParent;
+    } else {
+      wide_parent_slot[wide_id[ref_index(root)]] = kNoParent;
+    }
+  }
   header[kHeaderRoot] = wide_ref(root, wide_id);
 }
 
-// Per block of binary nodes, the sum of their boxes' surface areas (the
-// refit policy compares it with the last rebuild's). partials[g].
-__kernel void bvh_area_partial(__global const float* node_boxes, uint count, uint chunk,
-                               uint blocks, __global float* partials) {
+// Per block of wide nodes, the sum of the surface areas of their children's
+// boxes (every leaf's and every wide node's but the root's; the refit policy
+// compares it with the last rebuild's). partials[g].
+__kernel void bvh_area_partial(__global const Bvh4Node* wide, uint count, uint chunk, uint blocks,
+                               __global float* partials) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(count, begin + chunk);
-  float sum = 0.0f;
+  float4 sum = (float4)(0.0f);
   for (uint i = begin; i < end; ++i) {
-    float3 e = vload3(2 * i + 1, node_boxes) - vload3(2 * i, node_boxes);
-    sum += 2.0f * (e.x * e.y + e.y * e.z + e.z * e.x);
+    Bvh4Node w = wide[i];
+    float4 ex = w.hi_x - w.lo_x, ey = w.hi_y - w.lo_y, ez = w.hi_z - w.lo_z;
+    float4 area = 2.0f * (ex * ey + ey * ez + ez * ex);
+    sum += select(area, (float4)(0.0f), w.child == (uint4)(kEmptyChild));
   }
-  partials[g] = sum;
+  partials[g] = (sum.x + sum.y) + (sum.z + sum.w);
 }

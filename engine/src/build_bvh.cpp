@@ -1,7 +1,8 @@
 // The BVH's own stages (bvh.cl): parents, boxes bottom up, depth parity top
 // down, 4-wide nodes; and the refit, which keeps the last rebuild's topology
-// (the sorted order, the binary tree, the wide nodes' children) and
-// recomputes every box from the frame's positions.
+// (the sorted order, the wide nodes' children and each one's slot in its
+// parent) and recomputes every box from the frame's positions, climbing the
+// wide tree.
 #include <cstdio>
 #include <vector>
 
@@ -17,8 +18,8 @@ namespace detail {
 
 namespace {
 
-/// Box buffers of the binary nodes and leaves, needed during a build or refit
-/// only: in the key scratch when they fit (the keys are dead by then), else
+/// Box buffers of the binary nodes and leaves, needed during a build only:
+/// in the key scratch when they fit (the keys are dead by then), else
 /// buffers of their own.
 void box_buffers(BuildRun& run, uint32_t nodes, uint32_t leaves, cl::Buffer* node_boxes,
                  cl::Buffer* leaf_boxes) {
@@ -38,12 +39,12 @@ void box_buffers(BuildRun& run, uint32_t nodes, uint32_t leaves, cl::Buffer* nod
   }
 }
 
-/// Summed surface area of the binary nodes' boxes: a block kernel's partial
-/// sums added on the host in block order (deterministic).
-double summed_area(Scene::Impl& s, const cl::Buffer& node_boxes, uint32_t nodes) {
+/// Summed surface area of the wide nodes' child boxes: a block kernel's
+/// partial sums added on the host in block order (deterministic).
+double summed_area(Scene::Impl& s, const cl::Buffer& wide_nodes, uint32_t nodes) {
   if (nodes == 0) return 0.0;
   const uint32_t blocks = block_count(nodes), chunk = chunk_size(nodes, blocks);
-  set_args(s.k.bvh_area_partial, node_boxes, nodes, chunk, blocks, s.partials);
+  set_args(s.k.bvh_area_partial, wide_nodes, nodes, chunk, blocks, s.partials);
   enqueue(s.queue, s.k.bvh_area_partial, blocks, 1);
   std::vector<float> partial(blocks);
   s.queue.enqueueReadBuffer(s.partials, CL_TRUE, 0, blocks * 4, partial.data());
@@ -59,30 +60,40 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   Frame::Impl& f = *frame;
   cl::Buffer& split_leaf = s.leaf_count;  // written by compact_tree
   Scene::Impl::BvhState& t = s.bvh;
-  t.node_parent = frame_buffer(size_t(node_total) * 4);
-  t.leaf_parent = frame_buffer(size_t(leaf_total) * 4);
+  // The binary tree's parents, boxes and wide ids serve this build only:
+  // refits climb the wide nodes.
+  cl::Buffer node_parent = frame_buffer(size_t(node_total) * 4);
+  cl::Buffer leaf_parent = frame_buffer(size_t(leaf_total) * 4);
   t.visits = s.in_tree;  // the node ids are dead after compact_tree
-  box_buffers(*this, node_total, leaf_total, &t.node_boxes, &t.leaf_boxes);
-  t.wide_id = frame_buffer(size_t(node_total) * 4);
-  set_args(s.k.bvh_parents, f.nodes, s.header, t.node_parent, t.leaf_parent, t.visits);
+  cl::Buffer node_boxes, leaf_boxes;
+  box_buffers(*this, node_total, leaf_total, &node_boxes, &leaf_boxes);
+  cl::Buffer wide_id = frame_buffer(size_t(node_total) * 4);
+  set_args(s.k.bvh_parents, f.nodes, s.header, node_parent, leaf_parent, t.visits);
   enqueue(s.queue, s.k.bvh_parents, std::max(node_total, 1u));
-  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, t.node_parent, t.leaf_parent,
-           t.visits, t.leaf_boxes, t.node_boxes, s.header);
+  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, node_parent, leaf_parent, t.visits,
+           leaf_boxes, node_boxes, s.header);
   enqueue(s.queue, s.k.bvh_boxes, leaf_total);
   stage("boxes");
   const uint32_t depth_items = (leaf_total + kRegionBlock - 1) / kRegionBlock;
-  set_args(s.k.bvh_wide_flags, f.nodes, split_leaf, s.header, t.wide_id);
+  set_args(s.k.bvh_wide_flags, f.nodes, split_leaf, s.header, wide_id);
   enqueue(s.queue, s.k.bvh_wide_flags, depth_items);
-  if (node_total > 0)
-    s.exclusive_scan(t.wide_id, t.wide_id, node_total, s.header, kHeaderWideNodes);
+  if (node_total > 0) s.exclusive_scan(wide_id, wide_id, node_total, s.header, kHeaderWideNodes);
   read_header();
   const uint32_t wide_total = head[kHeaderWideNodes];
   f.wide_nodes = frame_buffer(std::max<size_t>(wide_total, 1) * sizeof(DeviceBvh4Node));
   f.wide_count = wide_total;
-  set_args(s.k.bvh_wide_nodes, f.nodes, t.wide_id, t.node_boxes, t.leaf_boxes, f.wide_nodes,
-           s.header);
+  // Refits climb the wide tree by each child's slot.
+  const uint32_t slots = s.config.refit ? 1 : 0;
+  if (slots) {
+    t.leaf_slot = frame_buffer(size_t(leaf_total) * 4);
+    t.wide_parent_slot = frame_buffer(std::max<size_t>(wide_total, 1) * 4);
+  } else {
+    t.leaf_slot = t.wide_parent_slot = frame_buffer(4);
+  }
+  set_args(s.k.bvh_wide_nodes, f.nodes, wide_id, node_boxes, leaf_boxes, f.wide_nodes, s.header,
+           slots, t.leaf_slot, t.wide_parent_slot);
   enqueue(s.queue, s.k.bvh_wide_nodes, node_total);
-  set_args(s.k.bvh_wide_root, t.wide_id, s.header);
+  set_args(s.k.bvh_wide_root, wide_id, s.header, slots, t.leaf_slot, t.wide_parent_slot);
   enqueue(s.queue, s.k.bvh_wide_root, 1, 1);
   stage("wide nodes");
 
@@ -97,8 +108,9 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   t.node_total = node_total;
   t.leaf_total = leaf_total;
   t.wide_total = wide_total;
+  t.wide_nodes = f.wide_nodes;
   std::copy(std::begin(head), std::end(head), std::begin(t.head));
-  t.area_at_rebuild = s.config.refit ? summed_area(s, t.node_boxes, node_total) : 0.0;
+  t.area_at_rebuild = s.config.refit ? summed_area(s, f.wide_nodes, wide_total) : 0.0;
   // Refits read the triangles' vertex ids in this build's order.
   if (s.config.refit) {
     t.corners = frame_buffer(size_t(n) * 12);
@@ -134,25 +146,21 @@ void BuildRun::bvh_refit() {
   f.sorted_tris = frame_buffer(size_t(n) * 36);
   s.queue.enqueueWriteBuffer(s.header, CL_FALSE, 0, sizeof(t.head), t.head);
   s.queue.enqueueWriteBuffer(f.grid_buffer, CL_FALSE, 0, sizeof(DeviceGrid), &t.grid);
-  // Traces read only the wide nodes, so the binary boxes can be scratch.
-  box_buffers(*this, t.node_total, t.leaf_total, &t.node_boxes, &t.leaf_boxes);
+  // The rebuild's wide nodes give the children; the boxes are climbed anew.
   const uint32_t zero = 0;
-  if (t.node_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(t.node_total) * 4);
-  set_args(s.k.bvh_refit_boxes, f.sorted_ids, t.corners, s.local_pos, s.transform_buffer,
-           s.mesh_tri_first_buffer, s.mesh_count, f.leaf_home, f.nodes, t.node_parent,
-           t.leaf_parent, t.visits, t.leaf_boxes, t.node_boxes, s.header, f.sorted_tris);
-  enqueue(s.queue, s.k.bvh_refit_boxes, t.leaf_total);
+  if (t.wide_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(t.wide_total) * 4);
   f.wide_nodes = frame_buffer(std::max<size_t>(t.wide_total, 1) * sizeof(DeviceBvh4Node));
   f.wide_count = t.wide_total;
-  set_args(s.k.bvh_wide_nodes, f.nodes, t.wide_id, t.node_boxes, t.leaf_boxes, f.wide_nodes,
-           s.header);
-  enqueue(s.queue, s.k.bvh_wide_nodes, t.node_total);
+  set_args(s.k.bvh_refit, f.sorted_ids, t.corners, s.local_pos, s.transform_buffer,
+           s.mesh_tri_first_buffer, s.mesh_count, f.leaf_home, s.header, t.leaf_slot,
+           t.wide_parent_slot, t.wide_nodes, t.visits, f.sorted_tris, f.wide_nodes);
+  enqueue(s.queue, s.k.bvh_refit, t.leaf_total);
   stage("refit");
   // The policy: rebuild after refit_max_frames refits, or on the frame after
   // the boxes' summed surface area has grown past refit_max_area_growth
   // times the last rebuild's (a rebuilt tree would be tighter).
   t.refits_since_rebuild += 1;
-  const double area = summed_area(s, t.node_boxes, t.node_total);
+  const double area = summed_area(s, f.wide_nodes, t.wide_total);
   if (area > double(s.config.refit_max_area_growth) * t.area_at_rebuild) t.rebuild_next = true;
 
   TreeStats& stats = f.stats;

@@ -177,7 +177,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     cl::Program bvh_program = programs.get("bvh.cl");
     k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");
     k.bvh_boxes = cl::Kernel(bvh_program, "bvh_boxes");
-    k.bvh_refit_boxes = cl::Kernel(bvh_program, "bvh_refit_boxes");
+    k.bvh_refit = cl::Kernel(bvh_program, "bvh_refit");
     k.bvh_wide_flags = cl::Kernel(bvh_program, "bvh_wide_flags");
     k.bvh_wide_nodes = cl::Kernel(bvh_program, "bvh_wide_nodes");
     k.bvh_wide_root = cl::Kernel(bvh_program, "bvh_wide_root");

@@ -41,8 +41,8 @@ struct Scene::Impl {
         unique_compact, link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists,
         sort_node_lists, mark_node_lists, leaf_content_boxes, node_content_boxes, count_references,
         write_references, bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root,
-        bvh_area_partial, sorted_corners, bvh_refit_boxes, sorted_ranks, scatter_triangles,
-        sort_buckets, mark_long_runs, order_long_runs, bvh_runs;
+        bvh_area_partial, sorted_corners, bvh_refit, sorted_ranks, scatter_triangles, sort_buckets,
+        mark_long_runs, order_long_runs, bvh_runs;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).
@@ -50,10 +50,12 @@ struct Scene::Impl {
     bool valid = false;         // a BVH was built
     bool rebuild_next = false;  // the boxes grew too much: the next frame rebuilds
     uint32_t refits_since_rebuild = 0;
-    double area_at_rebuild = 0;  // summed surface area of the binary nodes' boxes
-    cl::Buffer nodes, leaf_home, sorted_ids, node_parent, leaf_parent, visits, wide_id;
-    cl::Buffer corners;                 // uint[3 * triangles]: vertex ids in the sorted order
-    cl::Buffer node_boxes, leaf_boxes;  // scratch of the latest build or refit
+    double area_at_rebuild = 0;  // summed surface area of the wide nodes' child boxes
+    cl::Buffer nodes, leaf_home, sorted_ids, visits;
+    cl::Buffer corners;  // uint[3 * triangles]: vertex ids in the sorted order
+    // The rebuild's wide nodes (their children, for refits) and each leaf's and
+    // wide node's slot in them (node * 4 + child; none for the root).
+    cl::Buffer wide_nodes, leaf_slot, wide_parent_slot;
     uint32_t node_total = 0, leaf_total = 0, wide_total = 0;
     uint32_t head[detail::kHeaderWords] = {};  // header words after the rebuild
     detail::DeviceGrid grid{};

@@ -59,6 +59,41 @@ TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
   }
 }
 
+// A refit climbs the wide nodes themselves (bvh.cl, wide_boxes_up): with the positions unchanged
+// it must reproduce the rebuild's wide nodes byte for byte (boxes, children, empty slots), on a
+// deep tree, on copies of one triangle (sub codes and id splits), and on a tree of one leaf
+// (in no slot). Then moved, its hits are the oracle's.
+TEST(Bvh, RefitOfUnchangedPositionsReproducesTheRebuild) {
+  for (const TestScene& scene :
+       {icosphere(5, 1.0f), copies_of_one_triangle(3000), random_soup(7, 5)}) {
+    Scene s(engine(), scene.meshes, refit_every_frame());
+    std::shared_ptr<const Frame> built = s.build();
+    ASSERT_FALSE(built->stats().refitted) << scene.name;
+    s.set_positions(0, scene.meshes[0].positions);
+    std::shared_ptr<const Frame> refitted = s.build();
+    ASSERT_TRUE(refitted->stats().refitted) << scene.name;
+    const HostBvh a = download_bvh(*built), b = download_bvh(*refitted);
+    ASSERT_EQ(a.nodes.size(), b.nodes.size()) << scene.name;
+    EXPECT_EQ(a.root, b.root) << scene.name;
+    EXPECT_EQ(std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(HostBvh::Node)),
+              0)
+        << scene.name << ": the refit's wide nodes differ from the rebuild's";
+    EXPECT_EQ(a.triangles, b.triangles) << scene.name;
+
+    std::vector<MeshData> now = scene.meshes;
+    now[0].positions = wave(scene.meshes[0].positions, 0.3f, 0.02f);
+    s.set_positions(0, now[0].positions);
+    std::shared_ptr<const Frame> moved = s.build();
+    ASSERT_TRUE(moved->stats().refitted) << scene.name;
+    const TestScene moved_scene{scene.name + " moved", now};
+    const OracleScene os = make_oracle_scene(now);
+    const TreeReport report = check_frame(*moved, os, {});
+    EXPECT_TRUE(report.ok()) << moved_scene.name << ": " << report.text();
+    expect_hits_match_both(*moved, Oracle(os), mixed_rays(11, 300, moved_scene),
+                           moved_scene.name + " (refitted)");
+  }
+}
+
 TEST(Bvh, RefitFollowsEveryMeshsPositionsAndTransform) {
   // Two meshes: one deformed, one moved by its transform; the refit reads each triangle's
   // vertex ids in the rebuild's order and its own mesh's transform.
