@@ -4,87 +4,19 @@
 // triangles and each node the box of everything below it. No triangle
 // straddles anything, so there are no references to place.
 //
-// Boxes go bottom up in one pass (Karras 2012, Apetrei 2014): a work-item per
-// leaf climbs; at each node the first child to arrive stops, the second, which
-// then knows both children are done, writes the node's box and climbs on.
-// The binary tree is then collapsed into 4-wide nodes whose children's boxes
-// sit side by side (structure of arrays), so a ray tests four at once.
+// The binary tree is collapsed into 4-wide nodes whose children's boxes sit
+// side by side (structure of arrays), so a ray tests four at once: first
+// their topology (bvh_wide_flags, bvh_wide_nodes), then the boxes, bottom up
+// in one pass over the wide tree (Karras 2012, Apetrei 2014, on 4-wide
+// nodes): a work-item per leaf climbs; at each node the last child to arrive,
+// which then knows all its children are done, writes the node and climbs on.
+// A refit runs the same climb on the rebuild's topology.
 
 #define kEmptyChild 0xFFFFFFFFu
 
-// Parent of every node (node_parent) and leaf (leaf_parent), from the
-// compact tree: one work-item per node writes its children's entries.
-__kernel void bvh_parents(__global const KdNode* nodes, __global const uint* header,
-                          __global uint* node_parent, __global uint* leaf_parent,
-                          __global uint* visits) {
-  uint k = get_global_id(0);
-  uint node_count = header[kHeaderNodes];
-  if (k == 0) {
-    uint root = header[kHeaderRoot];
-    if (ref_is_leaf(root)) {
-      leaf_parent[ref_index(root)] = kNoParent;
-    } else {
-      node_parent[ref_index(root)] = kNoParent;
-    }
-  }
-  if (k >= node_count) return;
-  KdNode node = nodes[k];
-  uint c[2] = {node_left(node), node_right(node)};
-  for (uint i = 0; i < 2; ++i) {
-    if (ref_is_leaf(c[i])) {
-      leaf_parent[ref_index(c[i])] = k;
-    } else {
-      node_parent[ref_index(c[i])] = k;
-    }
-  }
-  visits[k] = 0u;
-}
-
-inline void store_box(__global float* boxes, uint i, float3 lo, float3 hi) {
-  vstore3(lo, 2 * i, boxes);
-  vstore3(hi, 2 * i + 1, boxes);
-}
-
-// From a leaf whose box is stored, up the tree: at each node the first child
-// to arrive stops, the second writes the node's box and climbs on.
-inline void boxes_up(uint leaf, __global const KdNode* nodes, __global const uint* node_parent,
-                     __global const uint* leaf_parent, __global uint* visits,
-                     __global const float* leaf_boxes, __global float* node_boxes) {
-  uint node = leaf_parent[leaf];
-  while (node != kNoParent) {
-    if (!second_arrival(visits, node)) return;
-    BoxArray leaves = {leaf_boxes, leaf_boxes + 3, 6}, inner = {node_boxes, node_boxes + 3, 6};
-    float3 lo, hi;
-    children_box(nodes[node], leaves, inner, &lo, &hi);
-    store_box(node_boxes, node, lo, hi);
-    node = node_parent[node];
-  }
-}
-
-// One work-item per leaf: the box of its triangles, then up the tree.
-__kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_home,
-                        __global const KdNode* nodes, __global const uint* node_parent,
-                        __global const uint* leaf_parent, __global uint* visits,
-                        __global float* leaf_boxes, __global float* node_boxes,
-                        __global const uint* header) {
-  uint leaf = get_global_id(0);
-  if (leaf >= header[kHeaderLeafCount]) return;
-  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-  uint end = leaf_home[leaf + 1];
-  for (uint r = leaf_home[leaf]; r < end; ++r) {
-    float3 a, b, c;
-    load_triangle(tris, r, &a, &b, &c);
-    grow_box(&lo, &hi, a);
-    grow_box(&lo, &hi, b);
-    grow_box(&lo, &hi, c);
-  }
-  store_box(leaf_boxes, leaf, lo, hi);
-  boxes_up(leaf, nodes, node_parent, leaf_parent, visits, leaf_boxes, node_boxes);
-}
-
-// A refit climbs the 4-wide tree itself: each leaf and each wide node but
-// the root is one child slot of one wide node (leaf_slot, wide_parent_slot:
-// node * 4 + child, written by bvh_wide_nodes at the rebuild).
+// The climb's map: each leaf and each wide node but the root is one child
+// slot of one wide node (leaf_slot, wide_parent_slot: node * 4 + child,
+// written by bvh_wide_nodes).
 #define kWideFloats 28u  // a Bvh4Node as floats: six float4 box sides, then the children
 #define kClimbAhead 4u
 
@@ -104,10 +36,10 @@ inline void store_slot(__global float* wide, uint slot, float3 lo, float3 hi) {
 
 // From a leaf whose box is [lo, hi], up the wide tree: the box goes into its
 // slot; the last of a node's children to arrive writes the node whole (its
-// children's references from the rebuild, empty slots as bvh_wide_nodes
-// writes them) and takes the union of its children's boxes to the node's own
-// slot in its parent. The unions are the binary tree's (min and max are
-// exact), so the boxes equal a rebuild's of the same topology.
+// children's references from `rebuilt`, empty slots as a box no ray enters)
+// and takes the union of its children's boxes to the node's own slot in its
+// parent. min and max are exact, so a refit of unchanged positions gives the
+// rebuild's boxes bit for bit.
 inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4Node* rebuilt,
                           __global const uint* wide_parent_slot, __global uint* visits,
                           __global float* wide) {
@@ -134,6 +66,41 @@ inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4No
   }
 }
 
+// The first node of the climb a few leaves ahead: its children and the lines
+// its boxes go to load while the leaf's triangles do (the climb's atomic
+// count otherwise waits for the boxes' stores to miss).
+inline void prefetch_climb(uint leaf, __global const uint* leaf_slot, __global const uint* header,
+                           __global const Bvh4Node* rebuilt, __global float* wide) {
+  uint ahead = leaf_slot[min(leaf + kClimbAhead, header[kHeaderLeafCount] - 1)];
+  if (ahead != kNoParent) {
+    prefetch_line(&rebuilt[ahead / 4u].child);
+    __builtin_prefetch(wide + kWideFloats * (ahead / 4u), 1);
+    __builtin_prefetch(wide + kWideFloats * (ahead / 4u) + 20, 1);
+  }
+}
+
+// One work-item per leaf: the box of its triangles, then up the wide tree
+// (rebuilt and wide are the same buffer: bvh_wide_nodes wrote the children).
+__kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_home,
+                        __global const uint* header, __global const uint* leaf_slot,
+                        __global const uint* wide_parent_slot, __global const Bvh4Node* rebuilt,
+                        __global uint* visits, __global float* wide) {
+  uint leaf = get_global_id(0);
+  if (leaf >= header[kHeaderLeafCount]) return;
+  uint slot = leaf_slot[leaf];
+  prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
+  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+  uint end = leaf_home[leaf + 1];
+  for (uint r = leaf_home[leaf]; r < end; ++r) {
+    float3 a, b, c;
+    load_triangle(tris, r, &a, &b, &c);
+    grow_box(&lo, &hi, a);
+    grow_box(&lo, &hi, b);
+    grow_box(&lo, &hi, c);
+  }
+  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide);
+}
+
 // The refit's one pass: a work-item per leaf reads its triangles' vertex ids
 // in Morton order (sorted_corners, from the rebuild), writes their new world
 // positions into the frame's sorted copy, and takes its box up the wide tree
@@ -152,16 +119,8 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
                         __global float* tris, __global float* wide) {
   uint leaf = get_global_id(0);
   if (leaf >= header[kHeaderLeafCount]) return;
-  // The first node of a climb a few leaves ahead: its children and the
-  // lines its boxes go to load while the triangles do (the climb's atomic
-  // count otherwise waits for the boxes' stores to miss).
   uint slot = leaf_slot[leaf];
-  uint ahead = leaf_slot[min(leaf + kClimbAhead, header[kHeaderLeafCount] - 1)];
-  if (ahead != kNoParent) {
-    prefetch_line(&rebuilt[ahead / 4u].child);
-    __builtin_prefetch(wide + kWideFloats * (ahead / 4u), 1);
-    __builtin_prefetch(wide + kWideFloats * (ahead / 4u) + 20, 1);
-  }
+  prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint end = leaf_home[leaf + 1];
   SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
@@ -233,21 +192,21 @@ inline uint wide_ref(uint ref, __global const uint* wide_id) {
   return ref_is_leaf(ref) ? ref : (wide_id[ref_index(ref)] << 1);
 }
 
-// One work-item per binary node: a flagged one writes its 4-wide node at
-// wide_id (the exclusive scan of the flags, done in place; the flag is read
-// back as the difference of consecutive ids).
-// With slots != 0 it also writes each child's slot (node * 4 + child) for
-// refits: leaf_slot per leaf, wide_parent_slot per wide node.
+// One work-item per binary node: a flagged one writes the children of its
+// 4-wide node at wide_id (the exclusive scan of the flags, done in place; the
+// flag is read back as the difference of consecutive ids), and each child's
+// slot (node * 4 + child): leaf_slot per leaf, wide_parent_slot per wide
+// node. The boxes follow (bvh_boxes).
 __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* wide_id,
-                             __global const float* node_boxes, __global const float* leaf_boxes,
-                             __global Bvh4Node* wide, __global uint* header, uint slots,
+                             __global Bvh4Node* wide, __global uint* header,
                              __global uint* leaf_slot, __global uint* wide_parent_slot) {
   uint k = get_global_id(0);
   uint node_count = header[kHeaderNodes];
   if (k >= node_count) return;
   uint wide_total = header[kHeaderWideNodes];
   uint next = k + 1 < node_count ? wide_id[k + 1] : wide_total;
-  if (next == wide_id[k]) return;
+  uint w = wide_id[k];
+  if (next == w) return;
   KdNode n = nodes[k];
   uint refs[4];
   uint count = 0;
@@ -261,60 +220,32 @@ __kernel void bvh_wide_nodes(__global const KdNode* nodes, __global const uint* 
       refs[count++] = node_right(g);
     }
   }
-  float lo[3][4], hi[3][4];
   uint child[4];
   for (uint i = 0; i < 4; ++i) {
+    child[i] = kEmptyChild;
     if (i < count) {
-      __global const float* src = ref_is_leaf(refs[i]) ? leaf_boxes : node_boxes;
       uint j = ref_index(refs[i]);
-      float3 l = vload3(2 * j, src), h = vload3(2 * j + 1, src);
-      lo[0][i] = l.x;
-      lo[1][i] = l.y;
-      lo[2][i] = l.z;
-      hi[0][i] = h.x;
-      hi[1][i] = h.y;
-      hi[2][i] = h.z;
       child[i] = wide_ref(refs[i], wide_id);
-      if (slots) {
-        uint slot = 4u * wide_id[k] + i;
-        if (ref_is_leaf(refs[i])) {
-          leaf_slot[j] = slot;
-        } else {
-          wide_parent_slot[wide_id[j]] = slot;
-        }
+      if (ref_is_leaf(refs[i])) {
+        leaf_slot[j] = 4u * w + i;
+      } else {
+        wide_parent_slot[wide_id[j]] = 4u * w + i;
       }
-    } else {
-      // An empty slot: a box no ray enters (+inf on every side).
-      for (uint a = 0; a < 3; ++a) {
-        lo[a][i] = INFINITY;
-        hi[a][i] = INFINITY;
-      }
-      child[i] = kEmptyChild;
     }
   }
-  Bvh4Node w;
-  w.lo_x = (float4)(lo[0][0], lo[0][1], lo[0][2], lo[0][3]);
-  w.lo_y = (float4)(lo[1][0], lo[1][1], lo[1][2], lo[1][3]);
-  w.lo_z = (float4)(lo[2][0], lo[2][1], lo[2][2], lo[2][3]);
-  w.hi_x = (float4)(hi[0][0], hi[0][1], hi[0][2], hi[0][3]);
-  w.hi_y = (float4)(hi[1][0], hi[1][1], hi[1][2], hi[1][3]);
-  w.hi_z = (float4)(hi[2][0], hi[2][1], hi[2][2], hi[2][3]);
-  w.child = (uint4)(child[0], child[1], child[2], child[3]);
-  wide[wide_id[k]] = w;
+  wide[w].child = (uint4)(child[0], child[1], child[2], child[3]);
 }
 
 // The root's reference in the wide tree (one work-item, after bvh_wide_nodes):
-// the binary root is at depth 0, so it is flagged. With slots != 0, the root
-// (a wide node, or the one leaf of a tree of one leaf) is in no slot.
-__kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header, uint slots,
+// the binary root is at depth 0, so it is flagged. The root (a wide node, or
+// the one leaf of a tree of one leaf) is in no slot.
+__kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header,
                             __global uint* leaf_slot, __global uint* wide_parent_slot) {
   uint root = header[kHeaderRoot];
-  if (slots) {
-    if (ref_is_leaf(root)) {
-      leaf_slot[ref_index(root)] = kNoParent;
-    } else {
-      wide_parent_slot[wide_id[ref_index(root)]] = kNoParent;
-    }
+  if (ref_is_leaf(root)) {
+    leaf_slot[ref_index(root)] = kNoParent;
+  } else {
+    wide_parent_slot[wide_id[ref_index(root)]] = kNoParent;
   }
   header[kHeaderRoot] = wide_ref(root, wide_id);
 }

@@ -231,8 +231,8 @@ inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, flo
 inline float3 min_finite(float3 a, float3 b) { return select(a, b, b < a); }
 inline float3 max_finite(float3 a, float3 b) { return select(a, b, b > a); }
 
-// Boxes in a float array: box j's corners at lo + stride * j and hi + stride * j. The BVH
-// interleaves them (stride 6, hi = lo + 3); the kd content boxes keep two arrays (stride 3).
+// Boxes in a float array: box j's corners at lo + stride * j and hi + stride * j (the kd
+// content boxes keep two arrays, stride 3).
 typedef struct {
   __global const float* lo;
   __global const float* hi;
@@ -240,7 +240,7 @@ typedef struct {
 } BoxArray;
 
 // The union of the boxes of node n's two children, each in the leaf or the node boxes: what a
-// bottom-up climb (bvh.cl's boxes_up, references.cl's node_content_boxes) writes at a node.
+// bottom-up climb over the binary tree (references.cl's node_content_boxes) writes at a node.
 inline void children_box(KdNode n, BoxArray leaves, BoxArray nodes, float3* lo, float3* hi) {
   uint c[2] = {node_left(n), node_right(n)};
   *lo = (float3)(INFINITY);

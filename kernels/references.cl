@@ -650,7 +650,7 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
 // object in a much larger scene leaves regions reaching far past it). One
 // work-item per leaf climbs; at each node the first child to arrive stops and
 // the second, which knows both children are done, writes the node's box
-// (bvh.cl's boxes_up). visits is zero on entry.
+// (as bvh.cl's climb does over the wide nodes). visits is zero on entry.
 #define kClipFraction 0.5f
 __kernel void node_content_boxes(__global const float* tris, __global const Grid* grid,
                                  __global KdNode* nodes, __global const uint* leaf_parent,

@@ -1,8 +1,8 @@
-// The BVH's own stages (bvh.cl): parents, boxes bottom up, depth parity top
-// down, 4-wide nodes; and the refit, which keeps the last rebuild's topology
-// (the sorted order, the wide nodes' children and each one's slot in its
-// parent) and recomputes every box from the frame's positions, climbing the
-// wide tree.
+// The BVH's own stages (bvh.cl): depth parity top down and the 4-wide
+// nodes' topology, then their boxes bottom up over the wide tree; and the
+// refit, which keeps the last rebuild's topology (the sorted order, the wide
+// nodes' children and each one's slot in its parent) and climbs the same way
+// from the frame's positions.
 #include <cstdio>
 #include <vector>
 
@@ -17,27 +17,6 @@ bool Scene::Impl::BvhState::can_refit(const BuildConfig& config) const {
 namespace detail {
 
 namespace {
-
-/// Box buffers of the binary nodes and leaves, needed during a build only:
-/// in the key scratch when they fit (the keys are dead by then), else
-/// buffers of their own.
-void box_buffers(BuildRun& run, uint32_t nodes, uint32_t leaves, cl::Buffer* node_boxes,
-                 cl::Buffer* leaf_boxes) {
-  Scene::Impl& s = run.scene;
-  const size_t node_bytes = std::max<size_t>(size_t(nodes) * 24, 4);
-  const size_t leaf_bytes = std::max<size_t>(size_t(leaves) * 24, 4);
-  const size_t leaf_offset = round_up(node_bytes, 4096);  // sub-buffers start aligned
-  if (leaf_offset + leaf_bytes <= s.key_storage_bytes) {
-    cl_buffer_region a{0, node_bytes}, b{leaf_offset, leaf_bytes};
-    *node_boxes =
-        s.key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &a);
-    *leaf_boxes =
-        s.key_storage.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &b);
-  } else {
-    *node_boxes = run.frame_buffer(node_bytes);
-    *leaf_boxes = run.frame_buffer(leaf_bytes);
-  }
-}
 
 /// Summed surface area of the wide nodes' child boxes: a block kernel's
 /// partial sums added on the host in block order (deterministic).
@@ -60,20 +39,9 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   Frame::Impl& f = *frame;
   cl::Buffer& split_leaf = s.leaf_count;  // written by compact_tree
   Scene::Impl::BvhState& t = s.bvh;
-  // The binary tree's parents, boxes and wide ids serve this build only:
-  // refits climb the wide nodes.
-  cl::Buffer node_parent = frame_buffer(size_t(node_total) * 4);
-  cl::Buffer leaf_parent = frame_buffer(size_t(leaf_total) * 4);
-  t.visits = s.in_tree;  // the node ids are dead after compact_tree
-  cl::Buffer node_boxes, leaf_boxes;
-  box_buffers(*this, node_total, leaf_total, &node_boxes, &leaf_boxes);
+  // The wide tree's topology first: depth parity, wide ids (this build's
+  // only), each wide node's children and each child's slot in it.
   cl::Buffer wide_id = frame_buffer(size_t(node_total) * 4);
-  set_args(s.k.bvh_parents, f.nodes, s.header, node_parent, leaf_parent, t.visits);
-  enqueue(s.queue, s.k.bvh_parents, std::max(node_total, 1u));
-  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, f.nodes, node_parent, leaf_parent, t.visits,
-           leaf_boxes, node_boxes, s.header);
-  enqueue(s.queue, s.k.bvh_boxes, leaf_total);
-  stage("boxes");
   const uint32_t depth_items = (leaf_total + kRegionBlock - 1) / kRegionBlock;
   set_args(s.k.bvh_wide_flags, f.nodes, split_leaf, s.header, wide_id);
   enqueue(s.queue, s.k.bvh_wide_flags, depth_items);
@@ -82,20 +50,22 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   const uint32_t wide_total = head[kHeaderWideNodes];
   f.wide_nodes = frame_buffer(std::max<size_t>(wide_total, 1) * sizeof(DeviceBvh4Node));
   f.wide_count = wide_total;
-  // Refits climb the wide tree by each child's slot.
-  const uint32_t slots = s.config.refit ? 1 : 0;
-  if (slots) {
-    t.leaf_slot = frame_buffer(size_t(leaf_total) * 4);
-    t.wide_parent_slot = frame_buffer(std::max<size_t>(wide_total, 1) * 4);
-  } else {
-    t.leaf_slot = t.wide_parent_slot = frame_buffer(4);
-  }
-  set_args(s.k.bvh_wide_nodes, f.nodes, wide_id, node_boxes, leaf_boxes, f.wide_nodes, s.header,
-           slots, t.leaf_slot, t.wide_parent_slot);
+  t.leaf_slot = frame_buffer(size_t(leaf_total) * 4);
+  t.wide_parent_slot = frame_buffer(std::max<size_t>(wide_total, 1) * 4);
+  set_args(s.k.bvh_wide_nodes, f.nodes, wide_id, f.wide_nodes, s.header, t.leaf_slot,
+           t.wide_parent_slot);
   enqueue(s.queue, s.k.bvh_wide_nodes, node_total);
-  set_args(s.k.bvh_wide_root, wide_id, s.header, slots, t.leaf_slot, t.wide_parent_slot);
+  set_args(s.k.bvh_wide_root, wide_id, s.header, t.leaf_slot, t.wide_parent_slot);
   enqueue(s.queue, s.k.bvh_wide_root, 1, 1);
   stage("wide nodes");
+  // Then the boxes, bottom up over the wide tree.
+  t.visits = s.in_tree;  // the node ids are dead after compact_tree
+  const uint32_t zero = 0;
+  if (wide_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(wide_total) * 4);
+  set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, s.header, t.leaf_slot, t.wide_parent_slot,
+           f.wide_nodes, t.visits, f.wide_nodes);
+  enqueue(s.queue, s.k.bvh_boxes, leaf_total);
+  stage("boxes");
 
   // The topology for refits.
   read_header();
@@ -124,8 +94,9 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   stats.leaves = leaf_total;
   stats.references = n;  // each triangle in exactly one leaf
   stats.oversized = 0;
-  // The 4-wide nodes and the leaf table traversal reads; the binary tree and
-  // its boxes are kept for refits (counted in the build's peak, not here).
+  // The 4-wide nodes and the leaf table traversal reads; the binary nodes,
+  // the slot map and the sorted vertex ids are kept for refits (counted in
+  // the build's peak, not here).
   stats.tree_bytes = uint64_t(wide_total) * sizeof(DeviceBvh4Node) + (uint64_t(leaf_total) + 1) * 4;
 }
 

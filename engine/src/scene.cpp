@@ -175,7 +175,6 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.node_content_boxes = cl::Kernel(refs, "node_content_boxes");
     k.count_references = cl::Kernel(refs, "count_references");
     cl::Program bvh_program = programs.get("bvh.cl");
-    k.bvh_parents = cl::Kernel(bvh_program, "bvh_parents");
     k.bvh_boxes = cl::Kernel(bvh_program, "bvh_boxes");
     k.bvh_refit = cl::Kernel(bvh_program, "bvh_refit");
     k.bvh_wide_flags = cl::Kernel(bvh_program, "bvh_wide_flags");

@@ -40,7 +40,7 @@ struct Scene::Impl {
     cl::Kernel triangle_bounds_partial, grid_setup, morton_tables, morton_keys, unique_count,
         unique_compact, link_bottom_up, compact_tree, compact_root, tree_regions, sort_lists,
         sort_node_lists, mark_node_lists, leaf_content_boxes, node_content_boxes, count_references,
-        write_references, bvh_parents, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root,
+        write_references, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root,
         bvh_area_partial, sorted_corners, bvh_refit, sorted_ranks, scatter_triangles, sort_buckets,
         mark_long_runs, order_long_runs, bvh_runs;
   } k;
