@@ -20,9 +20,12 @@ __kernel void triangle_bounds_partial(__global const float* local_pos,
   uint end = min(tri_count, begin + chunk);
   float3 cmin = (float3)(INFINITY), cmax = (float3)(-INFINITY);
   float3 bmin = (float3)(INFINITY), bmax = (float3)(-INFINITY);
+  uint mesh = mesh_count;
+  Transform m;
   for (uint t = begin; t < end; ++t) {
+    transform_of(in, t, &mesh, &m);
     float3 a, b, c;
-    load_world_triangle(in, t, &a, &b, &c);
+    transform_corners(m, local_pos, vload3(t, tri_vertices), &a, &b, &c);
     float3 lo, hi;
     triangle_box(a, b, c, &lo, &hi);
     float3 centre = 0.5f * (lo + hi);

@@ -123,13 +123,16 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
   prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
   float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
   uint end = leaf_home[leaf + 1];
-  SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
   // Past this leaf's end the triangles ahead are the next work-items'.
   uint last = leaf_home[header[kHeaderLeafCount]] - 1;
+  SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
+  uint mesh = mesh_count;
+  Transform m;
   for (uint r = leaf_home[leaf]; r < end; ++r) {
     prefetch_vertices(local_pos, vload3(min(r + kGatherAhead, last), corners));
+    transform_of(in, sorted_ids[r], &mesh, &m);
     float3 a, b, c;
-    load_world_corners(in, sorted_ids[r], vload3(r, corners), &a, &b, &c);
+    transform_corners(m, local_pos, vload3(r, corners), &a, &b, &c);
     vstore3(a, 3 * r + 0, tris);
     vstore3(b, 3 * r + 1, tris);
     vstore3(c, 3 * r + 2, tris);

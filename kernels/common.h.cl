@@ -154,13 +154,31 @@ inline float3 transform_point(Transform t, float3 p) {
   return fma(t.c0, (float3)(p.x), fma(t.c1, (float3)(p.y), fma(t.c2, (float3)(p.z), t.c3)));
 }
 
+// The transform of global triangle t's mesh into *m, loaded only when that
+// mesh is not *mesh (start a loop with *mesh = mesh_count, no mesh): a loop
+// over triangles loads it once per mesh instead of reloading and transposing
+// it for every triangle (its stores may alias the transforms).
+inline void transform_of(SceneInput in, uint t, uint* mesh, Transform* m) {
+  uint at = in.mesh_count > 1 ? mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x : 0u;
+  if (at != *mesh) {
+    *m = load_transform(in.transforms + 12 * at);
+    *mesh = at;
+  }
+}
+
+// The vertices with ids idx, placed by transform m.
+inline void transform_corners(Transform m, __global const float* local_pos, uint3 idx, float3* a,
+                              float3* b, float3* c) {
+  *a = transform_point(m, vload3(idx.x, local_pos));
+  *b = transform_point(m, vload3(idx.y, local_pos));
+  *c = transform_point(m, vload3(idx.z, local_pos));
+}
+
 // World-space vertices of global triangle t, whose vertex ids are idx.
 inline void load_world_corners(SceneInput in, uint t, uint3 idx, float3* a, float3* b, float3* c) {
   Transform m =
       load_transform(in.transforms + 12 * mesh_of_triangle(in.mesh_tri_first, in.mesh_count, t).x);
-  *a = transform_point(m, vload3(idx.x, in.local_pos));
-  *b = transform_point(m, vload3(idx.y, in.local_pos));
-  *c = transform_point(m, vload3(idx.z, in.local_pos));
+  transform_corners(m, in.local_pos, idx, a, b, c);
 }
 
 // How many triangles ahead the passes that gather vertices in a triangle
