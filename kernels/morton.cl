@@ -123,17 +123,30 @@ inline ulong deposit_axis(__global const ulong* deposit, uint a, uint q) {
   return t[q & 255u] | t[256 + ((q >> 8) & 255u)] | t[512 + ((q >> 16) & 255u)];
 }
 
+// Keys per work-item of morton_keys (kMortonChunk in device_types.hpp).
+#define kMortonChunk 8u
+
 // Key of every triangle: its bounding-box centre's code, with its id below.
 // The centres come from triangle_bounds_partial (x, y in the key's own slot).
+// A work-item takes kMortonChunk consecutive triangles with the grid's
+// fields read once: for one key each, they were reloaded for every key (the
+// key stores may alias the grid).
 __kernel void morton_keys(__global const float* centre_z, uint tri_count, __global const Grid* grid,
                           __global const ulong* deposit, __global ulong* keys) {
-  uint t = get_global_id(0);
-  if (t >= tri_count) return;
-  float2 xy = as_float2(keys[t]);
-  uint qx = quantize(xy.x, grid->origin[0], grid->inv_cell[0], grid->bits[0]);
-  uint qy = quantize(xy.y, grid->origin[1], grid->inv_cell[1], grid->bits[1]);
-  uint qz = quantize(centre_z[t], grid->origin[2], grid->inv_cell[2], grid->bits[2]);
-  ulong code =
-      deposit_axis(deposit, 0, qx) | deposit_axis(deposit, 1, qy) | deposit_axis(deposit, 2, qz);
-  keys[t] = (code << grid->id_bits) | (ulong)t;
+  uint begin = get_global_id(0) * kMortonChunk;
+  if (begin >= tri_count) return;
+  uint end = min(tri_count, begin + kMortonChunk);
+  float3 origin = (float3)(grid->origin[0], grid->origin[1], grid->origin[2]);
+  float3 inv_cell = (float3)(grid->inv_cell[0], grid->inv_cell[1], grid->inv_cell[2]);
+  uint3 bits = (uint3)(grid->bits[0], grid->bits[1], grid->bits[2]);
+  uint id_bits = grid->id_bits;
+  for (uint t = begin; t < end; ++t) {
+    float2 xy = as_float2(keys[t]);
+    uint qx = quantize(xy.x, origin.x, inv_cell.x, bits.x);
+    uint qy = quantize(xy.y, origin.y, inv_cell.y, bits.y);
+    uint qz = quantize(centre_z[t], origin.z, inv_cell.z, bits.z);
+    ulong code =
+        deposit_axis(deposit, 0, qx) | deposit_axis(deposit, 1, qy) | deposit_axis(deposit, 2, qz);
+    keys[t] = (code << id_bits) | (ulong)t;
+  }
 }

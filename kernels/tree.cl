@@ -484,29 +484,39 @@ __kernel void sorted_ranks(__global const ulong* keys, uint n, uint id_bits,
   rank[id] = r;
 }
 
-// The triangles in Morton order, each as 9 floats: a work-item per triangle
-// in id order reads its vertices through the index buffer in file order and
-// stores the triangle at its rank: traversal then reads leaf triangles from
-// nearby memory. Scattered stores overlap where the scattered loads of
-// gathering in Morton order waited on each other (dragon, 2 cores: the
-// stage's 21-23 ms went to 16-18). Asking kGatherAhead triangles ahead for
-// the vertices and for the line the store will write took a further quarter
-// off this kernel's samples.
+// Triangles per work-item of scatter_triangles (kScatterChunk in device_types.hpp).
+#define kScatterChunk 8u
+
+// The triangles in Morton order, each as 9 floats: a work-item per
+// kScatterChunk triangles in id order reads their vertices through the index
+// buffer in file order and stores each triangle at its rank: traversal then
+// reads leaf triangles from nearby memory. Scattered stores overlap where the
+// scattered loads of gathering in Morton order waited on each other (dragon,
+// 2 cores: the stage's 21-23 ms went to 16-18). Asking kGatherAhead
+// triangles ahead for the vertices and for the line the store will write took
+// a further quarter off this kernel's samples; taking several triangles per
+// work-item loads their mesh's transform once (transform_of).
 __kernel void scatter_triangles(__global const uint* rank, uint n, __global const float* local_pos,
                                 __global const uint* tri_vertices, __global const float* transforms,
                                 __global const uint* mesh_tri_first, uint mesh_count,
                                 __global float* sorted_tris) {
-  uint t = get_global_id(0);
-  if (t >= n) return;
+  uint begin = get_global_id(0) * kScatterChunk;
+  if (begin >= n) return;
+  uint end = min(n, begin + kScatterChunk);
   SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
-  prefetch_triangle_ahead(in, t, n - 1);
-  prefetch_line(sorted_tris + 9 * rank[min(t + kGatherAhead, n - 1)]);
-  float3 a, b, c;
-  load_world_triangle(in, t, &a, &b, &c);
-  uint r = rank[t];
-  vstore3(a, 3 * r + 0, sorted_tris);
-  vstore3(b, 3 * r + 1, sorted_tris);
-  vstore3(c, 3 * r + 2, sorted_tris);
+  uint mesh = mesh_count;
+  Transform m;
+  for (uint t = begin; t < end; ++t) {
+    prefetch_triangle_ahead(in, t, n - 1);
+    prefetch_line(sorted_tris + 9 * rank[min(t + kGatherAhead, n - 1)]);
+    transform_of(in, t, &mesh, &m);
+    float3 a, b, c;
+    transform_corners(m, local_pos, vload3(t, tri_vertices), &a, &b, &c);
+    uint r = rank[t];
+    vstore3(a, 3 * r + 0, sorted_tris);
+    vstore3(b, 3 * r + 1, sorted_tris);
+    vstore3(c, 3 * r + 2, sorted_tris);
+  }
 }
 
 // The vertex ids of each triangle in Morton order, kept for the BVH refits:

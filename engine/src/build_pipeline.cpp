@@ -101,7 +101,7 @@ void BuildRun::bounds_and_keys() {
   enqueue(s.queue, s.k.morton_tables, 3 * 8 * 256);
   // The centres the bounds pass left in keys_a (x, y) and keys_b (z).
   set_args(s.k.morton_keys, s.keys_b, n, frame->grid_buffer, s.deposit, s.keys_a);
-  enqueue(s.queue, s.k.morton_keys, n);
+  enqueue(s.queue, s.k.morton_keys, (n + kMortonChunk - 1) / kMortonChunk);
   stage("morton");
 }
 
@@ -216,7 +216,7 @@ void BuildRun::enqueue_runs_and_triangles() {
   enqueue(s.queue, s.k.sorted_ranks, n);
   set_args(s.k.scatter_triangles, rank, n, s.local_pos, s.tri_vertices, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris);
-  enqueue(s.queue, s.k.scatter_triangles, n);
+  enqueue(s.queue, s.k.scatter_triangles, (n + kScatterChunk - 1) / kScatterChunk);
   if (s.keep_keys) {
     if (!frame->sorted_keys()) {
       frame->sorted_keys = frame_buffer(size_t(n) * 8);

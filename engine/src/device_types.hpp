@@ -29,6 +29,12 @@ struct DeviceNode {
 };
 static_assert(sizeof(DeviceNode) == 12);
 
+// Keys per work-item of morton_keys (kernels/morton.cl).
+inline constexpr uint32_t kMortonChunk = 8;
+
+// Triangles per work-item of scatter_triangles (kernels/tree.cl).
+inline constexpr uint32_t kScatterChunk = 8;
+
 // Leaves per work-item of tree_regions (kernels/regions.cl).
 inline constexpr uint32_t kRegionBlock = 32;
 
