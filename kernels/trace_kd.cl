@@ -11,27 +11,25 @@
 // (d == 0) go to the side holding their origin, or both when on the plane.
 //
 
-// Bound on the rounding error of t = (p - o) * inv_d, with a 4x margin.
-inline float crossing_slack(float p, float o, float inv_d, float t) {
-  return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
-}
+// Bound on the rounding error of t = (p - o) * inv_d, with a 4x margin. A
+// macro, so that one formula serves single rays, the three slabs of a box
+// (float3) and packets (trace_kd_packet.cl): OpenCL C has no overloading.
+#define crossing_slack(p, o, inv_d, t) (((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f)
 
 // Narrows [*t0, *t1] to where the ray is inside the box [lo, hi], each
 // crossing widened by its rounding bound; a component of d that is zero keeps
 // the interval when the origin lies within that slab. Returns whether any of
 // the interval is left. The three slabs go side by side in one vector: as a
 // loop over the axes, each component picked by selects, the kd trace of the
-// dragon's incoherent rays took 1.6 times as long. Each lane computes what
-// crossing_slack does, so the interval is the same.
+// dragon's incoherent rays took 1.6 times as long.
 inline bool clip_to_box(float3 o, float3 d, float3 inv_d, float3 lo, float3 hi, float* t0,
                         float* t1) {
   int3 flat = d == 0.0f;
   if (any3(flat & ((o < lo) | (o > hi)))) return false;
   float3 ta = (lo - o) * inv_d, tb = (hi - o) * inv_d;
   float3 tn = fmin(ta, tb), tf = fmax(ta, tb);
-  float3 ai = fabs(inv_d), ao = fabs(o);
-  float3 enter = tn - ((fabs(lo) + ao) * ai + fabs(tn)) * 0x1.0p-21f;
-  float3 leave = tf + ((fabs(hi) + ao) * ai + fabs(tf)) * 0x1.0p-21f;
+  float3 enter = tn - crossing_slack(lo, o, inv_d, tn);
+  float3 leave = tf + crossing_slack(hi, o, inv_d, tf);
   // A flat slab holding the origin constrains nothing.
   enter = select(enter, (float3)(-INFINITY), flat);
   leave = select(leave, (float3)(INFINITY), flat);

@@ -9,11 +9,6 @@
 // lists its own ray meets, in the same order, with the same intervals: closest
 // and any hits equal trace_kd's bit for bit at every packet width.
 
-// crossing_slack (trace_kd.cl) for every lane.
-inline floatP crossing_slack_p(float p, floatP o, floatP inv_d, floatP t) {
-  return ((fabs(p) + fabs(o)) * fabs(inv_d) + fabs(t)) * 0x1.0p-21f;
-}
-
 // clip_to_box (trace_kd.cl) for every lane: no direction component is zero
 // in a coherent packet.
 inline intP clip_to_box_p(const RayPacket* p, floatP ix, floatP iy, floatP iz, float3 lo, float3 hi,
@@ -24,8 +19,8 @@ inline intP clip_to_box_p(const RayPacket* p, floatP ix, floatP iy, floatP iz, f
     float l = get_axis(lo, a), h = get_axis(hi, a);
     floatP ta = (l - o[a]) * inv[a], tb = (h - o[a]) * inv[a];
     floatP tn = fmin(ta, tb), tf = fmax(ta, tb);
-    *t0 = fmax(*t0, tn - crossing_slack_p(l, o[a], inv[a], tn));
-    *t1 = fmin(*t1, tf + crossing_slack_p(h, o[a], inv[a], tf));
+    *t0 = fmax(*t0, tn - crossing_slack(l, o[a], inv[a], tn));
+    *t1 = fmin(*t1, tf + crossing_slack(h, o[a], inv[a], tf));
   }
   return *t0 <= *t1;
 }
@@ -128,7 +123,7 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
       uint near = da > 0.0f ? node_left(node) : node_right(node);
       uint far = da > 0.0f ? node_right(node) : node_left(node);
       floatP tp = (plane - oa) * ia;
-      floatP slack = crossing_slack_p(plane, oa, ia, tp);
+      floatP slack = crossing_slack(plane, oa, ia, tp);
       // trace_kd: near only when the crossing lies beyond the interval, far
       // only when before it, else both with the interval split there. The
       // split intervals equal the unsplit ones for near-only and far-only lanes.
