@@ -312,21 +312,34 @@ inline uint bvh_split_bit(ulong key_a, uint sub_a, ulong key_b, uint sub_b, uint
   return highest_differing_bit(key_a, key_b);
 }
 
+// Keys (or runs) per work-item of bvh_runs, compact_tree and sorted_ranks
+// (kRunChunk in device_types.hpp): a work-item over consecutive keys reads
+// each key and the header once, where one per key reread both.
+#define kRunChunk 8u
+
 // The BVH's runs, one per triangle: trunk_start the identity, split_bits each
 // adjacent pair's split bit; the count goes to header[kHeaderLeaves]. (The
 // BVH's nodes need no planes, so no codes are kept.)
 __kernel void bvh_runs(__global const ulong* keys, __global const uint* subs, uint n, uint id_bits,
                        __global uint* trunk_start, __global uchar* split_bits,
                        __global uint* header) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  if (i == 0) header[kHeaderLeaves] = n;
-  ulong key = keys[i];
-  trunk_start[i] = i;
+  uint begin = get_global_id(0) * kRunChunk;
+  if (begin >= n) return;
+  if (begin == 0) header[kHeaderLeaves] = n;
+  uint end = min(n, begin + kRunChunk);
   bool live = header[kHeaderSubCodes] != 0;
-  if (i + 1 < n)
-    split_bits[i] = (uchar)bvh_split_bit(key, live ? subs[i] : 0u, keys[i + 1],
-                                         live ? subs[i + 1] : 0u, id_bits);
+  ulong key = keys[begin];
+  uint sub = live ? subs[begin] : 0u;
+  for (uint i = begin; i < end; ++i) {
+    trunk_start[i] = i;
+    if (i + 1 < n) {
+      ulong next = keys[i + 1];
+      uint next_sub = live ? subs[i + 1] : 0u;
+      split_bits[i] = (uchar)bvh_split_bit(key, sub, next, next_sub, id_bits);
+      key = next;
+      sub = next_sub;
+    }
+  }
 }
 
 // Triangles (by centroid) in the runs [l, r].
@@ -421,9 +434,10 @@ inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total
 
 // The final tree, compacted: node_ids and leaf_ids are the exclusive scans of
 // link_bottom_up's in_tree and leaf_used, so nodes and leaves keep their
-// in-order (Morton) order without gaps. One work-item per run k writes the
-// first triangle of leaf k's runs (leaf_home) when run k starts a leaf, and
-// split node k when it is in the tree: its plane from the highest differing
+// in-order (Morton) order without gaps. A work-item per kRunChunk runs
+// writes, for each of its runs k, the first triangle of leaf k's runs
+// (leaf_home) when run k starts a leaf, and split node k when it is in the
+// tree: its plane from the highest differing
 // bit of runs k and k + 1 (the paper's Observation 1; for a split on a sub
 // code bit, the plane unique_compact computed), its children's compact
 // references and its split leaf.
@@ -434,36 +448,38 @@ __kernel void compact_tree(__global const ulong* plane_keys, __global const ucha
                            __global const uint* leaf_ids, __global KdNode* nodes,
                            __global uint* leaf_home, __global uint* split_leaf,
                            __global uint* header) {
-  uint k = get_global_id(0);
   uint count = header[kHeaderLeaves];
-  if (k >= count) return;
-  uint leaf_total = header[kHeaderLeafCount];
-  if (flag_of_scan(leaf_ids, k, count, leaf_total)) leaf_home[leaf_ids[k]] = trunk_start[k];
-  if (k == 0) leaf_home[leaf_total] = n;
-  if (k + 1 >= count) return;
-  if (!flag_of_scan(node_ids, k, count - 1, header[kHeaderNodes])) return;
-  uint2 c = (uint2)(children[2 * k], children[2 * k + 1]);
-  KdNode node;
-  // The BVH reads only a node's children (planes 0): its nodes get no plane.
-  uint axis = 0;
-  node.plane = 0.0f;
-  if (planes) {
-    uint bit = split_bits[k];
-    ulong plane_key = plane_keys[k + 1];
-    if (bit >= kSubBits) {
-      axis = grid->axis_of_bit[bit - kSubBits];
-      node.plane = split_plane(grid, extract, plane_key, bit - kSubBits);
-    } else {
-      axis = sub_axis(bit);
-      node.plane = as_float((uint)plane_key);
+  uint begin = get_global_id(0) * kRunChunk;
+  if (begin >= count) return;
+  uint end = min(count, begin + kRunChunk);
+  uint leaf_total = header[kHeaderLeafCount], node_total = header[kHeaderNodes];
+  if (begin == 0) leaf_home[leaf_total] = n;
+  for (uint k = begin; k < end; ++k) {
+    if (flag_of_scan(leaf_ids, k, count, leaf_total)) leaf_home[leaf_ids[k]] = trunk_start[k];
+    if (k + 1 >= count || !flag_of_scan(node_ids, k, count - 1, node_total)) continue;
+    uint2 c = (uint2)(children[2 * k], children[2 * k + 1]);
+    KdNode node;
+    // The BVH reads only a node's children (planes 0): its nodes get no plane.
+    uint axis = 0;
+    node.plane = 0.0f;
+    if (planes) {
+      uint bit = split_bits[k];
+      ulong plane_key = plane_keys[k + 1];
+      if (bit >= kSubBits) {
+        axis = grid->axis_of_bit[bit - kSubBits];
+        node.plane = split_plane(grid, extract, plane_key, bit - kSubBits);
+      } else {
+        axis = sub_axis(bit);
+        node.plane = as_float((uint)plane_key);
+      }
     }
+    node.axis_left = (axis << 30) | compact_ref(c.x, node_ids, leaf_ids);
+    node.right = compact_ref(c.y, node_ids, leaf_ids);
+    nodes[node_ids[k]] = node;
+    // The right subtree's leftmost leaf starts at run k + 1: the left subtree
+    // holds the leaves numbered below it (tree_regions).
+    split_leaf[node_ids[k]] = leaf_ids[k + 1];
   }
-  node.axis_left = (axis << 30) | compact_ref(c.x, node_ids, leaf_ids);
-  node.right = compact_ref(c.y, node_ids, leaf_ids);
-  nodes[node_ids[k]] = node;
-  // The right subtree's leftmost leaf starts at run k + 1: the left subtree
-  // holds the leaves numbered below it (tree_regions).
-  split_leaf[node_ids[k]] = leaf_ids[k + 1];
 }
 
 // The root's compact reference (one work-item, after compact_tree has read
@@ -474,14 +490,19 @@ __kernel void compact_root(__global const uint* node_ids, __global const uint* l
 }
 
 // Each sorted triangle's global id (sorted_ids), and each triangle's place
-// in the Morton order (rank, the inverse), from the sorted keys.
+// in the Morton order (rank, the inverse), from the sorted keys; kRunChunk
+// keys a work-item.
 __kernel void sorted_ranks(__global const ulong* keys, uint n, uint id_bits,
                            __global uint* sorted_ids, __global uint* rank) {
-  uint r = get_global_id(0);
-  if (r >= n) return;
-  uint id = (uint)(keys[r] & ((((ulong)1) << id_bits) - 1));
-  sorted_ids[r] = id;
-  rank[id] = r;
+  uint begin = get_global_id(0) * kRunChunk;
+  if (begin >= n) return;
+  uint end = min(n, begin + kRunChunk);
+  ulong mask = (((ulong)1) << id_bits) - 1;
+  for (uint r = begin; r < end; ++r) {
+    uint id = (uint)(keys[r] & mask);
+    sorted_ids[r] = id;
+    rank[id] = r;
+  }
 }
 
 // Triangles per work-item of scatter_triangles (kScatterChunk in device_types.hpp).

@@ -195,7 +195,7 @@ void BuildRun::enqueue_runs_and_triangles() {
   if (bvh) {
     // Every triangle a run.
     set_args(s.k.bvh_runs, *sorted, subs, n, id_bits, trunk_start, s.split_bits, s.header);
-    enqueue(s.queue, s.k.bvh_runs, n);
+    enqueue(s.queue, s.k.bvh_runs, (n + kRunChunk - 1) / kRunChunk);
   } else {
     set_args(s.k.unique_count, *sorted, subs, n, chunk, blocks, id_bits, s.header, s.block_sums);
     enqueue(s.queue, s.k.unique_count, blocks, 1);
@@ -213,7 +213,7 @@ void BuildRun::enqueue_runs_and_triangles() {
   // scatter_triangles). leaf_count is free until the radix tree.
   cl::Buffer& rank = s.leaf_count;
   set_args(s.k.sorted_ranks, *sorted, n, id_bits, frame->sorted_ids, rank);
-  enqueue(s.queue, s.k.sorted_ranks, n);
+  enqueue(s.queue, s.k.sorted_ranks, (n + kRunChunk - 1) / kRunChunk);
   set_args(s.k.scatter_triangles, rank, n, s.local_pos, s.tri_vertices, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, frame->sorted_tris);
   enqueue(s.queue, s.k.scatter_triangles, (n + kScatterChunk - 1) / kScatterChunk);
@@ -256,7 +256,7 @@ void BuildRun::radix_tree() {
   set_args(s.k.compact_tree, *codes, s.split_bits, uint32_t(bvh ? 0 : 1), trunk_start, n,
            frame->grid_buffer, s.extract, children, s.in_tree, s.leaf_used, frame->nodes,
            frame->leaf_home, bounds, s.header);
-  enqueue(s.queue, s.k.compact_tree, runs);
+  enqueue(s.queue, s.k.compact_tree, (runs + kRunChunk - 1) / kRunChunk);
   set_args(s.k.compact_root, s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.compact_root, 1, 1);
   stage("links");
