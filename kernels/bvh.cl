@@ -49,9 +49,7 @@ inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4No
     uint4 child = rebuilt[w].child;
     int4 used = child != (uint4)(kEmptyChild);
     uint children = (uint)(-(used.x + used.y + used.z + used.w));
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
-    if (atomic_inc(&visits[w]) + 1u != children) return;
-    mem_fence(CLK_GLOBAL_MEM_FENCE);
+    if (!last_arrival(visits, w, children)) return;
     __global float* node = wide + kWideFloats * w;
     float4 sides[6];
     for (uint k = 0; k < 6; ++k) sides[k] = select((float4)(INFINITY), vload4(k, node), used);

@@ -214,14 +214,15 @@ inline void prefetch_foreign(__global const float* tris, __global const uint* re
   }
 }
 
-// A bottom-up climb's hand-off at a node (a work-item per leaf climbs; at
-// each node the first child to arrive stops, the second, which then knows both
-// children are done, goes on): whether this arrival is the second. The fences
-// order the first arrival's stores before its count and the second's loads
-// after it (x86 atomics are fences; GPUs need them).
-inline bool second_arrival(__global uint* visits, uint node) {
+// A bottom-up climb's hand-off at a node of `children` children (a
+// work-item per leaf climbs; at each node every child but the last to arrive
+// stops, the last, which then knows all of them are done, goes on): whether
+// this arrival is the last. The fences order the earlier arrivals' stores
+// before their counts and the last one's loads after it (x86 atomics are
+// fences; GPUs need them).
+inline bool last_arrival(__global uint* visits, uint node, uint children) {
   mem_fence(CLK_GLOBAL_MEM_FENCE);
-  if (atomic_inc(&visits[node]) == 0u) return false;
+  if (atomic_inc(&visits[node]) + 1u != children) return false;
   mem_fence(CLK_GLOBAL_MEM_FENCE);
   return true;
 }

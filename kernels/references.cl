@@ -664,7 +664,7 @@ __kernel void node_content_boxes(__global const float* tris, __global const Grid
   uint p = leaf_parent[leaf];
   uint node = p == kNoParent ? kNoParent : p >> 1;
   while (node != kNoParent) {
-    if (!second_arrival(visits, node)) return;
+    if (!last_arrival(visits, node, 2u)) return;
     BoxArray leaves = {leaf_lo, leaf_hi, 3}, inner = {node_lo, node_hi, 3};
     float3 lo, hi;
     children_box(nodes[node], leaves, inner, &lo, &hi);

@@ -75,8 +75,9 @@ TEST(Bvh, RefitOfUnchangedPositionsReproducesTheRebuild) {
     const HostBvh a = download_bvh(*built), b = download_bvh(*refitted);
     ASSERT_EQ(a.nodes.size(), b.nodes.size()) << scene.name;
     EXPECT_EQ(a.root, b.root) << scene.name;
-    EXPECT_EQ(std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(HostBvh::Node)),
-              0)
+    // A tree of one leaf has no wide nodes (and memcmp may not be given their null data).
+    EXPECT_TRUE(a.nodes.empty() || std::memcmp(a.nodes.data(), b.nodes.data(),
+                                               a.nodes.size() * sizeof(HostBvh::Node)) == 0)
         << scene.name << ": the refit's wide nodes differ from the rebuild's";
     EXPECT_EQ(a.triangles, b.triangles) << scene.name;
 
