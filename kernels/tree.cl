@@ -437,10 +437,10 @@ inline bool flag_of_scan(__global const uint* ids, uint k, uint size, uint total
 // in-order (Morton) order without gaps. A work-item per kRunChunk runs
 // writes, for each of its runs k, the first triangle of leaf k's runs
 // (leaf_home) when run k starts a leaf, and split node k when it is in the
-// tree: its plane from the highest differing
-// bit of runs k and k + 1 (the paper's Observation 1; for a split on a sub
-// code bit, the plane unique_compact computed), its children's compact
-// references and its split leaf.
+// tree: its plane from the highest differing bit of runs k and k + 1 (the
+// paper's Observation 1; for a split on a sub code bit, the plane
+// unique_compact computed), its children's compact references and its split
+// leaf.
 __kernel void compact_tree(__global const ulong* plane_keys, __global const uchar* split_bits,
                            uint planes, __global const uint* trunk_start, uint n,
                            __global const Grid* grid, __global const uint* extract,
