@@ -128,7 +128,7 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
   Transform m;
   for (uint r = leaf_home[leaf]; r < end; ++r) {
     prefetch_vertices(local_pos, vload3(min(r + kGatherAhead, last), corners));
-    transform_of(in, sorted_ids[r], &mesh, &m);
+    transform_of(in, mesh_count > 1 ? sorted_ids[r] : 0u, &mesh, &m);
     float3 a, b, c;
     transform_corners(m, local_pos, vload3(r, corners), &a, &b, &c);
     vstore3(a, 3 * r + 0, tris);

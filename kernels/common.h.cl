@@ -136,8 +136,15 @@ typedef struct {
 // the dragon). Per component the same fused operations as row by row,
 // fma(r.x, p.x, fma(r.y, p.y, fma(r.z, p.z, r.w))), so every kernel's world
 // positions agree bit for bit; by columns they are three vector fmas.
+//
+// A mesh placed by the identity (a single mesh, a skinned mesh streamed in
+// world space: the common case) skips the arithmetic: the fmas give p back
+// exactly but for -0 becoming +0, which no comparison tells apart, and every
+// kernel takes the same branch, so they still agree. Without the fmas the
+// refit of the dragon took 7.3-8.5 ms against 10.3-11.2 (interleaved).
 typedef struct {
   float3 c0, c1, c2, c3;
+  int identity;
 } Transform;
 
 inline Transform load_transform(__global const float* m) {
@@ -147,10 +154,14 @@ inline Transform load_transform(__global const float* m) {
   t.c1 = (float3)(r0.y, r1.y, r2.y);
   t.c2 = (float3)(r0.z, r1.z, r2.z);
   t.c3 = (float3)(r0.w, r1.w, r2.w);
+  int4 same = (r0 == (float4)(1.0f, 0.0f, 0.0f, 0.0f)) & (r1 == (float4)(0.0f, 1.0f, 0.0f, 0.0f)) &
+              (r2 == (float4)(0.0f, 0.0f, 1.0f, 0.0f));
+  t.identity = all(same);
   return t;
 }
 
 inline float3 transform_point(Transform t, float3 p) {
+  if (t.identity) return p;
   return fma(t.c0, (float3)(p.x), fma(t.c1, (float3)(p.y), fma(t.c2, (float3)(p.z), t.c3)));
 }
 
