@@ -39,10 +39,13 @@ inline void store_slot(__global float* wide, uint slot, float3 lo, float3 hi) {
 // children's references from `rebuilt`, empty slots as a box no ray enters)
 // and takes the union of its children's boxes to the node's own slot in its
 // parent. min and max are exact, so a refit of unchanged positions gives the
-// rebuild's boxes bit for bit.
+// rebuild's boxes bit for bit. The node's children's summed surface area goes
+// to areas[node] (the refit policy's measure, bvh_area_partial): computed
+// here from the sides in registers, it spares the policy a second pass over
+// the nodes.
 inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4Node* rebuilt,
                           __global const uint* wide_parent_slot, __global uint* visits,
-                          __global float* wide) {
+                          __global float* wide, __global float* areas) {
   while (slot != kNoParent) {
     store_slot(wide, slot, lo, hi);
     uint w = slot / 4u;
@@ -60,6 +63,9 @@ inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4No
            hz = select(m, sides[5], used);
     lo = (float3)(min4(sides[0]), min4(sides[1]), min4(sides[2]));
     hi = (float3)(max4(hx), max4(hy), max4(hz));
+    float4 ex = sides[3] - sides[0], ey = sides[4] - sides[1], ez = sides[5] - sides[2];
+    float4 area = select((float4)(0.0f), 2.0f * (ex * ey + ey * ez + ez * ex), used);
+    areas[w] = (area.x + area.y) + (area.z + area.w);
     slot = wide_parent_slot[w];
   }
 }
@@ -82,7 +88,7 @@ inline void prefetch_climb(uint leaf, __global const uint* leaf_slot, __global c
 __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_home,
                         __global const uint* header, __global const uint* leaf_slot,
                         __global const uint* wide_parent_slot, __global const Bvh4Node* rebuilt,
-                        __global uint* visits, __global float* wide) {
+                        __global uint* visits, __global float* wide, __global float* areas) {
   uint leaf = get_global_id(0);
   if (leaf >= header[kHeaderLeafCount]) return;
   uint slot = leaf_slot[leaf];
@@ -96,7 +102,7 @@ __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_ho
     grow_box(&lo, &hi, b);
     grow_box(&lo, &hi, c);
   }
-  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide);
+  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
 }
 
 // The refit's one pass: a work-item per leaf reads its triangles' vertex ids
@@ -114,7 +120,7 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
                         __global const uint* leaf_home, __global const uint* header,
                         __global const uint* leaf_slot, __global const uint* wide_parent_slot,
                         __global const Bvh4Node* rebuilt, __global uint* visits,
-                        __global float* tris, __global float* wide) {
+                        __global float* tris, __global float* wide, __global float* areas) {
   uint leaf = get_global_id(0);
   if (leaf >= header[kHeaderLeafCount]) return;
   uint slot = leaf_slot[leaf];
@@ -138,7 +144,7 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
     grow_box(&lo, &hi, b);
     grow_box(&lo, &hi, c);
   }
-  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide);
+  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
 }
 
 // Depth parity of every node, top down: a work-item per block of
@@ -253,18 +259,14 @@ __kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header,
 
 // Per block of wide nodes, the sum of the surface areas of their children's
 // boxes (every leaf's and every wide node's but the root's; the refit policy
-// compares it with the last rebuild's). partials[g].
-__kernel void bvh_area_partial(__global const Bvh4Node* wide, uint count, uint chunk, uint blocks,
+// compares it with the last rebuild's), from each node's sum in areas
+// (wide_boxes_up). partials[g].
+__kernel void bvh_area_partial(__global const float* areas, uint count, uint chunk, uint blocks,
                                __global float* partials) {
   uint g = get_global_id(0);
   if (g >= blocks) return;
   uint begin = g * chunk, end = min(count, begin + chunk);
-  float4 sum = (float4)(0.0f);
-  for (uint i = begin; i < end; ++i) {
-    Bvh4Node w = wide[i];
-    float4 ex = w.hi_x - w.lo_x, ey = w.hi_y - w.lo_y, ez = w.hi_z - w.lo_z;
-    float4 area = 2.0f * (ex * ey + ey * ez + ez * ex);
-    sum += select(area, (float4)(0.0f), w.child == (uint4)(kEmptyChild));
-  }
-  partials[g] = (sum.x + sum.y) + (sum.z + sum.w);
+  float sum = 0.0f;
+  for (uint i = begin; i < end; ++i) sum += areas[i];
+  partials[g] = sum;
 }

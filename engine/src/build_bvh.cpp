@@ -18,12 +18,13 @@ namespace detail {
 
 namespace {
 
-/// Summed surface area of the wide nodes' child boxes: a block kernel's
-/// partial sums added on the host in block order (deterministic).
-double summed_area(Scene::Impl& s, const cl::Buffer& wide_nodes, uint32_t nodes) {
+/// Summed surface area of the wide nodes' child boxes, from each node's sum
+/// (areas, written by the climb): a block kernel's partial sums added on the
+/// host in block order (deterministic).
+double summed_area(Scene::Impl& s, const cl::Buffer& areas, uint32_t nodes) {
   if (nodes == 0) return 0.0;
   const uint32_t blocks = block_count(nodes), chunk = chunk_size(nodes, blocks);
-  set_args(s.k.bvh_area_partial, wide_nodes, nodes, chunk, blocks, s.partials);
+  set_args(s.k.bvh_area_partial, areas, nodes, chunk, blocks, s.partials);
   enqueue(s.queue, s.k.bvh_area_partial, blocks, 1);
   std::vector<float> partial(blocks);
   s.queue.enqueueReadBuffer(s.partials, CL_TRUE, 0, blocks * 4, partial.data());
@@ -62,8 +63,9 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   t.visits = s.in_tree;  // the node ids are dead after compact_tree
   const uint32_t zero = 0;
   if (wide_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(wide_total) * 4);
+  cl::Buffer areas = frame_buffer(std::max<size_t>(wide_total, 1) * 4);
   set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, s.header, t.leaf_slot, t.wide_parent_slot,
-           f.wide_nodes, t.visits, f.wide_nodes);
+           f.wide_nodes, t.visits, f.wide_nodes, areas);
   enqueue(s.queue, s.k.bvh_boxes, leaf_total);
   stage("boxes");
 
@@ -80,7 +82,7 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   t.wide_total = wide_total;
   t.wide_nodes = f.wide_nodes;
   std::copy(std::begin(head), std::end(head), std::begin(t.head));
-  t.area_at_rebuild = s.config.refit ? summed_area(s, f.wide_nodes, wide_total) : 0.0;
+  t.area_at_rebuild = s.config.refit ? summed_area(s, areas, wide_total) : 0.0;
   // Refits read the triangles' vertex ids in this build's order.
   if (s.config.refit) {
     t.corners = frame_buffer(size_t(n) * 12);
@@ -122,16 +124,17 @@ void BuildRun::bvh_refit() {
   if (t.wide_total > 0) s.queue.enqueueFillBuffer(t.visits, zero, 0, size_t(t.wide_total) * 4);
   f.wide_nodes = frame_buffer(std::max<size_t>(t.wide_total, 1) * sizeof(DeviceBvh4Node));
   f.wide_count = t.wide_total;
+  cl::Buffer areas = frame_buffer(std::max<size_t>(t.wide_total, 1) * 4);
   set_args(s.k.bvh_refit, f.sorted_ids, t.corners, s.local_pos, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, f.leaf_home, s.header, t.leaf_slot,
-           t.wide_parent_slot, t.wide_nodes, t.visits, f.sorted_tris, f.wide_nodes);
+           t.wide_parent_slot, t.wide_nodes, t.visits, f.sorted_tris, f.wide_nodes, areas);
   enqueue(s.queue, s.k.bvh_refit, t.leaf_total);
   stage("refit");
   // The policy: rebuild after refit_max_frames refits, or on the frame after
   // the boxes' summed surface area has grown past refit_max_area_growth
   // times the last rebuild's (a rebuilt tree would be tighter).
   t.refits_since_rebuild += 1;
-  const double area = summed_area(s, f.wide_nodes, t.wide_total);
+  const double area = summed_area(s, areas, t.wide_total);
   if (area > double(s.config.refit_max_area_growth) * t.area_at_rebuild) t.rebuild_next = true;
 
   TreeStats& stats = f.stats;
