@@ -1,6 +1,11 @@
 // Types and helpers shared by every pathkd program. The host prepends this file
 // to each kernel file before building it (engine/src/cl_programs.cpp); the
-// layouts here are mirrored in engine/src/device_types.hpp.
+// layouts here are mirrored in engine/src/device_types.hpp. Before it the host
+// defines, from its own constants, the numbers both sides count by
+// (host_constants in cl_programs.cpp; meanings in device_types.hpp): each
+// work-item's share of the streaming passes (kMortonChunk, kRunChunk,
+// kScatterChunk) and of the top-down walks (kRegionBlock), the build header's
+// words (kHeader*) and an instance record's words (kInstanceWords).
 
 #define kNoChild 0xFFFFFFFFu
 #define kOversized 0xFFFFFFFFu
@@ -10,21 +15,6 @@
 #define kStackSize 64
 // No parent: the root's entry in parent arrays.
 #define kNoParent 0xFFFFFFFFu
-// Leaves per work-item of the top-down walks (regions.cl, bvh.cl).
-#define kRegionBlock 32u
-
-// Header words of a build (device buffer of uints).
-#define kHeaderLeaves 0     // distinct Morton codes = leaves
-#define kHeaderRoot 1       // child reference of the root
-#define kHeaderWideNodes 2  // 4-wide BVH nodes
-#define kHeaderOversized 3  // triangles on the always-tested list
-#define kHeaderMaxDepth 4   // internal nodes on the deepest leaf path
-#define kHeaderNodes 5      // split nodes in use (the rest were collapsed)
-#define kHeaderLeafCount 6  // leaves in use
-#define kHeaderLongRun 7    // a run of equal sorted top bits too long to order alone (sort_buckets)
-#define kHeaderSubCodes 8   // some run of equal codes got sub codes (mark_long_runs, tree.cl)
-#define kHeaderMaybeLongRuns 9  // sort_buckets met a run longer than a leaf
-#define kHeaderWords 11
 
 // A hint to start loading the cache line at p, for gathers whose addresses
 // are known some iterations ahead. PoCL's prefetch() is an empty function, so

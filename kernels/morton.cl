@@ -123,9 +123,6 @@ inline ulong deposit_axis(__global const ulong* deposit, uint a, uint q) {
   return t[q & 255u] | t[256 + ((q >> 8) & 255u)] | t[512 + ((q >> 16) & 255u)];
 }
 
-// Keys per work-item of morton_keys (kMortonChunk in device_types.hpp).
-#define kMortonChunk 8u
-
 // Key of every triangle: its bounding-box centre's code, with its id below.
 // The centres come from triangle_bounds_partial (x, y in the key's own slot).
 // A work-item takes kMortonChunk consecutive triangles with the grid's

@@ -20,10 +20,10 @@ typedef struct {
   uint count;  // instances in a leaf; 0 for an internal node
 } TopNode;
 
-// An instance: world-to-object rows (12 floats), its mesh index, then its
-// bottom level's first node, leaf-table entry and triangle in the pool, and
-// its root reference.
-#define kInstanceWords 20
+// An instance (kInstanceWords words, from the host's top_level.hpp):
+// world-to-object rows (12 floats), its mesh index, then its bottom level's
+// first node, leaf-table entry and triangle in the pool, and its root
+// reference.
 
 inline bool top_box_entered(__global const TopNode* node, float3 o, float3 d, float3 inv,
                             float tmin, float t_far) {

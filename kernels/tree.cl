@@ -313,9 +313,8 @@ inline uint bvh_split_bit(ulong key_a, uint sub_a, ulong key_b, uint sub_b, uint
 }
 
 // Keys (or runs) per work-item of bvh_runs, compact_tree and sorted_ranks
-// (kRunChunk in device_types.hpp): a work-item over consecutive keys reads
+// (kRunChunk, from device_types.hpp): a work-item over consecutive keys reads
 // each key and the header once, where one per key reread both.
-#define kRunChunk 8u
 
 // The BVH's runs, one per triangle: trunk_start the identity, split_bits each
 // adjacent pair's split bit; the count goes to header[kHeaderLeaves]. (The
@@ -504,9 +503,6 @@ __kernel void sorted_ranks(__global const ulong* keys, uint n, uint id_bits,
     rank[id] = r;
   }
 }
-
-// Triangles per work-item of scatter_triangles (kScatterChunk in device_types.hpp).
-#define kScatterChunk 8u
 
 // The triangles in Morton order, each as 9 floats: a work-item per
 // kScatterChunk triangles in id order reads their vertices through the index

@@ -50,18 +50,20 @@ struct DeviceBvh4Node {
 };
 static_assert(sizeof(DeviceBvh4Node) == 112);
 
-// Header words (kernels/common.h.cl).
+// Words of a build's header (a device buffer of uints). The kernels get
+// these and the work shapes above as #defines from the same values
+// (host_constants, cl_programs.cpp).
 enum HeaderWord : uint32_t {
-  kHeaderLeaves = 0,
-  kHeaderRoot = 1,
-  kHeaderWideNodes = 2,
-  kHeaderOversized = 3,
-  kHeaderMaxDepth = 4,
-  kHeaderNodes = 5,
-  kHeaderLeafCount = 6,
-  kHeaderLongRun = 7,
-  kHeaderSubCodes = 8,
-  kHeaderMaybeLongRuns = 9,
+  kHeaderLeaves = 0,     // distinct Morton codes = leaves
+  kHeaderRoot = 1,       // child reference of the root
+  kHeaderWideNodes = 2,  // 4-wide BVH nodes
+  kHeaderOversized = 3,  // triangles on the always-tested list
+  kHeaderMaxDepth = 4,   // internal nodes on the deepest leaf path
+  kHeaderNodes = 5,      // split nodes in use (the rest were collapsed)
+  kHeaderLeafCount = 6,  // leaves in use
+  kHeaderLongRun = 7,    // a run of equal sorted top bits too long to order alone (sort_buckets)
+  kHeaderSubCodes = 8,   // some run of equal codes got sub codes (mark_long_runs, tree.cl)
+  kHeaderMaybeLongRuns = 9,  // sort_buckets met a run longer than a leaf
   kHeaderWords = 11,
 };
 
