@@ -251,28 +251,6 @@ inline void load_world_triangle(SceneInput in, uint t, float3* a, float3* b, flo
 inline float3 min_finite(float3 a, float3 b) { return select(a, b, b < a); }
 inline float3 max_finite(float3 a, float3 b) { return select(a, b, b > a); }
 
-// Boxes in a float array: box j's corners at lo + stride * j and hi + stride * j (the kd
-// content boxes keep two arrays, stride 3).
-typedef struct {
-  __global const float* lo;
-  __global const float* hi;
-  uint stride;
-} BoxArray;
-
-// The union of the boxes of node n's two children, each in the leaf or the node boxes: what a
-// bottom-up climb over the binary tree (references.cl's node_content_boxes) writes at a node.
-inline void children_box(KdNode n, BoxArray leaves, BoxArray nodes, float3* lo, float3* hi) {
-  uint c[2] = {node_left(n), node_right(n)};
-  *lo = (float3)(INFINITY);
-  *hi = (float3)(-INFINITY);
-  for (uint i = 0; i < 2; ++i) {
-    BoxArray a = ref_is_leaf(c[i]) ? leaves : nodes;
-    uint at = a.stride * ref_index(c[i]);
-    *lo = min_finite(*lo, vload3(0, a.lo + at));
-    *hi = max_finite(*hi, vload3(0, a.hi + at));
-  }
-}
-
 // The bounding box of triangle (a, b, c).
 inline void triangle_box(float3 a, float3 b, float3 c, float3* lo, float3* hi) {
   *lo = min_finite(min_finite(a, b), c);

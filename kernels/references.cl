@@ -652,6 +652,23 @@ __kernel void leaf_content_boxes(__global const float* tris, __global const Grid
 // the second, which knows both children are done, writes the node's box
 // (as bvh.cl's climb does over the wide nodes). visits is zero on entry.
 #define kClipFraction 0.5f
+
+// The union of the content boxes of node n's two children, each a leaf's
+// (leaf_lo, leaf_hi) or a node's (node_lo, node_hi), 3 floats a corner.
+inline void children_box(KdNode n, __global const float* leaf_lo, __global const float* leaf_hi,
+                         __global const float* node_lo, __global const float* node_hi, float3* lo,
+                         float3* hi) {
+  uint c[2] = {node_left(n), node_right(n)};
+  *lo = (float3)(INFINITY);
+  *hi = (float3)(-INFINITY);
+  for (uint i = 0; i < 2; ++i) {
+    bool leaf = ref_is_leaf(c[i]);
+    uint j = ref_index(c[i]);
+    *lo = min_finite(*lo, vload3(j, leaf ? leaf_lo : node_lo));
+    *hi = max_finite(*hi, vload3(j, leaf ? leaf_hi : node_hi));
+  }
+}
+
 __kernel void node_content_boxes(__global const float* tris, __global const Grid* grid,
                                  __global KdNode* nodes, __global const uint* leaf_parent,
                                  __global const uint* node_parent, __global const Box* node_region,
@@ -665,9 +682,8 @@ __kernel void node_content_boxes(__global const float* tris, __global const Grid
   uint node = p == kNoParent ? kNoParent : p >> 1;
   while (node != kNoParent) {
     if (!last_arrival(visits, node, 2u)) return;
-    BoxArray leaves = {leaf_lo, leaf_hi, 3}, inner = {node_lo, node_hi, 3};
     float3 lo, hi;
-    children_box(nodes[node], leaves, inner, &lo, &hi);
+    children_box(nodes[node], leaf_lo, leaf_hi, node_lo, node_hi, &lo, &hi);
     uint end = node_first[node + 1];
     float3 rlo, rhi;
     load_region(node_region, node, &rlo, &rhi);
