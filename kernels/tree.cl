@@ -123,18 +123,25 @@ inline float sub_plane(__global const Grid* grid, __global const uint* extract, 
 }
 
 // Two passes, one work-item per block each, so that no work-item reads keys
-// another is rewriting. mark_long_runs finds the runs of equal codes that
-// start in its block (reading the keys only). Each run longer than
-// max_leaf_size is listed by its first position in the block's own part of
-// `runs` (runs[begin + m]: fewer runs start in a block than it has keys),
-// their number in run_count[block], its length in subs at its first position,
-// and gets, at each of its positions in scratch, its sub code (of each
-// triangle's box centre as the bounds pass computes it) above its id. The
-// other runs that start in the block get sub code 0 in subs. Any long run
-// sets header[kHeaderSubCodes]; without one, the passes after it need not
-// read subs. Without a run of equal sorted bits longer than a leaf
-// (header[kHeaderMaybeLongRuns], from the sort) there is no long run, and
-// the pass only says so (on the dragon it read every key for nothing).
+// another is rewriting. mark_long_runs finds the runs of equal codes longer
+// than max_leaf_size that start in its block (reading the keys only). Each is
+// listed by its first position in the block's own part of `runs`
+// (runs[begin + m]: fewer runs start in a block than it has keys), their
+// number in run_count[block], its length in subs at its first position, and
+// gets, at each of its positions in scratch, its sub code (of each
+// triangle's box centre as the bounds pass computes it) above its id. Any
+// long run sets header[kHeaderSubCodes]; without one, the passes after it
+// need not read subs (nor clear_subs zero them). Without a run of equal sorted
+// bits longer than a leaf (header[kHeaderMaybeLongRuns], from the sort) there
+// is no long run, and the pass only says so.
+//
+// A run of more than L = max_leaf_size keys holds at least one position that
+// is a multiple of L, so the pass looks only there: at each multiple m, unless
+// m - L holds the same code (the run was met at an earlier multiple), it finds
+// the run's start (fewer than L steps back) and, if that start is in the
+// block, its end. It reads about 3 keys in L instead of every key (the
+// dragon's BVH, whose sort does flag runs longer than its leaves of 8, spent
+// 2.4% of a rebuild's samples reading them all).
 __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch, uint n,
                              uint chunk, uint blocks, uint id_bits, uint max_leaf_size,
                              __global const Grid* grid, __global const uint* extract,
@@ -151,43 +158,59 @@ __kernel void mark_long_runs(__global const ulong* keys, __global ulong* scratch
   uint begin = g * chunk, end = min(n, begin + chunk);
   ulong id_mask = (((ulong)1) << id_bits) - 1;
   SceneInput in = {local_pos, tri_vertices, transforms, mesh_tri_first, mesh_count};
-  uint i = begin;
-  if (i > 0 && i < end) {
-    // Skip the end of the run that started in the block before.
-    ulong before = key_code(keys[i - 1], id_bits);
-    while (i < end && key_code(keys[i], id_bits) == before) ++i;
-  }
+  uint step = max_leaf_size;
+  // A run starting at s in the block holds a multiple of L in [s, s + L).
+  uint last = min(n, end + step - 1u);
   uint listed = 0;
-  while (i < end) {
-    ulong code = key_code(keys[i], id_bits);
-    uint j = i + 1;
+  for (uint m = (begin + step - 1u) / step * step; m < last; m += step) {
+    ulong code = key_code(keys[m], id_bits);
+    if (m >= step && key_code(keys[m - step], id_bits) == code) continue;
+    uint i = m;
+    while (i > 0 && key_code(keys[i - 1], id_bits) == code) --i;
+    if (i < begin || i >= end) continue;  // another block's run
+    uint j = m + 1;
     while (j < n && key_code(keys[j], id_bits) == code) ++j;
-    if (j - i > max_leaf_size) {
-      runs[begin + listed] = i;
-      subs[i] = j - i;
-      ++listed;
-      SubGrid frame = sub_grid_of(grid, extract, code);
-      for (uint k = i; k < j; ++k) {
-        uint id = (uint)(keys[k] & id_mask);
-        float3 a, b, c, tlo, thi;
-        load_world_triangle(in, id, &a, &b, &c);
-        triangle_box(a, b, c, &tlo, &thi);
-        scratch[k] = ((ulong)sub_code(frame, 0.5f * (tlo + thi)) << 32) | id;
-      }
-    } else {
-      for (uint k = i; k < j; ++k) subs[k] = 0u;
+    if (j - i <= max_leaf_size) continue;
+    runs[begin + listed] = i;
+    subs[i] = j - i;
+    ++listed;
+    SubGrid frame = sub_grid_of(grid, extract, code);
+    for (uint k = i; k < j; ++k) {
+      uint id = (uint)(keys[k] & id_mask);
+      float3 a, b, c, tlo, thi;
+      load_world_triangle(in, id, &a, &b, &c);
+      triangle_box(a, b, c, &tlo, &thi);
+      scratch[k] = ((ulong)sub_code(frame, 0.5f * (tlo + thi)) << 32) | id;
     }
-    i = j;
   }
   run_count[g] = listed;
   if (listed > 0) atomic_or(&header[kHeaderSubCodes], 1u);
+}
+
+// Where some run got sub codes, every key outside the long runs gets sub code
+// 0 (the block's own keys but its listed runs' starts, which hold their
+// lengths).
+__kernel void clear_subs(uint n, uint chunk, uint blocks, __global const uint* runs,
+                         __global const uint* run_count, __global const uint* header,
+                         __global uint* subs) {
+  uint g = get_global_id(0);
+  if (g >= blocks || header[kHeaderSubCodes] == 0u) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  uint listed = run_count[g], m = 0;
+  for (uint k = begin; k < end; ++k) {
+    if (m < listed && runs[begin + m] == k) {
+      ++m;
+      continue;
+    }
+    subs[k] = 0u;
+  }
 }
 
 // Then order_long_runs reorders each run its block listed by (sub code, id)
 // with a stable LSD radix sort of 10 bits a pass, between scratch and the
 // run's own range of keys, and writes its keys back (same code, ids in the
 // new order) with their sub codes; every other key keeps its place and the
-// sub code 0 the host filled in.
+// sub code 0 mark_long_runs gave it.
 __kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uint chunk,
                               uint blocks, uint id_bits, __global const uint* runs,
                               __global const uint* run_count, __global uint* subs) {

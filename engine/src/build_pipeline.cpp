@@ -189,6 +189,8 @@ void BuildRun::enqueue_runs_and_triangles() {
            frame->grid_buffer, s.extract, s.local_pos, s.tri_vertices, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, long_runs, s.block_sums, subs, s.header);
   enqueue(s.queue, s.k.mark_long_runs, blocks, 1);
+  set_args(s.k.clear_subs, n, chunk, blocks, long_runs, s.block_sums, s.header, subs);
+  enqueue(s.queue, s.k.clear_subs, blocks, 1);
   set_args(s.k.order_long_runs, *sorted, *codes, chunk, blocks, id_bits, long_runs, s.block_sums,
            subs);
   enqueue(s.queue, s.k.order_long_runs, blocks, 1);

@@ -184,6 +184,7 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.sorted_corners = cl::Kernel(tree, "sorted_corners");
     k.sorted_ranks = cl::Kernel(tree, "sorted_ranks");
     k.mark_long_runs = cl::Kernel(tree, "mark_long_runs");
+    k.clear_subs = cl::Kernel(tree, "clear_subs");
     k.order_long_runs = cl::Kernel(tree, "order_long_runs");
     k.bvh_runs = cl::Kernel(tree, "bvh_runs");
     k.scatter_triangles = cl::Kernel(tree, "scatter_triangles");
