@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <set>
 
 #include "test_util.hpp"
@@ -228,6 +229,44 @@ TEST(Stages, ShortRunOfEqualCodesIsSplitToo) {
   const std::vector<Ray> at = rays_between(43, 200, -0.05, 0.05, 0.0, 5e-4);
   rays.insert(rays.end(), at.begin(), at.end());
   expect_hits_match_both(*second, oracle, rays, s.name);
+}
+
+TEST(Stages, EveryRunLongerThanALeafGetsSubCodes) {
+  // mark_long_runs looks for runs longer than a leaf of L only at positions that are multiples
+  // of L (tree.cl). Runs of every length from L + 1 to 4 L at scattered places (so that their
+  // starts fall at every offset from a multiple, and some cross a work-item's block of keys),
+  // with leaves of 1, 5 and 16: the tree checks recompute every key's sub code (0 outside the
+  // long runs) and would name a run the pass missed or a short one it gave sub codes.
+  for (const uint32_t leaf : {1u, 5u, 16u}) {
+    const TestScene soup = random_soup(51, 1000);
+    TestScene s = soup;
+    std::mt19937_64 rng(52 + leaf);
+    std::uniform_real_distribution<float> at(0.05f, 0.95f);
+    for (uint32_t k = 0; k < 3 * leaf + 12; ++k) {
+      const uint32_t length = leaf + 1 + k % (3 * leaf);
+      TestScene cluster = random_soup(100 + k, length, {2e-4f, 0.2f, 0.5f});
+      const float offset[3] = {at(rng), at(rng), at(rng)};
+      for (MeshData& m : cluster.meshes) {
+        for (size_t i = 0; i < m.positions.size(); ++i) m.positions[i] += offset[i % 3];
+      }
+      s.meshes.insert(s.meshes.end(), cluster.meshes.begin(), cluster.meshes.end());
+    }
+    s.name += " with runs of " + std::to_string(leaf + 1) + " to " + std::to_string(4 * leaf) +
+              " equal codes, leaf " + std::to_string(leaf);
+    BuildConfig cfg;  // kd
+    cfg.max_code_bits = 27;
+    cfg.max_leaf_size = leaf;
+    const TwoBuilds b(s, cfg);
+    const auto& [first, second, oracle_scene, tree, scene] = b;
+    ASSERT_GE(longest_run(tree.sorted_keys, tree.grid.id_bits), 2 * leaf + 1)
+        << s.name << ": no long runs of equal codes: the test proves nothing";
+    const std::set<uint32_t> subs(tree.sorted_subs.begin(), tree.sorted_subs.end());
+    EXPECT_GT(subs.size(), size_t(leaf) + 1) << s.name << ": the runs got no sub codes";
+    EXPECT_TRUE(frame_bytes(*first) == frame_bytes(*second)) << s.name << ": two builds differ";
+    Oracle oracle(oracle_scene);
+    // Rays aimed at the soup (a ray aimed inside a triangle 1e-5 across grazes its edges).
+    expect_hits_match_both(*second, oracle, mixed_rays(53, 200, soup), s.name);
+  }
 }
 
 TEST(Stages, KdNodesClipToTheirContents) {
