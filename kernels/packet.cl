@@ -19,6 +19,7 @@
 #define intP PK_CAT(int, PATHKD_PACKET)
 #define uintP PK_CAT(uint, PATHKD_PACKET)
 #define vstoreP PK_CAT(vstore, PATHKD_PACKET)
+#define vloadP PK_CAT(vload, PATHKD_PACKET)
 #ifdef PATHKD_HAS_FP64
 #define doubleP PK_CAT(double, PATHKD_PACKET)
 #define convert_doubleP PK_CAT(convert_double, PATHKD_PACKET)
@@ -199,6 +200,45 @@ inline void relative_p(const RayPacket* p, float3 v, floatP* rx, floatP* ry, flo
   *rz = pick_axis_p(p->kz, a0, a1, a2);
 }
 
+#ifdef PATHKD_HAS_FP64
+// The lanes' edge functions where nU, nV or nW says a float one cannot be
+// trusted, replaced by exact_edges (triangle_test.cl) of that lane's ray, as
+// the one-ray test replaces them (rare: a ray within rounding of an edge).
+inline void exact_edges_p(const RayPacket* p, float3 v0, float3 v1, float3 v2, intP nU, intP nV,
+                          intP nW, floatP* U, floatP* V, floatP* W) {
+  float u[kLanes], v[kLanes], w[kLanes], ox[kLanes], oy[kLanes], oz[kLanes];
+  double dx[kLanes], dy[kLanes], dz[kLanes];
+  int a[kLanes], b[kLanes], c[kLanes], kx[kLanes], ky[kLanes], kz[kLanes];
+  vstoreP(*U, 0, u);
+  vstoreP(*V, 0, v);
+  vstoreP(*W, 0, w);
+  vstoreP(nU, 0, a);
+  vstoreP(nV, 0, b);
+  vstoreP(nW, 0, c);
+  vstoreP(p->ox, 0, ox);
+  vstoreP(p->oy, 0, oy);
+  vstoreP(p->oz, 0, oz);
+  vstoreP(p->dx, 0, dx);
+  vstoreP(p->dy, 0, dy);
+  vstoreP(p->dz, 0, dz);
+  vstoreP(p->kx, 0, kx);
+  vstoreP(p->ky, 0, ky);
+  vstoreP(p->kz, 0, kz);
+  for (uint k = 0; k < kLanes; ++k) {
+    if (!(a[k] | b[k] | c[k])) continue;
+    double3 e = exact_edges((double3)((double)ox[k], (double)oy[k], (double)oz[k]),
+                            (double3)(dx[k], dy[k], dz[k]),
+                            (uint4)((uint)kx[k], (uint)ky[k], (uint)kz[k], 3u), v0, v1, v2);
+    if (a[k]) u[k] = (float)e.x;
+    if (b[k]) v[k] = (float)e.y;
+    if (c[k]) w[k] = (float)e.z;
+  }
+  *U = vloadP(0, u);
+  *V = vloadP(0, v);
+  *W = vloadP(0, w);
+}
+#endif
+
 // intersect_triangle (triangle_test.cl) for every lane in `active`: returns
 // the lanes hit within [tmin, t_best] and their t, u, v.
 inline intP intersect_triangle_p(const RayPacket* p, float3 v0, float3 v1, float3 v2, floatP t_best,
@@ -214,17 +254,27 @@ inline intP intersect_triangle_p(const RayPacket* p, float3 v0, float3 v1, float
   floatP V = Ax * Cy - Ay * Cx;
   floatP W = Bx * Ay - By * Ax;
 #ifdef PATHKD_HAS_FP64
-  intP zero = (U == 0.0f) | (V == 0.0f) | (W == 0.0f);
-  if (any_lane(zero & active)) {
-    doubleP dAx = convert_doubleP(Ax), dAy = convert_doubleP(Ay);
-    doubleP dBx = convert_doubleP(Bx), dBy = convert_doubleP(By);
-    doubleP dCx = convert_doubleP(Cx), dCy = convert_doubleP(Cy);
-    floatP U2 = convert_floatP(dCx * dBy - dCy * dBx);
-    floatP V2 = convert_floatP(dAx * dCy - dAy * dCx);
-    floatP W2 = convert_floatP(dBx * dAy - dBy * dAx);
-    U = zero ? U2 : U;
-    V = zero ? V2 : V;
-    W = zero ? W2 : W;
+  // The one-ray test's error bounds, lane by lane (the same operations),
+  // after its cheaper bound on all three.
+  floatP R = max_p(max_p(max_p(max_p(fabs(Akx), fabs(Aky)), max_p(fabs(Az), fabs(Bkx))),
+                         max_p(max_p(fabs(Bky), fabs(Bz)), max_p(fabs(Ckx), fabs(Cky)))),
+                   fabs(Cz));
+  floatP aAx = fabs(Ax), aAy = fabs(Ay), aBx = fabs(Bx), aBy = fabs(By), aCx = fabs(Cx),
+         aCy = fabs(Cy);
+  floatP S = max_p(max_p(max_p(aAx, aAy), max_p(aBx, aBy)), max_p(aCx, aCy));
+  floatP smallest = min_p(min_p(fabs(U), fabs(V)), fabs(W));
+  if (any_lane(active & (smallest <= kEdgeError * 8.0f * (R * S)))) {
+    floatP asx = fabs(p->sx), asy = fabs(p->sy);
+    floatP mAx = fabs(Akx) + asx * fabs(Az), mAy = fabs(Aky) + asy * fabs(Az);
+    floatP mBx = fabs(Bkx) + asx * fabs(Bz), mBy = fabs(Bky) + asy * fabs(Bz);
+    floatP mCx = fabs(Ckx) + asx * fabs(Cz), mCy = fabs(Cky) + asy * fabs(Cz);
+    intP nU = active &
+              (fabs(U) <= kEdgeError * ((mCx * aBy + mBx * aCy) + (mCy * aBx + mBy * aCx)));
+    intP nV = active &
+              (fabs(V) <= kEdgeError * ((mAx * aCy + mCx * aAy) + (mAy * aCx + mCy * aAx)));
+    intP nW = active &
+              (fabs(W) <= kEdgeError * ((mBx * aAy + mAx * aBy) + (mBy * aAx + mAy * aBx)));
+    if (any_lane(nU | nV | nW)) exact_edges_p(p, v0, v1, v2, nU, nV, nW, &U, &V, &W);
   }
 #endif
   intP hit =

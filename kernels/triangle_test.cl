@@ -51,6 +51,41 @@ inline RayFrame make_ray_frame(float3 o, float3 d, float tmin, float tmax) {
   return f;
 }
 
+#ifdef PATHKD_HAS_FP64
+inline double pick_axis_d(double3 v, uint k) { return k == 0u ? v.x : (k == 1u ? v.y : v.z); }
+
+// The three edge functions (U, V, W) of intersect_triangle in double, from the
+// vertices themselves: translated, sheared and multiplied in double, with the
+// frame's axis order perm and the direction d. Differences of floats are
+// exact in double, so the only errors are the shear's and the products'
+// roundings, 2^-50 or so of the float test's own: a ray that misses an edge by
+// a sixteenth of a float ulp (one did on the benchmark's slivers) is told
+// apart. The packet test (packet.cl) calls it too, lane by lane, so both
+// give the same bits.
+inline double3 exact_edges(double3 o, double3 d, uint4 perm, float3 v0, float3 v1, float3 v2) {
+  double dz = pick_axis_d(d, perm.z);
+  double sx = pick_axis_d(d, perm.x) / dz, sy = pick_axis_d(d, perm.y) / dz;
+  double3 a = convert_double3(v0) - o, b = convert_double3(v1) - o, c = convert_double3(v2) - o;
+  double Az = pick_axis_d(a, perm.z), Bz = pick_axis_d(b, perm.z), Cz = pick_axis_d(c, perm.z);
+  double Ax = pick_axis_d(a, perm.x) - sx * Az, Ay = pick_axis_d(a, perm.y) - sy * Az;
+  double Bx = pick_axis_d(b, perm.x) - sx * Bz, By = pick_axis_d(b, perm.y) - sy * Bz;
+  double Cx = pick_axis_d(c, perm.x) - sx * Cz, Cy = pick_axis_d(c, perm.y) - sy * Cz;
+  return (double3)(Cx * By - Cy * Bx, Ax * Cy - Ay * Cx, Bx * Ay - By * Ax);
+}
+#endif
+
+// A bound on a float edge function's error against exact arithmetic on the
+// same float inputs. The sheared coordinates carry the rounding of the
+// translation and shear before their cancellation, about FLT_EPSILON times
+// m = |k| + |s z| (the magnitudes the shear subtracts), so the edge function
+// px qy - py qx of vertices p and q errs by about 4 FLT_EPSILON (m_px |q_y| +
+// m_qx |p_y| + m_py |q_x| + m_qy |p_x|), its own products and difference
+// adding less. The bound is 2^-20 (8 FLT_EPSILON) times that sum, added in an
+// order that does not depend on which vertex is p (both triangles on an edge
+// compute the same bound). An edge function within it has no sign the float
+// test can trust.
+#define kEdgeError 0x1.0p-20f
+
 // Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.
 inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v2, float t_best,
                                float* t_out, float* u_out, float* v_out) {
@@ -67,11 +102,45 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   float V = Ax * Cy - Ay * Cx;
   float W = Bx * Ay - By * Ax;
 #ifdef PATHKD_HAS_FP64
-  // Exactly zero edge functions are re-evaluated in double, as the paper advises.
-  if ((U == 0.0f) | (V == 0.0f) | (W == 0.0f)) {
-    U = (float)((double)Cx * (double)By - (double)Cy * (double)Bx);
-    V = (float)((double)Ax * (double)Cy - (double)Ay * (double)Cx);
-    W = (float)((double)Bx * (double)Ay - (double)By * (double)Ax);
+  // An edge function within its error bound of zero (the paper re-evaluates
+  // exactly zero ones in double) is taken from exact_edges instead. Each
+  // edge's bound depends only on its own two vertices (the same for both
+  // triangles sharing the edge, which compute the same function negated), so
+  // neighbours still decide a shared edge alike: the test stays watertight.
+  // First a cheaper bound on all three (every magnitude above is at most the
+  // largest relative coordinate R, twice that with the shear, |s| <= 1, and
+  // every sheared one at most S; rounding is monotonic, so the float bound
+  // below is never under the three): nearly every test stops here.
+  // (Compare and select: no NaN reaches them, and fmax's NaN rules cost.)
+  float4 aA = fabs(A), aB = fabs(B), aC = fabs(C);
+  float4 r4 = aA > aB ? aA : aB;
+  r4 = r4 > aC ? r4 : aC;
+  float4 s4 = fabs((float4)(Ax, Ay, Bx, By)), c4 = fabs((float4)(Cx, Cy, Cx, Cy));
+  s4 = s4 > c4 ? s4 : c4;
+  float R = r4.x > r4.y ? r4.x : r4.y;
+  R = R > r4.z ? R : r4.z;
+  float2 s2max = s4.xy > s4.zw ? s4.xy : s4.zw;
+  float S = s2max.x > s2max.y ? s2max.x : s2max.y;
+  float aU = fabs(U), aV = fabs(V), aW = fabs(W);
+  float smallest = aU < aV ? aU : aV;
+  smallest = smallest < aW ? smallest : aW;
+  if (smallest <= kEdgeError * 8.0f * (R * S)) {
+    float2 s2 = fabs((float2)(f->sx, f->sy));
+    float2 mA = fabs(A.xy) + s2 * fabs(Az), mB = fabs(B.xy) + s2 * fabs(Bz),
+           mC = fabs(C.xy) + s2 * fabs(Cz);
+    // Edge (p, q) of each function: U (C, B), V (A, C), W (B, A).
+    float3 px = fabs((float3)(Cx, Ax, Bx)), py = fabs((float3)(Cy, Ay, By));
+    float3 qx = fabs((float3)(Bx, Cx, Ax)), qy = fabs((float3)(By, Cy, Ay));
+    float3 mpx = (float3)(mC.x, mA.x, mB.x), mpy = (float3)(mC.y, mA.y, mB.y);
+    float3 mqx = (float3)(mB.x, mC.x, mA.x), mqy = (float3)(mB.y, mC.y, mA.y);
+    float3 bound = kEdgeError * ((mpx * qy + mqx * py) + (mpy * qx + mqy * px));
+    int3 near = fabs((float3)(U, V, W)) <= bound;
+    if (any(near)) {
+      double3 e = exact_edges(convert_double3(f->org), f->dir_d, f->perm, v0, v1, v2);
+      U = near.x ? (float)e.x : U;
+      V = near.y ? (float)e.y : V;
+      W = near.z ? (float)e.z : W;
+    }
   }
 #endif
   // Signs of all three at once (one branch: a test is mostly a miss, on an

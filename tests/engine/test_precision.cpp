@@ -220,5 +220,48 @@ TEST(Precision, RaysFromEdgesAtTminZeroHitAtZero) {
                              << " rays starting on the surface did not hit it at t = 0";
 }
 
+TEST(Precision, ARayASixteenthOfAnUlpOutsideASliversEdgeMissesIt) {
+  // Two slivers of the benchmark's slivers-1m and its primary ray 321088, as floats: the ray
+  // passes outside the first sliver's long edge by a barycentric 3.7e-6 (about 4e-9, a
+  // sixteenth of an ulp of the coordinates) and hits the second behind it. The float edge
+  // functions cannot tell that side; the one within its rounding bound of zero is evaluated in
+  // double from the vertices (triangle_test.cl, exact_edges), as the oracle does. The float
+  // test took the ray for a hit of the first sliver at t = 1.8913. Both structures, one ray
+  // per work-item and packets of 8 and 16 (16 copies of the ray form coherent packets).
+  TestScene s{"two slivers of slivers-1m", {{}}};
+  MeshData& m = s.meshes[0];
+  m.positions = {0x1.9c883ep-1f, 0x1.1c3a92p-5f, 0x1.f0cbf8p-1f, 0x1.9c883ep-1f, 0x1.f5a1eep-1f,
+                 0x1.f0cbf8p-1f, 0x1.9c1be2p-1f, 0x1.1c3a92p-5f, 0x1.f115b4p-1f,  // missed
+                 0x1.12004cp-5f, 0x1.e5b942p-1f, 0x1.e20a2p-1f,  0x1.f40f7ep-1f, 0x1.e5b942p-1f,
+                 0x1.e20a2p-1f,  0x1.12004cp-5f, 0x1.e63886p-1f, 0x1.e1eac8p-1f};  // hit
+  m.indices = {0, 1, 2, 3, 4, 5};
+  const Ray ray{{0x1.7de61ep+0f, 0x1.45798p+0f, 0x1.5a1c96p+1f},
+                0.0f,
+                {-0x1.7376c2p-2f, -0x1.57a50ep-3f, -0x1.d55376p-1f},
+                INFINITY};
+  const Oracle oracle(make_oracle_scene(s.meshes));
+  const OracleHit want = oracle.closest(ray);
+  ASSERT_EQ(want.tri, 1u) << "the oracle does not see the ray miss the first sliver";
+  const std::vector<Ray> rays(16, ray);
+  for (const Structure structure : {Structure::kKd, Structure::kBvh}) {
+    for (const uint32_t width : {1u, 8u, 16u}) {
+      BuildConfig config;
+      config.structure = structure;
+      config.rays_per_work_item = width;
+      Scene scene(engine(), s.meshes, config);
+      const std::shared_ptr<const Frame> frame = scene.build();
+      const std::vector<Hit> hits = frame->trace(rays, TraceMode::kClosest);
+      const std::string what = std::string(structure == Structure::kKd ? "kd" : "BVH") + ", " +
+                               std::to_string(width) + " rays a work-item";
+      for (const Hit& hit : hits) {
+        EXPECT_EQ(hit.prim, 1u) << what << ": " << describe_hit(hit);
+        EXPECT_NEAR(hit.t, want.t, 1e-6) << what;
+      }
+      const std::vector<Hit> any = frame->trace(rays, TraceMode::kAny);
+      EXPECT_EQ(any[0].prim, 1u) << what << " (any hit): " << describe_hit(any[0]);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pathkd::test
