@@ -268,12 +268,12 @@ inline intP intersect_triangle_p(const RayPacket* p, float3 v0, float3 v1, float
     floatP mAx = fabs(Akx) + asx * fabs(Az), mAy = fabs(Aky) + asy * fabs(Az);
     floatP mBx = fabs(Bkx) + asx * fabs(Bz), mBy = fabs(Bky) + asy * fabs(Bz);
     floatP mCx = fabs(Ckx) + asx * fabs(Cz), mCy = fabs(Cky) + asy * fabs(Cz);
-    intP nU = active &
-              (fabs(U) <= kEdgeError * ((mCx * aBy + mBx * aCy) + (mCy * aBx + mBy * aCx)));
-    intP nV = active &
-              (fabs(V) <= kEdgeError * ((mAx * aCy + mCx * aAy) + (mAy * aCx + mCy * aAx)));
-    intP nW = active &
-              (fabs(W) <= kEdgeError * ((mBx * aAy + mAx * aBy) + (mBy * aAx + mAy * aBx)));
+    intP nU =
+        active & (fabs(U) <= kEdgeError * ((mCx * aBy + mBx * aCy) + (mCy * aBx + mBy * aCx)));
+    intP nV =
+        active & (fabs(V) <= kEdgeError * ((mAx * aCy + mCx * aAy) + (mAy * aCx + mCy * aAx)));
+    intP nW =
+        active & (fabs(W) <= kEdgeError * ((mBx * aAy + mAx * aBy) + (mBy * aAx + mAy * aBx)));
     if (any_lane(nU | nV | nW)) exact_edges_p(p, v0, v1, v2, nU, nV, nW, &U, &V, &W);
   }
 #endif
