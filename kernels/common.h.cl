@@ -131,7 +131,8 @@ typedef struct {
 // world space: the common case) skips the arithmetic: the fmas give p back
 // exactly but for -0 becoming +0, which no comparison tells apart, and every
 // kernel takes the same branch, so they still agree. Without the fmas the
-// refit of the dragon took 7.3-8.5 ms against 10.3-11.2 (interleaved).
+// refit pass of the dragon had a fifth fewer samples (median of 6 interleaved
+// rounds of 66 frames: 1,885 against 2,430).
 typedef struct {
   float3 c0, c1, c2, c3;
   int identity;
