@@ -210,7 +210,7 @@ __kernel void clear_subs(uint n, uint chunk, uint blocks, __global const uint* r
 // with a stable LSD radix sort of 10 bits a pass, between scratch and the
 // run's own range of keys, and writes its keys back (same code, ids in the
 // new order) with their sub codes; every other key keeps its place and the
-// sub code 0 mark_long_runs gave it.
+// sub code 0 clear_subs gave it.
 __kernel void order_long_runs(__global ulong* keys, __global ulong* scratch, uint chunk,
                               uint blocks, uint id_bits, __global const uint* runs,
                               __global const uint* run_count, __global uint* subs) {
