@@ -319,12 +319,13 @@ __kernel void unique_compact(__global const ulong* keys, __global const uint* su
   }
 }
 
-// The BVH's runs: every triangle is a run of its own, so that triangles
-// sharing a code are split below it instead of making one leaf (as Embree's
-// Morton builder splits them); the radix tree is over the sorted values
-// (code, sub code, id), its splits on code bits, then sub code bits, then id
-// bits (exact duplicates). The BVH's nodes need no planes, so none are
-// derived from these bits.
+// The BVH's radix tree is over every triangle, so that triangles sharing a
+// code are split below it instead of making one leaf (as Embree's Morton
+// builder splits them): over the sorted values (code, sub code, id), its
+// splits on code bits, then sub code bits, then id bits (exact duplicates).
+// Its runs, where link_bottom_up's climbs start, are its leaves, found from
+// those splits (bvh_leaf_starts). The BVH's nodes need no planes, so none
+// are derived from these bits.
 // The BVH's split bit between sorted triangles a and b: of the values
 // (code, sub code, id) laid out as code bits above kSubBits sub code bits
 // above id_bits id bits.
@@ -335,32 +336,112 @@ inline uint bvh_split_bit(ulong key_a, uint sub_a, ulong key_b, uint sub_b, uint
   return highest_differing_bit(key_a, key_b);
 }
 
-// Keys (or runs) per work-item of bvh_runs, compact_tree and sorted_ranks
+// Keys (or runs) per work-item of bvh_triangle_splits, compact_tree and sorted_ranks
 // (kRunChunk, from device_types.hpp): a work-item over consecutive keys reads
 // each key and the header once, where one per key reread both.
 
-// The BVH's runs, one per triangle: trunk_start the identity, split_bits each
-// adjacent pair's split bit; the count goes to header[kHeaderLeaves]. (The
-// BVH's nodes need no planes, so no codes are kept.)
-__kernel void bvh_runs(__global const ulong* keys, __global const uint* subs, uint n, uint id_bits,
-                       __global uint* trunk_start, __global uchar* split_bits,
-                       __global uint* header) {
+// The split bit of each two adjacent sorted triangles (tri_bits[i] for
+// triangles i and i + 1), from which bvh_leaf_starts reads the leaves.
+__kernel void bvh_triangle_splits(__global const ulong* keys, __global const uint* subs, uint n,
+                                  uint id_bits, __global uchar* tri_bits,
+                                  __global const uint* header) {
   uint begin = get_global_id(0) * kRunChunk;
-  if (begin >= n) return;
-  if (begin == 0) header[kHeaderLeaves] = n;
-  uint end = min(n, begin + kRunChunk);
+  if (begin + 1 >= n) return;
+  uint end = min(n - 1, begin + kRunChunk);
   bool live = header[kHeaderSubCodes] != 0;
   ulong key = keys[begin];
   uint sub = live ? subs[begin] : 0u;
   for (uint i = begin; i < end; ++i) {
-    trunk_start[i] = i;
-    if (i + 1 < n) {
-      ulong next = keys[i + 1];
-      uint next_sub = live ? subs[i + 1] : 0u;
-      split_bits[i] = (uchar)bvh_split_bit(key, sub, next, next_sub, id_bits);
-      key = next;
-      sub = next_sub;
-    }
+    ulong next = keys[i + 1];
+    uint next_sub = live ? subs[i + 1] : 0u;
+    tri_bits[i] = (uchar)bvh_split_bit(key, sub, next, next_sub, id_bits);
+    key = next;
+    sub = next_sub;
+  }
+}
+
+// Whether the split node between sorted triangles b and b + 1 stays in the
+// BVH: whether it covers more than max_leaf_size triangles. Its triangles
+// reach, on each side, up to the nearest split on a higher bit (the radix
+// tree's node ranges; the split bits of distinct keys never tie inside one),
+// so a search of at most max_leaf_size + 1 bytes either way decides it
+// without building the nodes below the leaves.
+inline bool bvh_split_kept_search(__global const uchar* tri_bits, uint n, uint max_leaf_size,
+                                  uint b) {
+  uchar bit = tri_bits[b];
+  uint left = 1;  // triangles b, b - 1, ... under the node
+  while (left <= max_leaf_size && left <= b && tri_bits[b - left] < bit) ++left;
+  if (left > max_leaf_size) return true;
+  uint right = 1;  // triangles b + 1, b + 2, ...
+  while (left + right <= max_leaf_size && b + right + 1 < n && tri_bits[b + right] < bit) ++right;
+  return left + right > max_leaf_size;
+}
+
+// The high bit of each byte of w whose value is above `bit` (every byte,
+// `bit` included, below 128: split bits are at most 63 + kSubBits). Each
+// byte of (0x80 + bit) - byte lies in 1..255, so no borrow crosses bytes.
+inline ulong bytes_above(ulong w, uint bit) {
+  ulong high = 0x8080808080808080ul;
+  return ~((high | (0x0101010101010101ul * (ulong)bit)) - w) & high;
+}
+
+// The same for leaves of up to 8 triangles away from the ends, branch free:
+// the 8 split bits on each side compared at once; the nearest one above
+// `bit` ends the node on that side. (The loop's exits, a different one per
+// triangle, mispredicted: bvh_leaf_starts' samples fell from 648 to 334 per 30
+// dragon rebuilds.) as_ulong reads the 8 bytes little-endian, as every
+// device this engine targets stores them.
+inline bool bvh_split_kept(__global const uchar* tri_bits, uint n, uint max_leaf_size, uint b) {
+  if (max_leaf_size > 8 || b < 8 || b + 10 > n) {
+    return bvh_split_kept_search(tri_bits, n, max_leaf_size, b);
+  }
+  uint bit = tri_bits[b];
+  // Bytes b - 8 .. b - 1 (the nearest in the top byte), b + 1 .. b + 8 (in
+  // the lowest).
+  ulong below = bytes_above(as_ulong(vload8(0, tri_bits + b - 8)), bit);
+  ulong above = bytes_above(as_ulong(vload8(0, tri_bits + b + 1)), bit);
+  uint left = 1 + (uint)clz(below) / 8;  // clz(0) = 64: 9, more than any leaf
+  uint right = 1 + (above != 0 ? (63u - (uint)clz(above & (~above + 1))) / 8 : 8u);
+  return left + right > max_leaf_size;
+}
+
+// The BVH's leaves, the maximal subtrees of at most max_leaf_size triangles,
+// found before any node is linked: a leaf starts at triangle 0 and after
+// every kept split (starts[i] says whether triangle i starts one). Per block:
+// how many leaves start in it. The climb (link_bottom_up) then starts from
+// the leaves instead of from every triangle: the dragon's 871K climbers
+// become its leaves, a fifth as many.
+__kernel void bvh_leaf_starts(__global const uchar* tri_bits, uint n, uint chunk, uint blocks,
+                              uint max_leaf_size, __global uchar* starts, __global uint* sums) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  uint count = 0;
+  for (uint i = begin; i < end; ++i) {
+    bool first = i == 0 || bvh_split_kept(tri_bits, n, max_leaf_size, i - 1);
+    starts[i] = first ? 1 : 0;
+    count += first ? 1u : 0u;
+  }
+  sums[g] = count;
+}
+
+// The BVH's runs are its leaves: where each starts (trunk_start) and the
+// split bit of each two adjacent leaves (split_bits, the bit between the
+// last triangle of one and the first of the next), at the places the scan of
+// bvh_leaf_starts' counts gave; the scan total is the number of leaves. (The
+// BVH's nodes need no planes, so no codes are kept.)
+__kernel void bvh_leaf_compact(__global const uchar* tri_bits, __global const uchar* starts, uint n,
+                               uint chunk, uint blocks, __global const uint* offsets,
+                               __global uint* trunk_start, __global uchar* split_bits) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(n, begin + chunk);
+  uint out = offsets[g];
+  for (uint i = begin; i < end; ++i) {
+    if (!starts[i]) continue;
+    if (out > 0) split_bits[out - 1] = tri_bits[i - 1];
+    trunk_start[out] = i;
+    ++out;
   }
 }
 
@@ -377,7 +458,7 @@ inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, u
 // climbs: the parent of the node covering runs [l, r] is split node r when
 // bit(r) < bit(l - 1) (it is then the left child), else split node l - 1 (the
 // right child), where bit(j) is the highest differing bit of codes j and
-// j + 1 (split_bits, from unique_compact or bvh_runs: a byte each instead of two 8-byte
+// j + 1 (split_bits, from unique_compact or bvh_leaf_compact: a byte each instead of two 8-byte
 // codes each, which took 10-25% off this kernel's samples on the dragon): the
 // nearer essential ancestor is the one on the lower bit. Each child
 // writes its reference into its side of the parent, then swaps its outer

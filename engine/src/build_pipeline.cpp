@@ -195,9 +195,21 @@ void BuildRun::enqueue_runs_and_triangles() {
            subs);
   enqueue(s.queue, s.k.order_long_runs, blocks, 1);
   if (bvh) {
-    // Every triangle a run.
-    set_args(s.k.bvh_runs, *sorted, subs, n, id_bits, trunk_start, s.split_bits, s.header);
-    enqueue(s.queue, s.k.bvh_runs, (n + kRunChunk - 1) / kRunChunk);
+    // The split bit of every two adjacent triangles (in the BVH's dead codes
+    // buffer), then the leaves, found from them, as the runs: the climb
+    // starts from the leaves (tree.cl, bvh_leaf_starts). The start flags go
+    // to long_runs, dead after order_long_runs.
+    cl::Buffer& tri_bits = *codes;
+    set_args(s.k.bvh_triangle_splits, *sorted, subs, n, id_bits, tri_bits, s.header);
+    enqueue(s.queue, s.k.bvh_triangle_splits, (n + kRunChunk - 1) / kRunChunk);
+    set_args(s.k.bvh_leaf_starts, tri_bits, n, chunk, blocks, leaf_size_of(s.config), long_runs,
+             s.block_sums);
+    enqueue(s.queue, s.k.bvh_leaf_starts, blocks, 1);
+    set_args(s.k.sort.scan_block_sums, s.block_sums, blocks, s.header, uint32_t(kHeaderLeaves));
+    enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
+    set_args(s.k.bvh_leaf_compact, tri_bits, long_runs, n, chunk, blocks, s.block_sums, trunk_start,
+             s.split_bits);
+    enqueue(s.queue, s.k.bvh_leaf_compact, blocks, 1);
   } else {
     set_args(s.k.unique_count, *sorted, subs, n, chunk, blocks, id_bits, s.header, s.block_sums);
     enqueue(s.queue, s.k.unique_count, blocks, 1);

@@ -32,7 +32,8 @@ static_assert(sizeof(DeviceNode) == 12);
 // Keys per work-item of morton_keys (kernels/morton.cl).
 inline constexpr uint32_t kMortonChunk = 8;
 
-// Keys (or runs) per work-item of bvh_runs, compact_tree and sorted_ranks (kernels/tree.cl).
+// Keys (or runs) per work-item of bvh_triangle_splits, compact_tree and sorted_ranks
+// (kernels/tree.cl).
 inline constexpr uint32_t kRunChunk = 8;
 
 // Triangles per work-item of scatter_triangles (kernels/tree.cl).

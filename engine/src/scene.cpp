@@ -186,7 +186,9 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.mark_long_runs = cl::Kernel(tree, "mark_long_runs");
     k.clear_subs = cl::Kernel(tree, "clear_subs");
     k.order_long_runs = cl::Kernel(tree, "order_long_runs");
-    k.bvh_runs = cl::Kernel(tree, "bvh_runs");
+    k.bvh_triangle_splits = cl::Kernel(tree, "bvh_triangle_splits");
+    k.bvh_leaf_starts = cl::Kernel(tree, "bvh_leaf_starts");
+    k.bvh_leaf_compact = cl::Kernel(tree, "bvh_leaf_compact");
     k.scatter_triangles = cl::Kernel(tree, "scatter_triangles");
     k.write_references = cl::Kernel(refs, "write_references");
   } catch (const cl::Error& e) {

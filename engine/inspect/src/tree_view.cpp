@@ -173,6 +173,13 @@ HostBvh download_bvh(const Frame& frame) {
       const uint32_t id = bvh.sorted_ids[r];
       if (id < n) std::memcpy(&bvh.triangles[size_t(id) * 9], &sorted[size_t(r) * 9], 36);
     }
+    bvh.id_bits = f.grid.id_bits;
+    if (f.sorted_keys() && !f.stats.refitted) {
+      bvh.sorted_keys.resize(n);
+      queue.enqueueReadBuffer(f.sorted_keys, CL_TRUE, 0, size_t(n) * 8, bvh.sorted_keys.data());
+      bvh.sorted_subs.resize(n);
+      queue.enqueueReadBuffer(f.sorted_subs, CL_TRUE, 0, size_t(n) * 4, bvh.sorted_subs.data());
+    }
   } catch (const cl::Error& e) {
     detail::rethrow_cl_error(e, "downloading a BVH frame");
   }

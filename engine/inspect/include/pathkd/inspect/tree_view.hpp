@@ -80,6 +80,11 @@ struct HostBvh {
   std::vector<uint32_t> sorted_ids;  ///< global id of each sorted triangle
   /// World-space positions of every triangle, by global id (9 floats each).
   std::vector<float> triangles;
+  uint32_t id_bits = 0;  ///< low key bits holding the triangle id
+  /// Sorted keys and sub codes as in HostTree; empty unless keep_sorted_keys was set on the
+  /// scene before the build (a refitted frame has none).
+  std::vector<uint64_t> sorted_keys;
+  std::vector<uint32_t> sorted_subs;
 };
 
 /// Copies frame's tree, grid and triangles back to the host (kd-tree frames).
