@@ -360,22 +360,15 @@ __kernel void bvh_triangle_splits(__global const ulong* keys, __global const uin
   }
 }
 
-// Whether the split node between sorted triangles b and b + 1 stays in the
-// BVH: whether it covers more than max_leaf_size triangles. Its triangles
-// reach, on each side, up to the nearest split on a higher bit (the radix
-// tree's node ranges; the split bits of distinct keys never tie inside one),
-// so a search of at most max_leaf_size + 1 bytes either way decides it
-// without building the nodes below the leaves.
-inline bool bvh_split_kept_search(__global const uchar* tri_bits, uint n, uint max_leaf_size,
-                                  uint b) {
-  uchar bit = tri_bits[b];
-  uint left = 1;  // triangles b, b - 1, ... under the node
-  while (left <= max_leaf_size && left <= b && tri_bits[b - left] < bit) ++left;
-  if (left > max_leaf_size) return true;
-  uint right = 1;  // triangles b + 1, b + 2, ...
-  while (left + right <= max_leaf_size && b + right + 1 < n && tri_bits[b + right] < bit) ++right;
-  return left + right > max_leaf_size;
-}
+// Leaves before links. Split j (between sorted runs j and j + 1, or
+// triangles for the BVH) covers the runs out to the nearest split on a
+// higher bit either side: the radix tree's node ranges (the split bits of
+// distinct keys never tie inside one). Whether it stays in the tree (covers
+// more than a leaf) is therefore decided by at most a leaf's split bits
+// either side, without linking the nodes below the leaves; link_bottom_up
+// then climbs from the leaves alone. Leaves larger than kLeafSearch would
+// make the search cost more than the climb it saves: those builds climb from
+// every run (kLeafSearch, from device_types.hpp).
 
 // The high bit of each byte of w whose value is above `bit` (every byte,
 // `bit` included, below 128: split bits are at most 63 + kSubBits). Each
@@ -385,24 +378,56 @@ inline ulong bytes_above(ulong w, uint bit) {
   return ~((high | (0x0101010101010101ul * (ulong)bit)) - w) & high;
 }
 
-// The same for leaves of up to 8 triangles away from the ends, branch free:
-// the 8 split bits on each side compared at once; the nearest one above
-// `bit` ends the node on that side. (The loop's exits, a different one per
-// triangle, mispredicted: bvh_leaf_starts' samples fell from 648 to 334 per 30
-// dragon rebuilds.) as_ulong reads the 8 bytes little-endian, as every
-// device this engine targets stores them.
-inline bool bvh_split_kept(__global const uchar* tri_bits, uint n, uint max_leaf_size, uint b) {
-  if (max_leaf_size > 8 || b < 8 || b + 10 > n) {
-    return bvh_split_kept_search(tri_bits, n, max_leaf_size, b);
+// The runs of split j's node at or left of j (positions j, j - 1, ...), at
+// most cap: 8 split bits compared at once (a byte loop near the start), the
+// nearest one above j's ending the node. (A byte loop alone mispredicted its
+// exits, a different one per split: the BVH's search took 648 perf samples
+// per 30 dragon rebuilds against 334.) as_ulong reads the bytes
+// little-endian, as every device this engine targets stores them.
+inline uint reach_left(__global const uchar* bits, uint j, uint cap) {
+  uint bit = bits[j], reach = 1;
+  while (reach < cap) {
+    if (j < reach + 7u) {
+      while (reach < cap && reach <= j && bits[j - reach] < bit) ++reach;
+      break;
+    }
+    // Bytes j - reach - 7 .. j - reach, the nearest in the top byte.
+    ulong stop = bytes_above(as_ulong(vload8(0, bits + j - reach - 7u)), bit);
+    if (stop != 0) {
+      reach += (uint)clz(stop) / 8u;
+      break;
+    }
+    reach += 8u;
   }
-  uint bit = tri_bits[b];
-  // Bytes b - 8 .. b - 1 (the nearest in the top byte), b + 1 .. b + 8 (in
-  // the lowest).
-  ulong below = bytes_above(as_ulong(vload8(0, tri_bits + b - 8)), bit);
-  ulong above = bytes_above(as_ulong(vload8(0, tri_bits + b + 1)), bit);
-  uint left = 1 + (uint)clz(below) / 8;  // clz(0) = 64: 9, more than any leaf
-  uint right = 1 + (above != 0 ? (63u - (uint)clz(above & (~above + 1))) / 8 : 8u);
-  return left + right > max_leaf_size;
+  return min(reach, cap);
+}
+
+// The runs of split j's node right of j (positions j + 1, j + 2, ...), at
+// most cap, of `splits` splits.
+inline uint reach_right(__global const uchar* bits, uint splits, uint j, uint cap) {
+  uint bit = bits[j], reach = 1;
+  while (reach < cap) {
+    if (j + reach + 8u > splits) {
+      while (reach < cap && j + reach < splits && bits[j + reach] < bit) ++reach;
+      break;
+    }
+    // Bytes j + reach .. j + reach + 7, the nearest in the lowest byte.
+    ulong stop = bytes_above(as_ulong(vload8(0, bits + j + reach)), bit);
+    if (stop != 0) {
+      reach += (63u - (uint)clz(stop & (~stop + 1ul))) / 8u;
+      break;
+    }
+    reach += 8u;
+  }
+  return min(reach, cap);
+}
+
+// Whether split b between sorted triangles b and b + 1 (of n) stays in the
+// BVH: whether it covers more than max_leaf_size triangles.
+inline bool bvh_split_kept(__global const uchar* tri_bits, uint n, uint max_leaf_size, uint b) {
+  uint left = reach_left(tri_bits, b, max_leaf_size + 1u);
+  if (left > max_leaf_size) return true;
+  return left + reach_right(tri_bits, n - 1u, b, max_leaf_size + 1u - left) > max_leaf_size;
 }
 
 // The BVH's leaves, the maximal subtrees of at most max_leaf_size triangles,
@@ -418,7 +443,8 @@ __kernel void bvh_leaf_starts(__global const uchar* tri_bits, uint n, uint chunk
   uint begin = g * chunk, end = min(n, begin + chunk);
   uint count = 0;
   for (uint i = begin; i < end; ++i) {
-    bool first = i == 0 || bvh_split_kept(tri_bits, n, max_leaf_size, i - 1);
+    bool first =
+        i == 0 || max_leaf_size > kLeafSearch || bvh_split_kept(tri_bits, n, max_leaf_size, i - 1);
     starts[i] = first ? 1 : 0;
     count += first ? 1u : 0u;
   }
@@ -450,6 +476,56 @@ inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, u
   return (r + 1 < count ? trunk_start[r + 1] : n) - trunk_start[l];
 }
 
+// The kd-tree's leaves from its runs the same way (a run holds one or more
+// triangles, so a split spanning more than max_leaf_size runs stays): per
+// block of runs, which start a leaf (starts) and how many.
+__kernel void kd_leaf_starts(__global const uchar* split_bits, __global const uint* trunk_start,
+                             uint count, uint n, uint chunk, uint blocks, uint max_leaf_size,
+                             __global uchar* starts, __global uint* sums) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(count, begin + chunk);
+  uint leaves = 0;
+  for (uint k = begin; k < end; ++k) {
+    bool first = k == 0;
+    if (!first) {
+      uint j = k - 1;  // the split before run k
+      uint left = reach_left(split_bits, j, max_leaf_size + 1u);
+      uint right = left > max_leaf_size
+                       ? 0u
+                       : reach_right(split_bits, count - 1u, j, max_leaf_size + 1u - left);
+      first = left + right > max_leaf_size ||
+              triangles_in(trunk_start, count, n, j + 1u - left, j + right) > max_leaf_size;
+    }
+    starts[k] = first ? 1 : 0;
+    leaves += first ? 1u : 0u;
+  }
+  sums[g] = leaves;
+}
+
+// The kd-tree's runs merged into its leaves, at the places the scan of
+// kd_leaf_starts' counts gave: each leaf's first triangle (leaf_start), the
+// split bit between each two adjacent leaves (leaf_bits) and the plane key
+// of each leaf's first run (leaf_plane_keys, compact_tree's plane of the
+// split before it).
+__kernel void kd_leaf_compact(__global const uchar* split_bits, __global const uint* trunk_start,
+                              __global const ulong* plane_keys, __global const uchar* starts,
+                              uint count, uint chunk, uint blocks, __global const uint* offsets,
+                              __global uint* leaf_start, __global uchar* leaf_bits,
+                              __global ulong* leaf_plane_keys) {
+  uint g = get_global_id(0);
+  if (g >= blocks) return;
+  uint begin = g * chunk, end = min(count, begin + chunk);
+  uint out = offsets[g];
+  for (uint k = begin; k < end; ++k) {
+    if (!starts[k]) continue;
+    if (out > 0) leaf_bits[out - 1] = split_bits[k - 1];
+    leaf_start[out] = trunk_start[k];
+    leaf_plane_keys[out] = plane_keys[k];
+    ++out;
+  }
+}
+
 #define kNoBound 0xFFFFFFFFu
 
 // Path compression, bottom up (the paper's "upward tracing every path
@@ -467,7 +543,10 @@ inline uint triangles_in(__global const uint* trunk_start, uint count, uint n, u
 // exactly twice, so the work is linear and no search is needed.
 //
 // A node whose runs hold at most max_leaf_size triangles is collapsed: it is
-// written into its parent as the leaf of its first run. in_tree[k] says
+// written into its parent as the leaf of its first run. (The runs are the
+// leaves already, merged by kd_leaf_starts or found by bvh_leaf_starts,
+// unless leaves are larger than kLeafSearch; a run the search split off
+// needlessly is merged back here.) in_tree[k] says
 // whether split node k is a node of the final tree, leaf_used[k] whether run
 // k starts one of its leaves. Which work-item climbs on is decided by timing,
 // but every value written is a function of the codes alone, so the result is

@@ -246,13 +246,36 @@ void BuildRun::enqueue_runs_and_triangles() {
 void BuildRun::radix_tree() {
   Scene::Impl& s = scene;
   const uint32_t zero = 0, no_bound = 0xFFFFFFFFu;
-  cl::Buffer& trunk_start = s.tri_leaves;
+  // The kd-tree's runs merged into its leaves first (the BVH's runs are its
+  // leaves already): the climb then starts from the leaves alone.
+  cl::Buffer leaf_start, leaf_bits, leaf_plane_keys;
+  if (!bvh && runs > 1 && leaf_size_of(s.config) <= kLeafSearch) {
+    const uint32_t run_blocks = block_count(runs), run_chunk = chunk_size(runs, run_blocks);
+    cl::Buffer& starts = s.in_tree;  // free until link_bottom_up
+    set_args(s.k.kd_leaf_starts, s.split_bits, s.tri_leaves, runs, n, run_chunk, run_blocks,
+             leaf_size_of(s.config), starts, s.block_sums);
+    enqueue(s.queue, s.k.kd_leaf_starts, run_blocks, 1);
+    set_args(s.k.sort.scan_block_sums, s.block_sums, run_blocks, s.header, uint32_t(kHeaderLeaves));
+    enqueue(s.queue, s.k.sort.scan_block_sums, 1, 1);
+    read_header();
+    const uint32_t leaves = head[kHeaderLeaves];
+    leaf_start = frame_buffer(size_t(leaves) * 4);
+    leaf_bits = frame_buffer(leaves);
+    leaf_plane_keys = frame_buffer(size_t(leaves) * 8);
+    set_args(s.k.kd_leaf_compact, s.split_bits, s.tri_leaves, *codes, starts, runs, run_chunk,
+             run_blocks, s.block_sums, leaf_start, leaf_bits, leaf_plane_keys);
+    enqueue(s.queue, s.k.kd_leaf_compact, run_blocks, 1);
+    runs = leaves;
+  }
+  cl::Buffer& trunk_start = leaf_start() ? leaf_start : s.tri_leaves;
+  cl::Buffer& split_bits = leaf_bits() ? leaf_bits : s.split_bits;
+  cl::Buffer& plane_keys = leaf_plane_keys() ? leaf_plane_keys : *codes;
   cl::Buffer& children = *sorted;     // the sorted keys are dead after the gather
   cl::Buffer& bounds = s.leaf_count;  // free until the reference count
   if (runs > 1) s.queue.enqueueFillBuffer(bounds, no_bound, 0, size_t(runs - 1) * 4);
   s.queue.enqueueFillBuffer(s.leaf_used, zero, 0, size_t(runs) * 4);
-  set_args(s.k.link_bottom_up, s.split_bits, trunk_start, n, leaf_size_of(s.config), children,
-           bounds, s.in_tree, s.leaf_used, s.header);
+  set_args(s.k.link_bottom_up, split_bits, trunk_start, n, leaf_size_of(s.config), children, bounds,
+           s.in_tree, s.leaf_used, s.header);
   enqueue(s.queue, s.k.link_bottom_up, runs);
   if (runs > 1) s.exclusive_scan(s.in_tree, s.in_tree, runs - 1, s.header, kHeaderNodes);
   s.exclusive_scan(s.leaf_used, s.leaf_used, runs, s.header, kHeaderLeafCount);
@@ -267,7 +290,7 @@ void BuildRun::radix_tree() {
   // into `bounds`, which the top-down walks read.
   // The kd-tree's planes from its runs' split bits and plane keys; the BVH
   // needs none.
-  set_args(s.k.compact_tree, *codes, s.split_bits, uint32_t(bvh ? 0 : 1), trunk_start, n,
+  set_args(s.k.compact_tree, plane_keys, split_bits, uint32_t(bvh ? 0 : 1), trunk_start, n,
            frame->grid_buffer, s.extract, children, s.in_tree, s.leaf_used, frame->nodes,
            frame->leaf_home, bounds, s.header);
   enqueue(s.queue, s.k.compact_tree, (runs + kRunChunk - 1) / kRunChunk);

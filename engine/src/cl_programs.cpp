@@ -23,6 +23,7 @@ std::string host_constants() {
   define("kMortonChunk", kMortonChunk);
   define("kRunChunk", kRunChunk);
   define("kScatterChunk", kScatterChunk);
+  define("kLeafSearch", kLeafSearch);
   define("kRegionBlock", kRegionBlock);
   define("kInstanceWords", kInstanceWords);
   define("kHeaderLeaves", kHeaderLeaves);

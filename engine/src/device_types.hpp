@@ -36,6 +36,10 @@ inline constexpr uint32_t kMortonChunk = 8;
 // (kernels/tree.cl).
 inline constexpr uint32_t kRunChunk = 8;
 
+// The largest leaf whose leaves are found before the links (kernels/tree.cl, reach_left):
+// a build with larger leaves climbs from every run, as the search would cost more.
+inline constexpr uint32_t kLeafSearch = 32;
+
 // Triangles per work-item of scatter_triangles (kernels/tree.cl).
 inline constexpr uint32_t kScatterChunk = 8;
 

@@ -189,6 +189,8 @@ Scene::Impl::Impl(Engine::Impl& eng, std::span<const MeshView> meshes, const Bui
     k.bvh_triangle_splits = cl::Kernel(tree, "bvh_triangle_splits");
     k.bvh_leaf_starts = cl::Kernel(tree, "bvh_leaf_starts");
     k.bvh_leaf_compact = cl::Kernel(tree, "bvh_leaf_compact");
+    k.kd_leaf_starts = cl::Kernel(tree, "kd_leaf_starts");
+    k.kd_leaf_compact = cl::Kernel(tree, "kd_leaf_compact");
     k.scatter_triangles = cl::Kernel(tree, "scatter_triangles");
     k.write_references = cl::Kernel(refs, "write_references");
   } catch (const cl::Error& e) {

@@ -43,7 +43,7 @@ struct Scene::Impl {
         write_references, bvh_boxes, bvh_wide_flags, bvh_wide_nodes, bvh_wide_root,
         bvh_area_partial, sorted_corners, bvh_refit, sorted_ranks, scatter_triangles, sort_buckets,
         mark_long_runs, clear_subs, order_long_runs, bvh_triangle_splits, bvh_leaf_starts,
-        bvh_leaf_compact;
+        bvh_leaf_compact, kd_leaf_starts, kd_leaf_compact;
   } k;
 
   /// The last full BVH build's topology, which refits keep (build_bvh.cpp).

@@ -7,7 +7,6 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "test_util.hpp"
@@ -256,66 +255,19 @@ TEST(Bvh, TrianglesSharingACodeAreSplitIntoLeaves) {
   expect_hits_match_both(*frame, oracle, rays, s.name + " [bvh]");
 }
 
-/// The rank of the split between adjacent sorted values a and b of (code, sub code, id):
-/// code bits above sub code bits above id bits, the highest differing one deciding.
-int split_rank(uint64_t key_a, uint32_t sub_a, uint64_t key_b, uint32_t sub_b, uint32_t id_bits) {
-  auto highest = [](uint64_t x) { return 63 - __builtin_clzll(x); };
-  const uint64_t code_a = key_a >> id_bits, code_b = key_b >> id_bits;
-  if (code_a != code_b) return 256 + highest(code_a ^ code_b);
-  if (sub_a != sub_b) return 128 + highest(sub_a ^ sub_b);
-  return highest(key_a ^ key_b);
-}
-
-/// Each leaf's first sorted triangle (and the count last) of the BVH's tree as defined: the
-/// radix tree over the sorted values split top down at each range's highest differing bit
-/// (Karras 2012), a range of at most `leaf` triangles being a leaf. Independent of the
-/// device's bottom-up search; fails the test if two splits of one range tie (the radix tree
-/// would be ill defined).
-std::vector<uint32_t> reference_leaf_starts(const HostBvh& b, uint32_t leaf) {
-  const uint32_t n = uint32_t(b.sorted_keys.size());
-  std::vector<int> rank(n > 0 ? n - 1 : 0);
-  for (uint32_t i = 0; i + 1 < n; ++i) {
-    rank[i] = split_rank(b.sorted_keys[i], b.sorted_subs[i], b.sorted_keys[i + 1],
-                         b.sorted_subs[i + 1], b.id_bits);
-  }
-  std::vector<uint32_t> starts;
-  std::vector<std::pair<uint32_t, uint32_t>> todo{{0, n}};  // [first, end)
-  while (!todo.empty()) {
-    const auto [first, end] = todo.back();
-    todo.pop_back();
-    if (end - first <= leaf) {
-      starts.push_back(first);
-      continue;
-    }
-    uint32_t split = first;
-    bool tie = false;
-    for (uint32_t i = first + 1; i + 1 < end; ++i) {
-      if (rank[i] == rank[split]) tie = true;
-      if (rank[i] > rank[split]) {
-        split = i;
-        tie = false;
-      }
-    }
-    EXPECT_FALSE(tie) << "two splits of triangles " << first << ".." << end << " tie";
-    todo.push_back({split + 1, end});
-    todo.push_back({first, split + 1});
-  }
-  starts.push_back(n);
-  return starts;
-}
-
 TEST(Bvh, LeavesAreTheLargestSubtreesOfAtMostALeafOfTriangles) {
   // The build finds the leaves from the split bits before linking any node (tree.cl,
-  // bvh_leaf_starts: 8 bits compared at once either side for leaves up to 8, a loop for
-  // larger ones and near the ends). Too small a leaf would still give exact hits, so the
-  // leaves are compared with the tree's definition, on scenes with distinct codes, a long
-  // run of equal codes (sub codes), exact duplicates (split by id) and sizes around the
-  // search's reach.
+  // bvh_leaf_starts: 8 bits compared at once either side, a byte loop near the ends, every
+  // triangle its own run above kLeafSearch). A split the search misses merges leaves past
+  // max_leaf_size, and the hits would still be exact (an extra one is undone by the climb,
+  // which collapses runs of at most a leaf), so the leaves are compared with the tree's
+  // definition, on scenes with distinct codes, a long run of equal codes (sub codes), exact
+  // duplicates (split by id) and sizes around the search's reach.
   std::vector<TestScene> scenes = {random_soup(80, 20000), one_finest_cell(81, 3000),
                                    copies_of_one_triangle(3000), soup_with_dense_cluster()};
   for (uint32_t t : {1u, 2u, 8u, 9u, 10u, 11u, 17u, 40u}) scenes.push_back(random_soup(90 + t, t));
   for (const TestScene& s : scenes) {
-    for (uint32_t leaf : {1u, 2u, 5u, 8u, 9u, 16u}) {
+    for (uint32_t leaf : {1u, 2u, 5u, 8u, 9u, 16u, 33u}) {
       SCOPED_TRACE(s.name + ", " + std::to_string(s.triangles()) + " triangles, leaves of " +
                    std::to_string(leaf));
       BuildConfig cfg;
@@ -326,7 +278,8 @@ TEST(Bvh, LeavesAreTheLargestSubtreesOfAtMostALeafOfTriangles) {
       const auto frame = scene.build();
       const HostBvh b = download_bvh(*frame);
       ASSERT_EQ(b.sorted_keys.size(), s.triangles());
-      const std::vector<uint32_t> want = reference_leaf_starts(b, leaf);
+      const std::vector<uint32_t> want =
+          reference_leaf_starts(b.sorted_keys, b.sorted_subs, b.id_bits, leaf, Structure::kBvh);
       EXPECT_EQ(b.leaf_first, want);
       EXPECT_EQ(frame->stats().leaves + 1, want.size());
     }

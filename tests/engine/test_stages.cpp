@@ -269,6 +269,42 @@ TEST(Stages, EveryRunLongerThanALeafGetsSubCodes) {
   }
 }
 
+TEST(Stages, KdLeavesAreTheLargestSubtreesOfAtMostALeafOfTriangles) {
+  // The build merges the runs into the leaves before linking any node (tree.cl, kd_leaf_starts:
+  // a split's node reaches out to the nearest higher split either side, searched 8 bits at a
+  // time; leaves above kLeafSearch climb from every run instead). A split the search misses
+  // merges leaves past max_leaf_size and the hits would still be exact (an extra one is undone
+  // by the climb's collapse), so the leaves' own triangles are compared with the tree's
+  // definition: on distinct codes, on coarse codes (runs of several triangles), a long run
+  // ordered by sub codes, exact duplicates (one oversized run) and sizes around the search's
+  // reach.
+  struct Case {
+    TestScene scene;
+    uint32_t code_bits;
+  };
+  std::vector<Case> cases = {{random_soup(82, 20000), 63},
+                             {random_soup(83, 20000), 12},
+                             {one_finest_cell(84, 3000), 63},
+                             {copies_of_one_triangle(3000), 63}};
+  for (uint32_t t : {1u, 2u, 9u, 17u, 18u, 33u, 40u}) cases.push_back({random_soup(85 + t, t), 63});
+  for (const Case& c : cases) {
+    for (uint32_t leaf : {1u, 2u, 5u, 8u, 16u, 17u, 32u, 33u}) {
+      SCOPED_TRACE(c.scene.name + ", " + std::to_string(c.code_bits) + " code bits, leaves of " +
+                   std::to_string(leaf));
+      BuildConfig cfg;  // kd
+      cfg.max_code_bits = c.code_bits;
+      cfg.max_leaf_size = leaf;
+      Scene scene(engine(), c.scene.meshes, cfg);
+      keep_sorted_keys(scene, true);
+      const auto frame = scene.build();
+      const HostTree tree = download_tree(*frame);
+      ASSERT_EQ(tree.sorted_keys.size(), c.scene.triangles());
+      EXPECT_EQ(tree.leaf_home, reference_leaf_starts(tree.sorted_keys, tree.sorted_subs,
+                                                      tree.grid.id_bits, leaf, Structure::kKd));
+    }
+  }
+}
+
 TEST(Stages, KdNodesClipToTheirContents) {
   // Around an object in a far larger scene the kd regions reach far past what they hold; nodes
   // whose contents fill under half their region on every axis clip a ray's interval to their

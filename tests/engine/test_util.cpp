@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #ifdef PATHKD_HAVE_MESHIO
 #include "pathkd/mesh_io.hpp"
@@ -91,6 +92,64 @@ uint32_t longest_run(const std::vector<uint64_t>& sorted_keys, uint32_t shift) {
     longest = std::max(longest, uint32_t(j - i));
   }
   return longest;
+}
+
+std::vector<uint32_t> reference_leaf_starts(const std::vector<uint64_t>& sorted_keys,
+                                            const std::vector<uint32_t>& sorted_subs,
+                                            uint32_t id_bits, uint32_t leaf, Structure structure) {
+  const size_t n = sorted_keys.size();
+  const auto highest = [](uint64_t x) { return 63 - __builtin_clzll(x); };
+  // The runs' first triangles, and the rank of the split between each two: code bits above
+  // sub code bits above (BVH) id bits, the highest differing one deciding.
+  std::vector<uint32_t> run_start;
+  std::vector<int> rank;
+  for (size_t i = 0; i < n; ++i) {
+    if (i == 0) {
+      run_start.push_back(0);
+      continue;
+    }
+    const uint64_t code_a = sorted_keys[i - 1] >> id_bits, code_b = sorted_keys[i] >> id_bits;
+    const uint32_t sub_a = sorted_subs[i - 1], sub_b = sorted_subs[i];
+    int r;
+    if (code_a != code_b) {
+      r = 256 + highest(code_a ^ code_b);
+    } else if (sub_a != sub_b) {
+      r = 128 + highest(sub_a ^ sub_b);
+    } else if (structure == Structure::kBvh) {
+      r = highest(sorted_keys[i - 1] ^ sorted_keys[i]);
+    } else {
+      continue;  // the same kd run
+    }
+    run_start.push_back(uint32_t(i));
+    rank.push_back(r);
+  }
+  const size_t runs = run_start.size();
+  run_start.push_back(uint32_t(n));
+  std::vector<uint32_t> starts;
+  std::vector<std::pair<size_t, size_t>> todo;  // runs [first, end)
+  if (runs > 0) todo.push_back({0, runs});
+  while (!todo.empty()) {
+    const auto [first, end] = todo.back();
+    todo.pop_back();
+    if (end - first == 1 || run_start[end] - run_start[first] <= leaf) {
+      starts.push_back(run_start[first]);
+      continue;
+    }
+    size_t split = first;  // rank[j] is the split between runs j and j + 1
+    bool tie = false;
+    for (size_t j = first + 1; j + 1 < end; ++j) {
+      if (rank[j] == rank[split]) tie = true;
+      if (rank[j] > rank[split]) {
+        split = j;
+        tie = false;
+      }
+    }
+    EXPECT_FALSE(tie) << "two splits of runs " << first << ".." << end << " tie";
+    todo.push_back({split + 1, end});
+    todo.push_back({first, split + 1});
+  }
+  starts.push_back(uint32_t(n));
+  return starts;
 }
 
 std::string frame_bytes(const Frame& frame) {

@@ -70,6 +70,16 @@ std::string frame_bytes(const Frame& frame);
 /// tests on runs of equal codes or top bits).
 uint32_t longest_run(const std::vector<uint64_t>& sorted_keys, uint32_t shift);
 
+/// Each leaf's first sorted triangle (and the count last) of the tree as defined, from the
+/// sorted keys and sub codes: the radix tree over the runs (kd: of equal code and sub code;
+/// BVH: single triangles, split below a code by sub code, then id) split top down at each
+/// range's highest differing bit (Karras 2012), a range of one run or of at most `leaf`
+/// triangles being a leaf. Independent of the build's bottom-up search for the leaves; fails
+/// the calling test if two splits of one range tie (the tree would be ill defined).
+std::vector<uint32_t> reference_leaf_starts(const std::vector<uint64_t>& sorted_keys,
+                                            const std::vector<uint32_t>& sorted_subs,
+                                            uint32_t id_bits, uint32_t leaf, Structure structure);
+
 /// The folder of the shared meshes (PATHKD_SHARED_DATA), or empty when it does not exist.
 std::string shared_data_dir();
 /// Loads a mesh file (pathkd_meshio when built, else a minimal OBJ / ASCII PLY reader).

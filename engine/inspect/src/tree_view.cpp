@@ -109,6 +109,7 @@ HostTree download_tree(const Frame& frame) {
       for (uint32_t i = first[k]; i < first[k + 1]; ++i) tree.refs.push_back(ids[foreign[i]]);
       tree.leaf_first.push_back(uint32_t(tree.refs.size()));
     }
+    tree.leaf_home = home;
     std::vector<float> lo(leaves * 3), hi(leaves * 3);
     queue.enqueueReadBuffer(f.leaf_lo, CL_TRUE, 0, lo.size() * 4, lo.data());
     queue.enqueueReadBuffer(f.leaf_hi, CL_TRUE, 0, hi.size() * 4, hi.data());

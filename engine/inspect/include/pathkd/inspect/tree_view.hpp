@@ -42,6 +42,9 @@ struct HostTree {
   /// Leaf k's references are refs[leaf_first[k] .. leaf_first[k+1]).
   std::vector<uint32_t> leaf_first;
   std::vector<uint32_t> refs;  ///< global triangle ids
+  /// Leaf k's own triangles (its runs) are the sorted triangles leaf_home[k] .. leaf_home[k+1],
+  /// the first of its references.
+  std::vector<uint32_t> leaf_home;
   /// Node k's list (triangles too big for the leaves, tested by a ray entering the node):
   /// node_lists[node_list_first[k] .. node_list_first[k + 1]), global ids.
   std::vector<uint32_t> node_list_first;
