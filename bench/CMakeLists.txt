@@ -11,11 +11,13 @@ add_library(pathkd_bench_core STATIC
   src/rays.cpp
   src/compare.cpp
   src/schedule.cpp
+  src/measure.cpp
 )
 target_include_directories(pathkd_bench_core PUBLIC src)
 # The oracle is the tests' one (tests/oracle), so that the accuracy figures come from
 # the same judge as the engine tests.
-target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats pathkd_oracle Threads::Threads)
+target_link_libraries(pathkd_bench_core PUBLIC pathkd_types pathkd_stats pathkd_oracle Threads::Threads
+  nlohmann_json::nlohmann_json)
 
 # pathkd-server-overhead: the service's cost over in-process engine calls
 # (prints figures, asserts nothing). Needs the server, not Embree.
@@ -34,7 +36,6 @@ endif()
 add_executable(pathkd-bench
   src/main.cpp
   src/scenes.cpp
-  src/measure.cpp
   src/embree_runner.cpp
   src/pathkd_runner.cpp
   src/report.cpp

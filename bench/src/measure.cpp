@@ -117,6 +117,22 @@ TraceTiming time_trace(Runner& runner, std::span<const Ray> rays, TraceMode mode
     hits.assign(rays.size(),
                 Hit{std::numeric_limits<float>::infinity(), kInvalidId, 0, 0, kNotTraced});
     for (size_t i = 0; i < subset.size(); ++i) hits[subset[i]] = out[i];
+    // The `keep` rays a subsample too small for them all left out are traced too, untimed:
+    // every run then judges the same rays against the oracle, whatever the time limit cut.
+    std::vector<Ray> left_out;
+    std::vector<uint32_t> left_out_index;
+    for (uint32_t k : keep) {
+      if (k < rays.size() && !std::binary_search(subset.begin(), subset.end(), k)) {
+        left_out.push_back(rays[k]);
+        left_out_index.push_back(k);
+      }
+    }
+    if (!left_out.empty()) {
+      std::vector<Hit> extra(left_out.size());
+      runner.trace(left_out, mode, extra);
+      for (size_t i = 0; i < extra.size(); ++i) hits[left_out_index[i]] = extra[i];
+      timing.judged_untimed = left_out.size();
+    }
   }
   return timing;
 }
@@ -177,6 +193,9 @@ Measurement measure(Runner& runner, const TriangleMesh& mesh, std::span<const Ra
     if (b.timing->subsampled())
       line += format(" (over budget: %g of %g rays traced)", double(b.timing->traced),
                      double(b.timing->rays));
+    if (b.timing->judged_untimed > 0)
+      line += format(" (%g of the oracle's rays traced again untimed)",
+                     double(b.timing->judged_untimed));
     progress(line);
   }
   return m;

@@ -37,8 +37,10 @@ struct Protocol {
 
 /// Timings of one ray batch.
 struct TraceTiming {
-  uint64_t rays = 0;       ///< rays in the batch
-  uint64_t traced = 0;     ///< rays traced (fewer than `rays` when subsampled)
+  uint64_t rays = 0;    ///< rays in the batch
+  uint64_t traced = 0;  ///< rays traced (fewer than `rays` when subsampled)
+  /// The oracle's rays left out of too small a subsample, traced untimed for the judging.
+  uint64_t judged_untimed = 0;
   double probe_ms = 0;     ///< the budget probe, when one ran
   double warmup_ms = 0;    ///< the first trace, kept out of the median
   std::vector<double> ms;  ///< the timed traces
@@ -62,8 +64,9 @@ struct Measurement {
 };
 
 /// Runs the protocol. Rays listed in `keep_primary` / `keep_incoherent` (the
-/// oracle's subsample) are traced even when a batch is subsampled. `progress`
-/// receives a line per step.
+/// oracle's subsample) are traced even when a batch is subsampled: in the timed
+/// subsample while they fit, else the rest of them once more, untimed, so their
+/// hits are always there to judge. `progress` receives a line per step.
 Measurement measure(Runner& runner, const TriangleMesh& mesh, std::span<const Ray> primary,
                     std::span<const Ray> incoherent, std::span<const uint32_t> keep_primary,
                     std::span<const uint32_t> keep_incoherent, const Protocol& protocol,

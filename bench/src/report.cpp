@@ -93,6 +93,7 @@ nlohmann::json make_record(const SceneInfo& scene, const Runner& runner, const M
     std::string p = prefix;
     r[p + "_rays"] = t.rays;
     r[p + "_rays_traced"] = t.traced;
+    r[p + "_rays_judged_untimed"] = t.judged_untimed;
     r[p + "_ms"] = t.batch_ms();
     r[p + "_ms_measured"] = t.median_ms();
     r[p + "_mrays"] = t.mrays();

@@ -8,6 +8,7 @@ add_executable(bench_core_tests
   rays_test.cpp
   synthetic_test.cpp
   schedule_test.cpp
+  measure_test.cpp
 )
 target_link_libraries(bench_core_tests PRIVATE pathkd_bench_core GTest::gtest_main)
 gtest_discover_tests(bench_core_tests DISCOVERY_TIMEOUT 60)
