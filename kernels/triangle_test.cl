@@ -83,7 +83,9 @@ inline double3 exact_edges(double3 o, double3 d, uint4 perm, float3 v0, float3 v
 // adding less. The bound is 2^-20 (8 FLT_EPSILON) times that sum, added in an
 // order that does not depend on which vertex is p (both triangles on an edge
 // compute the same bound). An edge function within it has no sign the float
-// test can trust.
+// test can trust. Measured: Precision.RaysGrazingSliverEdgesTakeTheExactSide
+// (rays a billionth either side of sliver edges) passes with 2^-23 and fails
+// with 2^-24, so this bound holds a factor of 8 over the rounding seen.
 #define kEdgeError 0x1.0p-20f
 
 // Watertight test; on a hit with t in [tmin, t_best] writes t, u, v.

@@ -263,5 +263,72 @@ TEST(Precision, ARayASixteenthOfAnUlpOutsideASliversEdgeMissesIt) {
   }
 }
 
+TEST(Precision, RaysGrazingSliverEdgesTakeTheExactSide) {
+  // Rays aimed at points a few billionths inside and outside the edges of long slivers (1e-6
+  // to 1e-4 wide, about 1 long, coordinates about 1: a float ulp is 1.2e-7 there), each group
+  // of 8 sharing a direction so that packets stay coherent. The float edge functions cannot
+  // tell these sides apart; the test decides every edge function within its error bound of
+  // zero in double (triangle_test.cl, kEdgeError), and must then agree with the exact oracle
+  // on every ray: the same closest triangle, none excused. A bound too small to cover the
+  // float rounding fails here: the test passes with kEdgeError at 2^-23 and above and fails
+  // at 2^-24 and below (kd and BVH, one ray or 8 a work-item), so 2^-20 holds a factor of 8.
+  const TestScene s = crossing_slivers(41, 300, 1e-6, 1e-4);
+  const MeshData& m = s.meshes[0];
+  Rng rng(42);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const double offsets[8] = {-4e-8, -1e-8, -3e-9, -1e-9, 1e-9, 3e-9, 1e-8, 4e-8};
+  std::vector<Ray> rays;
+  for (uint32_t t = 0; t < m.indices.size() / 3; ++t) {
+    const V3 v[3] = {to_v3(&m.positions[3 * m.indices[3 * t]]),
+                     to_v3(&m.positions[3 * m.indices[3 * t + 1]]),
+                     to_v3(&m.positions[3 * m.indices[3 * t + 2]])};
+    const V3 n = cross(v[1] - v[0], v[2] - v[0]);
+    for (int e = 0; e < 3; ++e) {
+      const V3 a = v[e], b = v[(e + 1) % 3], c = v[(e + 2) % 3];
+      V3 inward = cross(n, b - a);
+      inward = (1.0 / length(inward)) * inward;
+      if (dot(inward, c - a) < 0) inward = -1.0 * inward;
+      V3 d = random_unit_vector(rng);
+      while (std::fabs(dot(n, d)) < 0.3 * length(n)) d = random_unit_vector(rng);
+      const V3 q = a + (0.1 + 0.8 * u01(rng)) * (b - a);
+      for (double offset : offsets) {
+        const V3 o = (q + offset * inward) - 1.3 * d;
+        rays.push_back({{float(o.x), float(o.y), float(o.z)},
+                        0.0f,
+                        {float(d.x), float(d.y), float(d.z)},
+                        INFINITY});
+      }
+    }
+  }
+  // The oracle without margins (closest_hits: the watertight test in double, every pair
+  // definite): the margins of Oracle would excuse exactly these rays.
+  const std::vector<OracleHit> want = closest_hits(m.positions, m.indices, rays, 2);
+  size_t hits = 0;
+  for (const OracleHit& w : want) hits += w.hit() ? 1 : 0;
+  // Both sides of the edges are taken: about half the rays hit their sliver.
+  ASSERT_GT(hits, rays.size() / 4);
+  ASSERT_LT(hits, rays.size() * 3 / 4);
+  for (const Structure structure : {Structure::kKd, Structure::kBvh}) {
+    for (const uint32_t width : {1u, 8u}) {
+      BuildConfig config;
+      config.structure = structure;
+      config.rays_per_work_item = width;
+      Scene scene(engine(), s.meshes, config);
+      const std::vector<Hit> got = scene.build()->trace(rays, TraceMode::kClosest);
+      const std::string what = std::string(structure == Structure::kKd ? "kd" : "BVH") + ", " +
+                               std::to_string(width) + " rays a work-item";
+      size_t wrong = 0;
+      for (size_t i = 0; i < rays.size(); ++i) {
+        const uint32_t expected = want[i].hit() ? want[i].tri : kInvalidId;
+        if (got[i].prim != expected && ++wrong <= 5) {
+          ADD_FAILURE() << what << ": ray " << i << " hit " << describe_hit(got[i])
+                        << ", the oracle's triangle " << int64_t(want[i].hit() ? want[i].tri : -1);
+        }
+      }
+      EXPECT_EQ(wrong, 0u) << what << ": rays on the wrong side of an edge, of " << rays.size();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pathkd::test
