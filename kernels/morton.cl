@@ -80,32 +80,44 @@ __kernel void grid_setup(__global const float* partials, uint partial_count, uin
 // Lookup tables that turn the general bit layout into a few table reads:
 //   deposit[(a * 3 + byte) * 256 + v]: code bits for byte `byte` of q_a = v;
 //   extract[(a * 8 + byte) * 256 + v]: q_a bits held by byte `byte` of a code = v.
-// One work-item per extract entry (3 * 8 * 256); the first 3 * 3 * 256 also
-// fill a deposit entry.
-__kernel void morton_tables(__global const Grid* grid_in, __global ulong* deposit,
+// One work-item per table of 256 entries (3 * 8 extract tables, then 3 * 3
+// deposit tables): each reads the layout of its 8 bits once into registers
+// and ORs at most 8 of them an entry. (A work-item per entry that scanned all
+// 64 code bits for each deposit entry was a fixed 0.3 ms or so of every
+// build on 2 cores, a fifth of a small mesh's BVH rebuild.) kMortonTables
+// (device_types.hpp): the work-items.
+
+__kernel void morton_tables(__global const Grid* grid, __global ulong* deposit,
                             __global uint* extract) {
-  uint e = get_global_id(0);
-  if (e >= 3 * 8 * 256) return;
-  __global const Grid* grid = grid_in;
-  uint v = e & 255u;
-  uint byte = (e >> 8) & 7u;
-  uint a = e >> 11;
-  uint q = 0;
-  for (uint j = 0; j < 8; ++j) {
-    uint bit = 8 * byte + j;
-    if (((v >> j) & 1u) && grid->axis_of_bit[bit] == a) q |= 1u << grid->level_of_bit[bit];
-  }
-  extract[e] = q;
-  if (e < 3 * 3 * 256) {
-    uint da = e / (3 * 256);
-    uint dbyte = (e / 256) % 3;
-    ulong code = 0;
-    for (uint b = 0; b < 64; ++b) {
-      if (grid->axis_of_bit[b] != da) continue;
-      uint level = grid->level_of_bit[b];
-      if (level / 8 == dbyte && ((v >> (level % 8)) & 1u)) code |= (ulong)1 << b;
+  uint g = get_global_id(0);
+  if (g >= kMortonTables) return;
+  if (g < 3u * 8u) {
+    // Code byte `byte`'s bits of axis a, as the q_a bit each holds.
+    uint a = g / 8u, byte = g % 8u;
+    uint level_bit[8];
+    for (uint j = 0; j < 8; ++j) {
+      uint bit = 8u * byte + j;
+      level_bit[j] = grid->axis_of_bit[bit] == a ? 1u << grid->level_of_bit[bit] : 0u;
     }
-    deposit[e] = code;
+    for (uint v = 0; v < 256; ++v) {
+      uint q = 0;
+      for (uint j = 0; j < 8; ++j) q |= ((v >> j) & 1u) ? level_bit[j] : 0u;
+      extract[g * 256u + v] = q;
+    }
+  } else {
+    // q_a's byte `byte` bits, as the code bit each goes to.
+    uint t = g - 3u * 8u;
+    uint a = t / 3u, byte = t % 3u;
+    ulong code_bit[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (uint b = 0; b < 64; ++b) {
+      uint level = grid->level_of_bit[b];
+      if (grid->axis_of_bit[b] == a && level / 8u == byte) code_bit[level % 8u] = (ulong)1 << b;
+    }
+    for (uint v = 0; v < 256; ++v) {
+      ulong code = 0;
+      for (uint j = 0; j < 8; ++j) code |= ((v >> j) & 1u) ? code_bit[j] : 0ul;
+      deposit[t * 256u + v] = code;
+    }
   }
 }
 

@@ -98,7 +98,7 @@ void BuildRun::bounds_and_keys() {
   set_args(s.k.grid_setup, s.partials, blocks, code_budget, id_bits, frame->grid_buffer);
   enqueue(s.queue, s.k.grid_setup, 1, 1);
   set_args(s.k.morton_tables, frame->grid_buffer, s.deposit, s.extract);
-  enqueue(s.queue, s.k.morton_tables, 3 * 8 * 256);
+  enqueue(s.queue, s.k.morton_tables, kMortonTables);
   // The centres the bounds pass left in keys_a (x, y) and keys_b (z).
   set_args(s.k.morton_keys, s.keys_b, n, frame->grid_buffer, s.deposit, s.keys_a);
   enqueue(s.queue, s.k.morton_keys, (n + kMortonChunk - 1) / kMortonChunk);

@@ -21,6 +21,7 @@ std::string host_constants() {
     text += std::string("#define ") + name + " " + std::to_string(value) + "u\n";
   };
   define("kMortonChunk", kMortonChunk);
+  define("kMortonTables", kMortonTables);
   define("kRunChunk", kRunChunk);
   define("kScatterChunk", kScatterChunk);
   define("kLeafSearch", kLeafSearch);

@@ -29,6 +29,10 @@ struct DeviceNode {
 };
 static_assert(sizeof(DeviceNode) == 12);
 
+// Work-items of morton_tables, one per lookup table (kernels/morton.cl): 3 * 8 extract
+// tables, then 3 * 3 deposit tables.
+inline constexpr uint32_t kMortonTables = 3 * 8 + 3 * 3;
+
 // Keys per work-item of morton_keys (kernels/morton.cl).
 inline constexpr uint32_t kMortonChunk = 8;
 
