@@ -195,6 +195,78 @@ inline bool intersect_triangle(const RayFrame* f, float3 v0, float3 v1, float3 v
   return true;
 }
 
+// Corner `corner` of sorted triangle r relative to the ray's origin, in the
+// ray's axis order (intersect_triangle's A, B, C).
+inline float4 relative_corner(const RayFrame* f, __global const float* tris, uint r, uint corner) {
+  return permute_axes((float4)(vload3(3 * r + corner, tris) - f->org, 0.0f), f->perm);
+}
+
+// The part of intersect_triangle that rejects most triangles, for four at
+// once (lanes are triangles; one ray): the float edge functions and the cheap
+// bound on their error, spelled as intersect_triangle spells them, so each
+// lane holds the same bits. A lane is false only where intersect_triangle
+// rejects the triangle on the signs of its float edge functions without
+// reevaluating any of them; every other triangle goes to intersect_triangle,
+// which decides it alone, so hits do not depend on the grouping. (Dragon,
+// incoherent rays through the BVH: 5% fewer trace samples; the kd-tree's
+// leaves, whose references are scattered, gained nothing: their triangles'
+// loads, not the arithmetic, are its cost.)
+inline int4 may_hit4(const RayFrame* f, __global const float* tris, uint4 r) {
+  float4 A0 = relative_corner(f, tris, r.x, 0), B0 = relative_corner(f, tris, r.x, 1),
+         C0 = relative_corner(f, tris, r.x, 2);
+  float4 A1 = relative_corner(f, tris, r.y, 0), B1 = relative_corner(f, tris, r.y, 1),
+         C1 = relative_corner(f, tris, r.y, 2);
+  float4 A2 = relative_corner(f, tris, r.z, 0), B2 = relative_corner(f, tris, r.z, 1),
+         C2 = relative_corner(f, tris, r.z, 2);
+  float4 A3 = relative_corner(f, tris, r.w, 0), B3 = relative_corner(f, tris, r.w, 1),
+         C3 = relative_corner(f, tris, r.w, 2);
+  float4 XA = (float4)(A0.x, A1.x, A2.x, A3.x), YA = (float4)(A0.y, A1.y, A2.y, A3.y),
+         ZA = (float4)(A0.z, A1.z, A2.z, A3.z);
+  float4 XB = (float4)(B0.x, B1.x, B2.x, B3.x), YB = (float4)(B0.y, B1.y, B2.y, B3.y),
+         ZB = (float4)(B0.z, B1.z, B2.z, B3.z);
+  float4 XC = (float4)(C0.x, C1.x, C2.x, C3.x), YC = (float4)(C0.y, C1.y, C2.y, C3.y),
+         ZC = (float4)(C0.z, C1.z, C2.z, C3.z);
+  float4 Ax = XA - f->sx * ZA, Ay = YA - f->sy * ZA;
+  float4 Bx = XB - f->sx * ZB, By = YB - f->sy * ZB;
+  float4 Cx = XC - f->sx * ZC, Cy = YC - f->sy * ZC;
+  float4 U = Cx * By - Cy * Bx;
+  float4 V = Ax * Cy - Ay * Cx;
+  float4 W = Bx * Ay - By * Ax;
+  int4 mixed = ((U < 0.0f) | (V < 0.0f) | (W < 0.0f)) & ((U > 0.0f) | (V > 0.0f) | (W > 0.0f));
+#ifdef PATHKD_HAS_FP64
+  float4 rx = fabs(XA) > fabs(XB) ? fabs(XA) : fabs(XB);
+  float4 ry = fabs(YA) > fabs(YB) ? fabs(YA) : fabs(YB);
+  float4 rz = fabs(ZA) > fabs(ZB) ? fabs(ZA) : fabs(ZB);
+  rx = rx > fabs(XC) ? rx : fabs(XC);
+  ry = ry > fabs(YC) ? ry : fabs(YC);
+  rz = rz > fabs(ZC) ? rz : fabs(ZC);
+  float4 R = rx > ry ? rx : ry;
+  R = R > rz ? R : rz;
+  float4 sAx = fabs(Ax) > fabs(Cx) ? fabs(Ax) : fabs(Cx);
+  float4 sAy = fabs(Ay) > fabs(Cy) ? fabs(Ay) : fabs(Cy);
+  float4 sBx = fabs(Bx) > fabs(Cx) ? fabs(Bx) : fabs(Cx);
+  float4 sBy = fabs(By) > fabs(Cy) ? fabs(By) : fabs(Cy);
+  float4 Sx = sAx > sBx ? sAx : sBx, Sy = sAy > sBy ? sAy : sBy;
+  float4 S = Sx > Sy ? Sx : Sy;
+  float4 aU = fabs(U), aV = fabs(V), aW = fabs(W);
+  float4 smallest = aU < aV ? aU : aV;
+  smallest = smallest < aW ? smallest : aW;
+  int4 reevaluated = smallest <= kEdgeError * 8.0f * (R * S);
+  return reevaluated | ~mixed;
+#else
+  return ~mixed;
+#endif
+}
+
+// The lanes of may_hit4 as bits, lane k at bit k, of the first `count`.
+inline uint lane_bits4(int4 m, uint count) {
+  uint bits = (m.x < 0 ? 1u : 0u) | (m.y < 0 ? 2u : 0u) | (m.z < 0 ? 4u : 0u) | (m.w < 0 ? 8u : 0u);
+  return bits & ((1u << count) - 1u);
+}
+
+// The lowest set bit's position (OpenCL C 1.2 has clz, not ctz).
+inline uint lowest_lane(uint bits) { return 31u - (uint)clz(bits & (~bits + 1u)); }
+
 // Tests sorted triangle r and keeps it if it is closer than the best so far.
 // Equal (float) distances resolve to the smaller id, so the closest hit is the
 // smallest (t, id) of the triangles met, whatever the order references were
