@@ -8,8 +8,9 @@
 // side by side (structure of arrays), so a ray tests four at once: first
 // their topology (bvh_wide_flags, bvh_wide_nodes), then the boxes, bottom up
 // in one pass over the wide tree (Karras 2012, Apetrei 2014, on 4-wide
-// nodes): a work-item per leaf climbs; at each node the last child to arrive,
-// which then knows all its children are done, writes the node and climbs on.
+// nodes): each leaf's box climbs (a work-item per kBoxChunk leaves); at each
+// node the last child to arrive, which then knows all its children are done,
+// writes the node and climbs on.
 // A refit runs the same climb on the rebuild's topology.
 
 #define kEmptyChild 0xFFFFFFFFu
@@ -34,25 +35,26 @@ inline void store_slot(__global float* wide, uint slot, float3 lo, float3 hi) {
   w[20] = hi.z;
 }
 
-// From a leaf whose box is [lo, hi], up the wide tree: the box goes into its
-// slot; the last of a node's children to arrive writes the node whole (its
-// children's references from `rebuilt`, empty slots as a box no ray enters)
-// and takes the union of its children's boxes to the node's own slot in its
-// parent. min and max are exact, so a refit of unchanged positions gives the
+inline uint used_children(uint4 child) {
+  int4 used = child != (uint4)(kEmptyChild);
+  return (uint)(-(used.x + used.y + used.z + used.w));
+}
+
+// From wide node w, whose children's boxes are all in its slots, up the wide
+// tree: the node is written whole (its children's references from `rebuilt`,
+// empty slots as a box no ray enters), the union of its children's boxes goes
+// to its slot in its parent, and the last of the parent's children to arrive
+// goes on. min and max are exact, so a refit of unchanged positions gives the
 // rebuild's boxes bit for bit. The node's children's summed surface area goes
 // to areas[node] (the refit policy's measure, bvh_area_partial): computed
 // here from the sides in registers, it spares the policy a second pass over
 // the nodes.
-inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4Node* rebuilt,
-                          __global const uint* wide_parent_slot, __global uint* visits,
-                          __global float* wide, __global float* areas) {
-  while (slot != kNoParent) {
-    store_slot(wide, slot, lo, hi);
-    uint w = slot / 4u;
+inline void climb_from(uint w, __global const Bvh4Node* rebuilt,
+                       __global const uint* wide_parent_slot, __global uint* visits,
+                       __global float* wide, __global float* areas) {
+  for (;;) {
     uint4 child = rebuilt[w].child;
     int4 used = child != (uint4)(kEmptyChild);
-    uint children = (uint)(-(used.x + used.y + used.z + used.w));
-    if (!last_arrival(visits, w, children)) return;
     __global float* node = wide + kWideFloats * w;
     float4 sides[6];
     for (uint k = 0; k < 6; ++k) sides[k] = select((float4)(INFINITY), vload4(k, node), used);
@@ -61,13 +63,55 @@ inline void wide_boxes_up(uint slot, float3 lo, float3 hi, __global const Bvh4No
     float4 m = (float4)(-INFINITY);
     float4 hx = select(m, sides[3], used), hy = select(m, sides[4], used),
            hz = select(m, sides[5], used);
-    lo = (float3)(min4(sides[0]), min4(sides[1]), min4(sides[2]));
-    hi = (float3)(max4(hx), max4(hy), max4(hz));
+    float3 lo = (float3)(min4(sides[0]), min4(sides[1]), min4(sides[2]));
+    float3 hi = (float3)(max4(hx), max4(hy), max4(hz));
     float4 ex = sides[3] - sides[0], ey = sides[4] - sides[1], ez = sides[5] - sides[2];
     float4 area = select((float4)(0.0f), 2.0f * (ex * ey + ey * ez + ez * ex), used);
     areas[w] = (area.x + area.y) + (area.z + area.w);
-    slot = wide_parent_slot[w];
+    uint slot = wide_parent_slot[w];
+    if (slot == kNoParent) return;
+    store_slot(wide, slot, lo, hi);
+    w = slot / 4u;
+    if (!last_arrivals(visits, w, 1u, used_children(rebuilt[w].child))) return;
   }
+}
+
+// The leaves of a work-item's chunk (consecutive in Morton order) arrive at
+// their nodes in runs: consecutive leaves of one node put their boxes in its
+// slots and then count their arrivals with one atomic add. Siblings are
+// often neighbours, and each atomic waited for the stores before it (the
+// leaf's box; in a refit, its triangles) to leave the store buffer: dragon
+// refits took 5.0-5.3 ms with chunks of 32 leaves against 5.6-5.8 with a
+// work-item and an atomic per leaf (chunks of 8 and 16: in between).
+typedef struct {
+  uint node;   // the run's node (kNoParent before the first leaf)
+  uint count;  // leaves of the run so far
+} ArrivalRun;
+
+// Ends the run: its arrivals counted; the last of the node's children to
+// arrive climbs on from it.
+inline void end_run(ArrivalRun* run, __global const Bvh4Node* rebuilt,
+                    __global const uint* wide_parent_slot, __global uint* visits,
+                    __global float* wide, __global float* areas) {
+  if (run->count > 0 &&
+      last_arrivals(visits, run->node, run->count, used_children(rebuilt[run->node].child))) {
+    climb_from(run->node, rebuilt, wide_parent_slot, visits, wide, areas);
+  }
+  run->count = 0;
+}
+
+// The leaf in `slot` (kNoParent: the root is this leaf) with box [lo, hi].
+inline void arrive_leaf(ArrivalRun* run, uint slot, float3 lo, float3 hi,
+                        __global const Bvh4Node* rebuilt, __global const uint* wide_parent_slot,
+                        __global uint* visits, __global float* wide, __global float* areas) {
+  if (slot == kNoParent) return;
+  store_slot(wide, slot, lo, hi);
+  uint w = slot / 4u;
+  if (w != run->node) {
+    end_run(run, rebuilt, wide_parent_slot, visits, wide, areas);
+    run->node = w;
+  }
+  run->count += 1;
 }
 
 // The first node of the climb a few leaves ahead: its children and the lines
@@ -83,32 +127,37 @@ inline void prefetch_climb(uint leaf, __global const uint* leaf_slot, __global c
   }
 }
 
-// One work-item per leaf: the box of its triangles, then up the wide tree
-// (rebuilt and wide are the same buffer: bvh_wide_nodes wrote the children).
+// One work-item per kBoxChunk leaves: the box of each leaf's triangles, then
+// up the wide tree (rebuilt and wide are the same buffer: bvh_wide_nodes
+// wrote the children).
 __kernel void bvh_boxes(__global const float* tris, __global const uint* leaf_home,
                         __global const uint* header, __global const uint* leaf_slot,
                         __global const uint* wide_parent_slot, __global const Bvh4Node* rebuilt,
                         __global uint* visits, __global float* wide, __global float* areas) {
-  uint leaf = get_global_id(0);
-  if (leaf >= header[kHeaderLeafCount]) return;
-  uint slot = leaf_slot[leaf];
-  prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
-  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-  uint end = leaf_home[leaf + 1];
-  for (uint r = leaf_home[leaf]; r < end; ++r) {
-    float3 a, b, c;
-    load_triangle(tris, r, &a, &b, &c);
-    grow_box(&lo, &hi, a);
-    grow_box(&lo, &hi, b);
-    grow_box(&lo, &hi, c);
+  uint leaf_count = header[kHeaderLeafCount];
+  uint first = get_global_id(0) * kBoxChunk;
+  if (first >= leaf_count) return;
+  ArrivalRun run = {kNoParent, 0};
+  for (uint leaf = first; leaf < min(first + kBoxChunk, leaf_count); ++leaf) {
+    prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
+    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+    uint end = leaf_home[leaf + 1];
+    for (uint r = leaf_home[leaf]; r < end; ++r) {
+      float3 a, b, c;
+      load_triangle(tris, r, &a, &b, &c);
+      grow_box(&lo, &hi, a);
+      grow_box(&lo, &hi, b);
+      grow_box(&lo, &hi, c);
+    }
+    arrive_leaf(&run, leaf_slot[leaf], lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
   }
-  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
+  end_run(&run, rebuilt, wide_parent_slot, visits, wide, areas);
 }
 
-// The refit's one pass: a work-item per leaf reads its triangles' vertex ids
+// The refit's one pass: a work-item per kBoxChunk leaves reads their triangles' vertex ids
 // in Morton order (sorted_corners, from the rebuild), writes their new world
-// positions into the frame's sorted copy, and takes its box up the wide tree
-// (wide_boxes_up) into the frame's wide nodes. Gathering the triangles by id
+// positions into the frame's sorted copy, and takes each leaf's box up the wide
+// tree (arrive_leaf) into the frame's wide nodes. Gathering the triangles by id
 // instead waited on a scattered load of each triangle's vertex ids (dragon,
 // 2 cores: the gather alone took 17-19 ms; the whole refit 13-15 ms, and the
 // prefetch below took a quarter off this kernel's samples). Climbing the
@@ -121,30 +170,34 @@ __kernel void bvh_refit(__global const uint* sorted_ids, __global const uint* co
                         __global const uint* leaf_slot, __global const uint* wide_parent_slot,
                         __global const Bvh4Node* rebuilt, __global uint* visits,
                         __global float* tris, __global float* wide, __global float* areas) {
-  uint leaf = get_global_id(0);
-  if (leaf >= header[kHeaderLeafCount]) return;
-  uint slot = leaf_slot[leaf];
-  prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
-  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
-  uint end = leaf_home[leaf + 1];
-  // Past this leaf's end the triangles ahead are the next work-items'.
-  uint last = leaf_home[header[kHeaderLeafCount]] - 1;
+  uint leaf_count = header[kHeaderLeafCount];
+  uint first = get_global_id(0) * kBoxChunk;
+  if (first >= leaf_count) return;
+  // Past a leaf's end the triangles ahead are the next leaves'.
+  uint last = leaf_home[leaf_count] - 1;
   SceneInput in = {local_pos, 0, transforms, mesh_tri_first, mesh_count};  // no tri_vertices
   uint mesh = mesh_count;
   Transform m;
-  for (uint r = leaf_home[leaf]; r < end; ++r) {
-    prefetch_vertices(local_pos, vload3(min(r + kGatherAhead, last), corners));
-    transform_of(in, mesh_count > 1 ? sorted_ids[r] : 0u, &mesh, &m);
-    float3 a, b, c;
-    transform_corners(m, local_pos, vload3(r, corners), &a, &b, &c);
-    vstore3(a, 3 * r + 0, tris);
-    vstore3(b, 3 * r + 1, tris);
-    vstore3(c, 3 * r + 2, tris);
-    grow_box(&lo, &hi, a);
-    grow_box(&lo, &hi, b);
-    grow_box(&lo, &hi, c);
+  ArrivalRun run = {kNoParent, 0};
+  for (uint leaf = first; leaf < min(first + kBoxChunk, leaf_count); ++leaf) {
+    prefetch_climb(leaf, leaf_slot, header, rebuilt, wide);
+    float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+    uint end = leaf_home[leaf + 1];
+    for (uint r = leaf_home[leaf]; r < end; ++r) {
+      prefetch_vertices(local_pos, vload3(min(r + kGatherAhead, last), corners));
+      transform_of(in, mesh_count > 1 ? sorted_ids[r] : 0u, &mesh, &m);
+      float3 a, b, c;
+      transform_corners(m, local_pos, vload3(r, corners), &a, &b, &c);
+      vstore3(a, 3 * r + 0, tris);
+      vstore3(b, 3 * r + 1, tris);
+      vstore3(c, 3 * r + 2, tris);
+      grow_box(&lo, &hi, a);
+      grow_box(&lo, &hi, b);
+      grow_box(&lo, &hi, c);
+    }
+    arrive_leaf(&run, leaf_slot[leaf], lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
   }
-  wide_boxes_up(slot, lo, hi, rebuilt, wide_parent_slot, visits, wide, areas);
+  end_run(&run, rebuilt, wide_parent_slot, visits, wide, areas);
 }
 
 // Depth parity of every node, top down: a work-item per block of

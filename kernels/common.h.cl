@@ -219,14 +219,17 @@ inline void prefetch_foreign(__global const float* tris, __global const uint* re
 // A bottom-up climb's hand-off at a node of `children` children (a
 // work-item per leaf climbs; at each node every child but the last to arrive
 // stops, the last, which then knows all of them are done, goes on): whether
-// this arrival is the last. The fences order the earlier arrivals' stores
-// before their counts and the last one's loads after it (x86 atomics are
-// fences; GPUs need them).
-inline bool last_arrival(__global uint* visits, uint node, uint children) {
+// this arrival (of `count` children at once) is the last. The fences order the earlier arrivals'
+// stores before their counts and the last one's loads after it (x86 atomics are fences; GPUs need
+// them).
+inline bool last_arrivals(__global uint* visits, uint node, uint count, uint children) {
   mem_fence(CLK_GLOBAL_MEM_FENCE);
-  if (atomic_inc(&visits[node]) + 1u != children) return false;
+  if (atomic_add(&visits[node], count) + count != children) return false;
   mem_fence(CLK_GLOBAL_MEM_FENCE);
   return true;
+}
+inline bool last_arrival(__global uint* visits, uint node, uint children) {
+  return last_arrivals(visits, node, 1u, children);
 }
 
 // 10 bits of v spread to every third bit (3D Morton codes of 10 bits an axis:

@@ -66,7 +66,7 @@ void BuildRun::bvh_boxes_and_wide_nodes() {
   cl::Buffer areas = frame_buffer(std::max<size_t>(wide_total, 1) * 4);
   set_args(s.k.bvh_boxes, f.sorted_tris, f.leaf_home, s.header, t.leaf_slot, t.wide_parent_slot,
            f.wide_nodes, t.visits, f.wide_nodes, areas);
-  enqueue(s.queue, s.k.bvh_boxes, leaf_total);
+  enqueue(s.queue, s.k.bvh_boxes, (leaf_total + kBoxChunk - 1) / kBoxChunk);
   stage("boxes");
 
   // The topology for refits.
@@ -128,7 +128,7 @@ void BuildRun::bvh_refit() {
   set_args(s.k.bvh_refit, f.sorted_ids, t.corners, s.local_pos, s.transform_buffer,
            s.mesh_tri_first_buffer, s.mesh_count, f.leaf_home, s.header, t.leaf_slot,
            t.wide_parent_slot, t.wide_nodes, t.visits, f.sorted_tris, f.wide_nodes, areas);
-  enqueue(s.queue, s.k.bvh_refit, t.leaf_total);
+  enqueue(s.queue, s.k.bvh_refit, (t.leaf_total + kBoxChunk - 1) / kBoxChunk);
   stage("refit");
   // The policy: rebuild after refit_max_frames refits, or on the frame after
   // the boxes' summed surface area has grown past refit_max_area_growth

@@ -26,6 +26,7 @@ std::string host_constants() {
   define("kScatterChunk", kScatterChunk);
   define("kLeafSearch", kLeafSearch);
   define("kRegionBlock", kRegionBlock);
+  define("kBoxChunk", kBoxChunk);
   define("kInstanceWords", kInstanceWords);
   define("kHeaderLeaves", kHeaderLeaves);
   define("kHeaderRoot", kHeaderRoot);

@@ -47,6 +47,9 @@ inline constexpr uint32_t kLeafSearch = 32;
 // Triangles per work-item of scatter_triangles (kernels/tree.cl).
 inline constexpr uint32_t kScatterChunk = 8;
 
+// Leaves per work-item of bvh_boxes and bvh_refit (kernels/bvh.cl).
+inline constexpr uint32_t kBoxChunk = 32;
+
 // Leaves per work-item of tree_regions (kernels/regions.cl).
 inline constexpr uint32_t kRegionBlock = 32;
 
