@@ -23,6 +23,13 @@ void validate_positions(std::span<const float> positions, uint32_t mesh_index) {
                 "mesh " + std::to_string(mesh_index) + ": " + std::to_string(positions.size() / 3) +
                     " vertices exceed the limit of " + std::to_string(kMaxVertices));
   }
+  // One branch-free pass finds whether anything is wrong (NaN, an infinity
+  // or a coordinate out of range all fail |x| <= kMaxCoordinate), so the
+  // compiler vectorizes it: positions arrive every frame. Only a bad array
+  // is walked again, for the first bad coordinate's message.
+  bool all_in_range = true;
+  for (const float x : positions) all_in_range &= std::fabs(x) <= kMaxCoordinate;
+  if (all_in_range) return;
   for (size_t i = 0; i < positions.size(); ++i) {
     if (!std::isfinite(positions[i])) {
       throw Error(ErrorCode::kInvalidArgument,
