@@ -313,7 +313,7 @@ __kernel void bvh_wide_root(__global const uint* wide_id, __global uint* header,
 // Per block of wide nodes, the sum of the surface areas of their children's
 // boxes (every leaf's and every wide node's but the root's; the refit policy
 // compares it with the last rebuild's), from each node's sum in areas
-// (wide_boxes_up). partials[g].
+// (climb_from). partials[g].
 __kernel void bvh_area_partial(__global const float* areas, uint count, uint chunk, uint blocks,
                                __global float* partials) {
   uint g = get_global_id(0);

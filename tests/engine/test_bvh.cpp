@@ -61,7 +61,7 @@ TEST(Bvh, RefitMatchesAFreshRebuildOnDeformedMeshes) {
   }
 }
 
-// A refit climbs the wide nodes themselves (bvh.cl, wide_boxes_up): with the positions unchanged
+// A refit climbs the wide nodes themselves (bvh.cl, climb_from): with the positions unchanged
 // it must reproduce the rebuild's wide nodes byte for byte (boxes, children, empty slots), on a
 // deep tree, on copies of one triangle (sub codes and id splits), and on a tree of one leaf
 // (in no slot). Then moved, its hits are the oracle's.
