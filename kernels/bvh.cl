@@ -72,7 +72,7 @@ inline void climb_from(uint w, __global const Bvh4Node* rebuilt,
     if (slot == kNoParent) return;
     store_slot(wide, slot, lo, hi);
     w = slot / 4u;
-    if (!last_arrivals(visits, w, 1u, used_children(rebuilt[w].child))) return;
+    if (!last_arrival(visits, w, used_children(rebuilt[w].child))) return;
   }
 }
 
