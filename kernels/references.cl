@@ -42,6 +42,25 @@ inline bool edge_axes_separate(float3 e, float3 on, float3 off, float3 h, float3
   return any3((p > limit && q > limit) | (p < -limit && q < -limit));
 }
 
+// Does the segment [u, v] meet the box centred at the origin with half
+// extents h? The slab clip (Liang and Barsky 1984) of the segment's
+// parameter to [0, 1]; a component along which the segment does not move must
+// lie within its slab. Used only to accept (touches_box): its rounding, far
+// below touches_box's tolerance, can err towards yes, which adds a reference
+// at most.
+inline bool edge_meets_box(float3 u, float3 v, float3 h) {
+  float3 d = v - u;
+  int3 flat = d == 0.0f;
+  if (any3(flat & (fabs(u) > h))) return false;
+  float3 inv = 1.0f / d;
+  float3 ta = (-h - u) * inv, tb = (h - u) * inv;
+  float3 tn = select(ta < tb ? ta : tb, (float3)(-INFINITY), flat);
+  float3 tf = select(ta < tb ? tb : ta, (float3)(INFINITY), flat);
+  float t0 = fmax(0.0f, fmax(fmax(tn.x, tn.y), tn.z));
+  float t1 = fmin(1.0f, fmin(fmin(tf.x, tf.y), tf.z));
+  return t0 <= t1;
+}
+
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only
@@ -75,6 +94,12 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   float r = dot(fabs(n), half_size);
   float tol = rel * dot(fabs(n), half_size + vmax);
   if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
+  // An edge through the box settles it: a long triangle (a sliver, a cable)
+  // meets most boxes along it with an edge, and the edge axes cost more.
+  if (edge_meets_box(v0, v1, half_size) || edge_meets_box(v1, v2, half_size) ||
+      edge_meets_box(v2, v0, half_size)) {
+    return true;
+  }
   return !(edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
            edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
            edge_axes_separate(e2, v2, v1, half_size, vmax, rel));
@@ -179,6 +204,15 @@ inline uint descent_root(uint home, float3 lo, float3 hi, __global const uint* l
 #define kModeWrite 1u  // write references into slots taken from leaf_count
 #define kModeUndo 2u   // take back what kModeCount added before it stopped (same walk)
 
+// The next free place in list k (first[k] .. first[k + 1]), whose count
+// (the list's size after the count pass) counts down to zero: places are
+// handed out from the front, so that work-items running in triangle order
+// fill a list nearly in order, which sort_lists then has little to do for.
+inline uint next_slot(__global const uint* first, __global uint* count, uint k) {
+  uint size = first[k + 1] - first[k];
+  return first[k] + (size - atomic_dec(&count[k]));
+}
+
 // The outcomes of a descent's exact tests, in walk order, one bit each: the
 // count pass records them, and the write pass of a triangle with more foreign
 // leaves than the inline slots hold replays them instead of testing again (the
@@ -206,7 +240,7 @@ inline TestLog test_log(ulong bits, bool replay) {
 // descent follows the box) against [lo, hi], recorded in or replayed from `log`.
 inline bool logged_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, TestLog* log) {
   uint i = log->n++;
-  if (log->replay) return (log->bits >> i) & 1ul;
+  if (log->replay && i < kTestLogBits) return (log->bits >> i) & 1ul;
   bool touches = touches_box(a, b, c, lo, hi, false);
   if (touches && i < kTestLogBits) log->bits |= 1ul << i;
   return touches;
@@ -322,9 +356,7 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
     // test says yes wherever the surface touches).
     if (reached && leaf != home && (known || logged_touches_box(a, b, c, lo, hi, log))) {
       if (mode == kModeWrite) {
-        // leaf_count counts down from the leaf's total: a free slot each time.
-        uint slot = atomic_dec(&leaf_count[leaf]) - 1u;
-        refs[leaf_first[leaf] + slot] = r;
+        refs[next_slot(leaf_first, leaf_count, leaf)] = r;
       } else {
         if (visited == limit) return kAborted;  // over the cap: stop counting
         if (mode == kModeCount) {
@@ -368,7 +400,7 @@ inline void add_piece(Piece* pieces, uint* count, uint cap, bool* over, Piece p)
 // pieces is not taken. What remains are the leaves it touches and the nodes
 // holding the rest of its surface; their references go to refs.
 inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_lo, float3 start_hi,
-                     __global const KdNode* nodes, uint cap, uint* refs) {
+                     __global const KdNode* nodes, uint cap, uint* refs, TestLog* log) {
   cap = min(cap, kFrontierCapacity);
   float3 tlo, thi;
   triangle_box(a, b, c, &tlo, &thi);
@@ -406,8 +438,8 @@ inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_
       bool reach_right = get_axis(thi, axis) >= p;
       bool take_left = reach_left, take_right = reach_right;
       if (reach_left && reach_right) {
-        take_left = triangle_touches_box(a, b, c, left.lo, left.hi);
-        take_right = !take_left || triangle_touches_box(a, b, c, right.lo, right.hi);
+        take_left = logged_touches_box(a, b, c, left.lo, left.hi, log);
+        take_right = !take_left || logged_touches_box(a, b, c, right.lo, right.hi, log);
       }
       if (take_left) add_piece(next, &next_count, cap, &over, left);
       if (!over && take_right) add_piece(next, &next_count, cap, &over, right);
@@ -432,6 +464,71 @@ inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* 
   clamp_to_root(grid, rlo, rhi);
   return start == kNoParent ? header[kHeaderRoot] : (start << 1);
 }
+
+// How many leaves the segment [u, v] touches below node reference `start`,
+// whose region holds it, counted up to `cap`: the segment walked through the
+// tree as a ray over t in [0, 1]. An edge is part of the surface, so the
+// triangle touches at least these leaves: one long edge across many of them
+// (a crossing sliver, a cable) shows the triangle oversized without the
+// descent and its exact tests. A side of a plane is taken only where the
+// segment surely reaches it (past a bound on the crossing's rounding, or
+// exactly in the plane), so the count never exceeds the leaves it touches.
+inline uint edge_leaves(float3 u, float3 v, uint start, __global const KdNode* nodes, uint cap) {
+  float3 d = v - u;
+  uint refs[kStackSize];
+  float2 spans[kStackSize];
+  uint top = 1, count = 0;
+  refs[0] = start;
+  spans[0] = (float2)(0.0f, 1.0f);
+  while (top > 0) {
+    --top;
+    uint ref = refs[top];
+    float t0 = spans[top].x, t1 = spans[top].y;
+    while (!ref_is_leaf(ref)) {
+      KdNode node = nodes[ref_index(ref)];
+      uint axis = node_axis(node);
+      float p = node.plane, ua = get_axis(u, axis), da = get_axis(d, axis);
+      uint near = node_left(node), far = node_right(node);
+      float split = t1;  // where the near side's interval ends, the far side's starts
+      bool to_near, to_far;
+      if (da == 0.0f) {
+        to_near = ua <= p;
+        to_far = ua >= p;
+      } else {
+        if (da < 0.0f) {
+          near = node_right(node);
+          far = node_left(node);
+        }
+        float tp = (p - ua) / da;
+        float slack = ((fabs(p) + fabs(ua)) / fabs(da) + fabs(tp)) * 0x1.0p-21f;
+        to_near = tp - slack > t0;
+        to_far = tp + slack < t1;
+        // Within the rounding of both ends: the side holding the interval's middle.
+        if (!to_near && !to_far) {
+          to_near = tp >= 0.5f * (t0 + t1);
+          to_far = !to_near;
+        }
+        split = clamp(tp, t0, t1);
+      }
+      if (to_near && to_far) {
+        if (top == kStackSize) return cap;  // deeper than any tree: count it as many
+        refs[top] = far;
+        spans[top] = (float2)(split, t1);
+        ++top;
+        t1 = split;
+        ref = near;
+      } else {
+        ref = to_near ? near : far;
+      }
+    }
+    if (++count >= cap) return count;
+  }
+  return count;
+}
+
+// A triangle this many times longer than its home leaf along some axis has
+// its longest edge walked first (edge_leaves).
+#define kLongTriangle 8.0f
 
 // Counts each triangle's foreign leaves: tri_foreign[r] = their number, or
 // kOversized when the triangle touches more than max_leaves leaves and is
@@ -462,13 +559,32 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   }
   uint first[kCountedLeaves];
   TestLog log = test_log(0ul, false);
+  // A long triangle whose longest edge alone touches more than max_leaves
+  // leaves is oversized: the descent would stop there too.
+  bool edge_over = false;
+  if (any3(hi - lo > kLongTriangle * (rhi - rlo))) {
+    float3 start_lo, start_hi;
+    uint start = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header,
+                               &start_lo, &start_hi);
+    float3 u = a, v = b;
+    float ab = dot(b - a, b - a), bc = dot(c - b, c - b), ca = dot(a - c, a - c);
+    if (bc > ab && bc >= ca) {
+      u = b;
+      v = c;
+    } else if (ca > ab && ca > bc) {
+      u = c;
+      v = a;
+    }
+    edge_over = edge_leaves(u, v, start, nodes, max_leaves + 1u) > max_leaves;
+  }
   // The home leaf counts against the cap too.
-  uint count =
-      descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region, grid, kModeCount,
-              max_leaves - 1u, first, &log, leaf_count, leaf_count, leaf_count);
+  uint count = edge_over ? kAborted
+                         : descend(a, b, c, r, home, nodes, leaf_parent, node_parent, node_region,
+                                   grid, kModeCount, max_leaves - 1u, first, &log, leaf_count,
+                                   leaf_count, leaf_count);
   bool counted_as_met = counts_as_met(max_leaves - 1u);
   if (count == kAborted) {
-    if (counted_as_met) {
+    if (counted_as_met && !edge_over) {
       // The same walk again, stopping where the count stopped, takes back
       // its additions.
       log.replay = log.n <= kTestLogBits;  // every test so far logged
@@ -482,7 +598,13 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
                                    header, &start_lo, &start_hi);
     uint pieces[kFrontierCapacity];
-    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, max_leaves - 1u, pieces);
+    TestLog frontier_log = test_log(0ul, false);
+    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, max_leaves - 1u, pieces,
+                      &frontier_log);
+    // The write pass replays the frontier's tests (its first kTestLogBits)
+    // from the inline slots, which an oversized triangle does not use.
+    inline_leaves[kInlineLeaves * r] = (uint)frontier_log.bits;
+    inline_leaves[kInlineLeaves * r + 1] = (uint)(frontier_log.bits >> 32);
     for (uint i = 0; i < m; ++i) {
       uint j = ref_index(pieces[i]);
       if (!ref_is_leaf(pieces[i])) {
@@ -528,7 +650,7 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
   if (count <= kInlineLeaves) {
     for (uint i = 0; i < count; ++i) {
       uint leaf = inline_leaves[kInlineLeaves * r + i];
-      refs[leaf_first[leaf] + atomic_dec(&leaf_count[leaf]) - 1u] = r;
+      refs[next_slot(leaf_first, leaf_count, leaf)] = r;
     }
     return;
   }
@@ -544,13 +666,16 @@ __kernel void write_references(__global const float* tris, uint n, __global cons
     uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
                                    header, &start_lo, &start_hi);
     uint pieces[kFrontierCapacity];
-    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, frontier_pieces, pieces);
+    TestLog log = test_log((ulong)inline_leaves[kInlineLeaves * r] |
+                               ((ulong)inline_leaves[kInlineLeaves * r + 1] << 32),
+                           true);
+    uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, frontier_pieces, pieces, &log);
     for (uint i = 0; i < m; ++i) {
       uint j = ref_index(pieces[i]);
       if (!ref_is_leaf(pieces[i])) {
-        node_refs[node_first[j] + atomic_dec(&node_count[j]) - 1u] = r;
+        node_refs[next_slot(node_first, node_count, j)] = r;
       } else if (j != home) {
-        refs[leaf_first[j] + atomic_dec(&leaf_count[j]) - 1u] = r;
+        refs[next_slot(leaf_first, leaf_count, j)] = r;
       }
     }
   } else {
@@ -581,26 +706,34 @@ inline void sift_down(__global uint* v, uint root, uint size) {
 
 // Sorts each list (a leaf's foreign references, a node's triangles) by
 // triangle position: the atomic slots above are handed out in whatever order
-// the work-groups ran. Insertion sort for the usual handful, heapsort (no
-// worst case) beyond.
+// the work-groups ran. Work-items run in triangle order within a work-group,
+// and work-groups mostly in order, so a list comes nearly sorted: insertion
+// sort, whose moves are the list's inversions, while they stay within
+// kSortMoves per entry; heapsort (no worst case) for a list that has more.
+// (The crossing slivers' node lists, thousands of triangles each, took a
+// heapsort a tenth of the build.)
+#define kSortMoves 16u
+
 __kernel void sort_lists(__global const uint* first, uint lists, __global uint* refs) {
   uint list = get_global_id(0);
   if (list >= lists) return;
   uint begin = first[list], end = first[list + 1];
   uint size = end - begin;
   __global uint* v = refs + begin;
-  if (size <= 32u) {
-    for (uint i = 1; i < size; ++i) {
-      uint x = v[i];
-      uint j = i;
-      while (j > 0 && v[j - 1] > x) {
-        v[j] = v[j - 1];
-        --j;
-      }
-      v[j] = x;
+  uint budget = max(size, 32u) * kSortMoves;
+  uint i = 1;
+  for (; i < size; ++i) {
+    uint x = v[i];
+    uint j = i;
+    while (j > 0 && v[j - 1] > x && budget > 0) {
+      v[j] = v[j - 1];
+      --j;
+      --budget;
     }
-    return;
+    v[j] = x;
+    if (budget == 0) break;
   }
+  if (i >= size) return;
   // Heapsort: build a max-heap, then move the maximum to the end.
   for (uint start = size / 2; start-- > 0;) sift_down(v, start, size);
   for (uint last = size - 1; last > 0; --last) {

@@ -281,6 +281,34 @@ TestScene teapot_in_stadium(uint64_t seed, uint32_t tiny) {
   return s;
 }
 
+TestScene long_slivers_over_cluster(uint64_t seed) {
+  Rng rng(seed);
+  TestScene s{"long slivers over a cluster(seed=" + std::to_string(seed) + ")", {{}}};
+  MeshData& m = s.meshes[0];
+  for (const TestScene& part : {random_soup(seed + 1, 6000, {0.1f, 0.01f, 0.1f}),
+                                random_soup(seed + 2, 2000, {1.0f, 0.002f, 0.02f})}) {
+    const MeshData& p = part.meshes[0];
+    const uint32_t base = uint32_t(m.positions.size() / 3);
+    m.positions.insert(m.positions.end(), p.positions.begin(), p.positions.end());
+    for (uint32_t i : p.indices) m.indices.push_back(base + i);
+  }
+  for (int k = 0; k < 240; ++k) {
+    const int axis = k % 3, u = (axis + 1) % 3, v = (axis + 2) % 3;
+    const bool across = k % 2 == 0;
+    V3 a, b, c;
+    a[u] = b[u] = across ? uniform(rng) : uniform(rng, 0.0, 0.1);
+    a[v] = b[v] = across ? uniform(rng) : uniform(rng, 0.0, 0.1);
+    a[axis] = across ? uniform(rng, 0.0, 0.05) : uniform(rng, 0.01, 0.09);
+    b[axis] = across ? uniform(rng, 0.95, 1.0) : uniform(rng, 0.15, 0.6);
+    const double psi = uniform(rng, 0.0, 6.283185307179586);
+    c = a;
+    c[u] += 1e-3 * std::cos(psi);
+    c[v] += 1e-3 * std::sin(psi);
+    push_triangle(m, a, b, c);
+  }
+  return s;
+}
+
 TestScene offset_scene(TestScene scene, float offset) {
   for (MeshData& m : scene.meshes) {
     for (float& p : m.positions) p += offset;

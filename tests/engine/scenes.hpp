@@ -61,6 +61,11 @@ void add_plane_quads(TestScene& scene, std::span<const std::pair<uint32_t, float
 /// Zero-area triangles (repeated vertices, collinear vertices, points) and needles among normal
 /// ones; `points` false leaves out the triangles whose three vertices coincide.
 TestScene degenerate_triangles(uint64_t seed, uint32_t count = 1500, bool points = true);
+/// Long thin triangles among small ones: a dense cluster of 6,000 small triangles in [0, 0.1]^3,
+/// 2,000 over the unit cube, and 240 slivers (width 1e-3) along the axes, half of them across the
+/// cube (0.9 long) and half from inside the cluster out to 0.15 to 0.6, whose home leaves are the
+/// cluster's small ones while they cross few of the large leaves beyond it.
+TestScene long_slivers_over_cluster(uint64_t seed);
 /// One huge triangle across a stadium, a few long sticks, and many tiny triangles in its middle.
 TestScene teapot_in_stadium(uint64_t seed, uint32_t tiny = 2000);
 /// Every position shifted by `offset` (in float).

@@ -347,6 +347,30 @@ TEST(Stages, ReferenceBoundIsHonoured) {
   }
 }
 
+TEST(Stages, LongSliversGoToNodeListsByTheirTouchCount) {
+  // Long slivers across the scene touch more leaves than the bound along their longest edge
+  // alone, which the count pass walks instead of descending (edge_leaves); those from inside
+  // the cluster have small home leaves too but cross few of the large leaves beyond it, and must
+  // keep their leaf references. Every triangle on a node list touches more leaves than the
+  // bound, every leaf a triangle touches references it or has it on its path's lists, and the
+  // hits are the oracle's, for two bounds (the walk's cap is the bound plus one).
+  const TestScene s = long_slivers_over_cluster(5);
+  const OracleScene oracle_scene = make_oracle_scene(s.meshes);
+  Oracle oracle(oracle_scene);
+  const std::vector<Ray> rays = mixed_rays(9, 150, s);
+  for (uint32_t bound : {4u, 16u}) {
+    BuildConfig cfg;
+    cfg.max_leaves_per_triangle = bound;
+    const std::string what = s.name + " max_leaves_per_triangle " + std::to_string(bound);
+    Built b = build_kd(s, cfg);
+    TreeCheckOptions o = options_for(cfg, s.triangles());
+    o.check_oversized_rule = true;
+    expect_kd_tree_ok(*b.frame, oracle_scene, o, what);
+    EXPECT_GT(b.frame->stats().oversized, 0u) << what;
+    expect_hits_match_both(*b.frame, oracle, rays, what);
+  }
+}
+
 TEST(Stages, LeafSizeDefaultsPerStructure) {
   // max_leaf_size 0 is the structure's default: 16 for the kd-tree, 8 for the BVH; a build
   // with the default is the build with that size given explicitly.

@@ -880,6 +880,30 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
     }
   }
   std::vector<uint8_t> in_leaf(n, 0);
+  // Leaves each triangle touches, regions grown (check_oversized_rule).
+  std::vector<uint32_t> touched(n, 0);
+  for (uint32_t k = 0; options.check_oversized_rule && k + 1 < tree.leaf_first.size(); ++k) {
+    if (w.leaf_seen[k] == 0) continue;
+    Box grown = w.leaf_region[k];
+    for (int a = 0; a < 3; ++a) {
+      grown.lo[a] = std::max(grown.lo[a], root.lo[a]) - shrink;
+      grown.hi[a] = std::min(grown.hi[a], root.hi[a]) + shrink;
+    }
+    for (size_t t = 0; t < n; ++t) {
+      if (triangle_box_overlap(tris[t], grown)) ++touched[t];
+    }
+  }
+  if (options.check_oversized_rule) {
+    for (uint32_t t :
+         std::unordered_set<uint32_t>(tree.node_lists.begin(), tree.node_lists.end())) {
+      if (t < n && touched[t] <= options.config.max_leaves_per_triangle) {
+        report.error("triangle " + std::to_string(t) + " " + tri_text(tris[t]) +
+                     " is on node lists but touches " + std::to_string(touched[t]) +
+                     " leaves <= max_leaves_per_triangle " +
+                     std::to_string(options.config.max_leaves_per_triangle));
+      }
+    }
+  }
   for (uint32_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
     if (w.leaf_seen[k] == 0) continue;
     Box region;

@@ -23,6 +23,11 @@ struct TreeCheckOptions {
   double shrink_rel = 1e-9;
   /// The build's BuildConfig (bounds on code bits and on references per triangle).
   BuildConfig config;
+  /// Every triangle on a node list touches more than config.max_leaves_per_triangle leaves
+  /// (counted with leaf regions grown by the shrink amount): the rule for storing a triangle at
+  /// nodes. Only where no descent can pass the build's node budget (512 nodes), which also sends
+  /// a triangle to the nodes; needs exhaustive_refs.
+  bool check_oversized_rule = false;
   /// The scene kept its sorted keys (keep_sorted_keys): check them, and the radix tree.
   bool keys_kept = true;
   /// Errors kept verbatim; the rest are only counted.
