@@ -474,7 +474,7 @@ inline uint descent_start(uint home, float3 lo, float3 hi, __global const uint* 
 // segment surely reaches it (past a bound on the crossing's rounding, or
 // exactly in the plane), so the count never exceeds the leaves it touches.
 inline uint edge_leaves(float3 u, float3 v, uint start, __global const KdNode* nodes, uint cap) {
-  float3 d = v - u;
+  float3 d = v - u, inv_d = 1.0f / d;
   uint refs[kStackSize];
   float2 spans[kStackSize];
   uint top = 1, count = 0;
@@ -488,6 +488,7 @@ inline uint edge_leaves(float3 u, float3 v, uint start, __global const KdNode* n
       KdNode node = nodes[ref_index(ref)];
       uint axis = node_axis(node);
       float p = node.plane, ua = get_axis(u, axis), da = get_axis(d, axis);
+      float ia = get_axis(inv_d, axis);
       uint near = node_left(node), far = node_right(node);
       float split = t1;  // where the near side's interval ends, the far side's starts
       bool to_near, to_far;
@@ -499,8 +500,8 @@ inline uint edge_leaves(float3 u, float3 v, uint start, __global const KdNode* n
           near = node_right(node);
           far = node_left(node);
         }
-        float tp = (p - ua) / da;
-        float slack = ((fabs(p) + fabs(ua)) / fabs(da) + fabs(tp)) * 0x1.0p-21f;
+        float tp = (p - ua) * ia;
+        float slack = ((fabs(p) + fabs(ua)) * fabs(ia) + fabs(tp)) * 0x1.0p-21f;
         to_near = tp - slack > t0;
         to_far = tp + slack < t1;
         // Within the rounding of both ends: the side holding the interval's middle.
