@@ -91,15 +91,15 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   // surface misses lies off its plane more often than past an edge.
   float3 n = cross(e0, e1);
   float p0 = dot(n, v0), p1 = dot(n, v1), p2 = dot(n, v2);
-  float r = dot(fabs(n), half_size);
-  float tol = rel * dot(fabs(n), half_size + vmax);
-  if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
   // An edge through the box settles it: a long triangle (a sliver, a cable)
   // meets most boxes along it with an edge, and the edge axes cost more.
   if (edge_meets_box(v0, v1, half_size) || edge_meets_box(v1, v2, half_size) ||
       edge_meets_box(v2, v0, half_size)) {
     return true;
   }
+  float r = dot(fabs(n), half_size);
+  float tol = rel * dot(fabs(n), half_size + vmax);
+  if (fmin(fmin(p0, p1), p2) > r + tol || fmax(fmax(p0, p1), p2) < -r - tol) return false;
   return !(edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
            edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
            edge_axes_separate(e2, v2, v1, half_size, vmax, rel));
