@@ -225,7 +225,7 @@ inline uint next_slot(__global const uint* first, __global uint* count, uint k) 
 typedef struct {
   ulong bits;
   uint n;       // tests so far (may pass kTestLogBits: then the log is incomplete)
-  bool replay;  // take outcomes from bits instead of testing
+  bool replay;  // take the first kTestLogBits outcomes from bits instead of testing
 } TestLog;
 
 inline TestLog test_log(ulong bits, bool replay) {
@@ -374,6 +374,21 @@ inline uint descend(float3 a, float3 b, float3 c, uint r, uint home, __global co
   return visited;
 }
 
+// Does the segment [u, v] cross the plane x_axis = p at a point strictly
+// inside the box [lo, hi] on the other two axes, by more than the
+// crossing's rounding? Then the triangle holding the edge touches both closed
+// sides of the plane within the box, which no exact test need confirm.
+inline bool crosses_inside(float3 u, float3 v, uint axis, float p, float3 lo, float3 hi) {
+  float ua = get_axis(u, axis) - p, va = get_axis(v, axis) - p;
+  if (!((ua < 0.0f && va > 0.0f) || (ua > 0.0f && va < 0.0f))) return false;
+  float t = ua / (ua - va);
+  float3 q = u + t * (v - u);
+  float3 margin = 0x1.0p-20f * (fabs(u) + fabs(v) + fabs(lo) + fabs(hi));
+  int3 inside = (q > lo + margin) & (q < hi - margin);
+  inside = select(inside, (int3)(-1), (int3)((int)axis) == (int3)(0, 1, 2));
+  return all3(inside);
+}
+
 // Pieces of a frontier: a node or leaf reference and its region (as two
 // corner vectors: a Box's arrays indexed by the axis live in memory, and
 // every plane cut waited on a store there).
@@ -438,8 +453,25 @@ inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_
       bool reach_right = get_axis(thi, axis) >= p;
       bool take_left = reach_left, take_right = reach_right;
       if (reach_left && reach_right) {
-        take_left = logged_touches_box(a, b, c, left.lo, left.hi, log);
-        take_right = !take_left || logged_touches_box(a, b, c, right.lo, right.hi, log);
+        // Two bits of the log a straddle: which children were taken.
+        uint i = log->n;
+        log->n += 2u;
+        if (log->replay && i + 1u < kTestLogBits) {
+          take_left = (log->bits >> i) & 1ul;
+          take_right = (log->bits >> (i + 1u)) & 1ul;
+        } else {
+          // An edge crossing the plane inside the piece touches both
+          // children (a long triangle's frontier meets its own edges at
+          // most planes); else the exact tests decide.
+          bool both = crosses_inside(a, b, axis, p, e.lo, e.hi) ||
+                      crosses_inside(b, c, axis, p, e.lo, e.hi) ||
+                      crosses_inside(c, a, axis, p, e.lo, e.hi);
+          take_left = both || touches_box(a, b, c, left.lo, left.hi, false);
+          take_right = both || !take_left || touches_box(a, b, c, right.lo, right.hi, false);
+          if (i + 1u < kTestLogBits) {
+            log->bits |= ((take_left ? 1ul : 0ul) | (take_right ? 2ul : 0ul)) << i;
+          }
+        }
       }
       if (take_left) add_piece(next, &next_count, cap, &over, left);
       if (!over && take_right) add_piece(next, &next_count, cap, &over, right);

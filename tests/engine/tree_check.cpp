@@ -45,6 +45,7 @@ struct Walk {
   };
   std::vector<Item> in_order;
   std::vector<Box> leaf_region;  // by leaf index
+  std::vector<Box> node_region;  // by node index
   std::vector<uint32_t> node_seen, leaf_seen;
   uint32_t max_depth = 0;
   bool malformed = false;
@@ -54,6 +55,7 @@ Walk walk(const HostTree& tree, TreeReport& report) {
   Walk w;
   const uint32_t leaves = tree.leaf_first.empty() ? 0 : uint32_t(tree.leaf_first.size() - 1);
   w.leaf_region.resize(leaves);
+  w.node_region.resize(tree.nodes.size());
   w.node_seen.assign(tree.nodes.size(), 0);
   w.leaf_seen.assign(leaves, 0);
   Box root;
@@ -114,6 +116,7 @@ Walk walk(const HostTree& tree, TreeReport& report) {
         continue;
       }
       f.state = 1;
+      w.node_region[index] = f.region;
       Box left = f.region;
       left.hi[int(n.axis)] = std::min(left.hi[int(n.axis)], double(n.plane));
       const uint32_t depth = f.depth + 1;
@@ -894,6 +897,36 @@ void check_references(const HostTree& tree, const TreeCheckOptions& options, Tre
     }
   }
   if (options.check_oversized_rule) {
+    // No reference without a touch: every triangle a leaf or a node's list holds touches its
+    // region, grown by far more than the build's tolerances (1e-5 of the scene's size).
+    const double margin = shrink_amount(tree, 1e-5);
+    // The triangles ids[first .. last) held by `what` (a leaf or a node) with region `region`.
+    auto check_held = [&](const std::string& what, Box region, const std::vector<uint32_t>& ids,
+                          uint32_t first, uint32_t last) {
+      const std::string text = box_text(region);
+      for (int a = 0; a < 3; ++a) {
+        region.lo[a] = std::max(region.lo[a], root.lo[a]) - margin;
+        region.hi[a] = std::min(region.hi[a], root.hi[a]) + margin;
+      }
+      for (uint32_t i = first; i < last; ++i) {
+        const uint32_t t = ids[i];
+        if (t < n && !triangle_box_overlap(tris[t], region)) {
+          report.error(what + " " + text + " holds triangle " + std::to_string(t) + " " +
+                       tri_text(tris[t]) + ", which does not touch it");
+        }
+      }
+    };
+    for (uint32_t k = 0; k + 1 < tree.leaf_first.size(); ++k) {
+      if (w.leaf_seen[k] == 0) continue;
+      check_held("leaf " + std::to_string(k), w.leaf_region[k], tree.refs, tree.leaf_first[k],
+                 tree.leaf_first[k + 1]);
+    }
+    for (uint32_t j = 0;
+         tree.node_list_first.size() == tree.nodes.size() + 1 && j < tree.nodes.size(); ++j) {
+      if (w.node_seen[j] == 0) continue;
+      check_held("node " + std::to_string(j), w.node_region[j], tree.node_lists,
+                 tree.node_list_first[j], tree.node_list_first[j + 1]);
+    }
     for (uint32_t t :
          std::unordered_set<uint32_t>(tree.node_lists.begin(), tree.node_lists.end())) {
       if (t < n && touched[t] <= options.config.max_leaves_per_triangle) {

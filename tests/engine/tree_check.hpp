@@ -26,7 +26,9 @@ struct TreeCheckOptions {
   /// Every triangle on a node list touches more than config.max_leaves_per_triangle leaves
   /// (counted with leaf regions grown by the shrink amount): the rule for storing a triangle at
   /// nodes. Only where no descent can pass the build's node budget (512 nodes), which also sends
-  /// a triangle to the nodes; needs exhaustive_refs.
+  /// a triangle to the nodes; needs exhaustive_refs. Also no reference without a touch: every
+  /// triangle of a leaf's references or a node's list touches the leaf's or node's region
+  /// (grown by 1e-5 of the scene's size, far more than the build's tolerances).
   bool check_oversized_rule = false;
   /// The scene kept its sorted keys (keep_sorted_keys): check them, and the radix tree.
   bool keys_kept = true;
