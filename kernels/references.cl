@@ -411,9 +411,11 @@ inline void add_piece(Piece* pieces, uint* count, uint cap, bool* over, Piece p)
 // Covers the triangle, below the start node, with at most max(1, cap)
 // pieces: breadth first, each step replaces every node of the frontier by
 // those of its children the triangle's surface touches (by its box where that
-// decides, else the exact test), and the step that would make more than `cap`
-// pieces is not taken. What remains are the leaves it touches and the nodes
-// holding the rest of its surface; their references go to refs.
+// decides, else by an edge crossing the plane inside the piece, else the exact
+// test), and the step that would make more than `cap` pieces is not taken.
+// What remains are the leaves it touches and the nodes holding the rest of its
+// surface; their references go to refs. `log` records each straddle's two
+// decisions, or replays them (the write pass, from the count pass's log).
 inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_lo, float3 start_hi,
                      __global const KdNode* nodes, uint cap, uint* refs, TestLog* log) {
   cap = min(cap, kFrontierCapacity);
@@ -634,8 +636,9 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     TestLog frontier_log = test_log(0ul, false);
     uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, max_leaves - 1u, pieces,
                       &frontier_log);
-    // The write pass replays the frontier's tests (its first kTestLogBits)
-    // from the inline slots, which an oversized triangle does not use.
+    // The write pass replays the frontier's decisions (its first
+    // kTestLogBits / 2 straddles) from the inline slots, which an oversized
+    // triangle does not use.
     inline_leaves[kInlineLeaves * r] = (uint)frontier_log.bits;
     inline_leaves[kInlineLeaves * r + 1] = (uint)(frontier_log.bits >> 32);
     for (uint i = 0; i < m; ++i) {
