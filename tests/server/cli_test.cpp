@@ -125,8 +125,10 @@ TEST(Cli, PortZeroIsReportedAndSigtermStopsCleanlyWithAClientConnected) {
   // SIGTERM serves the open connection for the drain grace, then closes it and lingers up to
   // 2 s for the client (which reads only after stop) to close its side. With the default grace
   // (10 s) that took 12 of stop()'s 15 s, and a loaded CI machine once needed the rest; a 1 s
-  // grace keeps the same sequence well inside the wait.
-  Child child({"--listen", "127.0.0.1:0", "--log-level", "warn", "--drain-grace", "1"});
+  // grace keeps the same sequence well inside the wait. One CI run here (2026-12-22) still saw
+  // the server not exit within 15 s: a failure now prints the server's info log, which times
+  // each shutdown step, so that a repeat shows which one waited.
+  Child child({"--listen", "127.0.0.1:0", "--log-level", "info", "--drain-grace", "1"});
   const std::string line = child.wait_line("listening on ");
   ASSERT_NE(line, "") << "no 'listening on' line";
   const uint16_t port = port_of(line);
@@ -136,7 +138,7 @@ TEST(Cli, PortZeroIsReportedAndSigtermStopsCleanlyWithAClientConnected) {
   pathkd::client::Connection c("127.0.0.1", port, options);
   const auto welcome = c.hello("cli-test");
   EXPECT_EQ(welcome.protocol_version, 1u);
-  EXPECT_EQ(child.stop(SIGTERM), 0);
+  EXPECT_EQ(child.stop(SIGTERM), 0) << "the server's log since it listened:\n" << child.rest(1000);
   EXPECT_THROW(c.read_reply(), pathkd::client::ConnectionError);
 }
 
