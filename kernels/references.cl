@@ -64,22 +64,16 @@ inline bool edge_meets_box(float3 u, float3 v, float3 h) {
 // Does the triangle (a, b, c) touch the closed box? Conservative: computed
 // relative to the box's low corner (exact subtraction for nearby floats) with
 // a tolerance proportional to the magnitudes involved, so rounding can only
-// add a reference, never lose one. `box_axes`: test the box's own axes too;
-// a caller that knows the triangle's bounding box meets the box passes
-// false, since those three axes cannot separate them then.
-inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool box_axes) {
+// add a reference, never lose one. Every caller knows the triangle's bounding
+// box meets the box (the descents and the frontier follow the triangle's
+// box), so the box's own three axes cannot separate them and are not tested.
+inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
   // A vertex inside the closed box settles it (exact comparisons); most
   // triangles meet the leaves they touch with a vertex.
   if (all3(a >= lo && a <= hi) || all3(b >= lo && b <= hi) || all3(c >= lo && c <= hi)) return true;
   float3 half_size = 0.5f * (hi - lo);
   float3 v0 = (a - lo) - half_size, v1 = (b - lo) - half_size, v2 = (c - lo) - half_size;
   const float rel = 0x1.0p-18f;
-  if (box_axes) {
-    float3 tmin, tmax;
-    triangle_box(v0, v1, v2, &tmin, &tmax);
-    float3 slack = rel * (half_size + max_finite(fabs(tmin), fabs(tmax)));
-    if (any3((tmin > half_size + slack) | (tmax < -half_size - slack))) return false;
-  }
   // The nine edge-cross-axis directions, three at a time: for edge e the
   // axes x*e, y*e, z*e project a point v to cross(e, v) and the box to
   // r = |axes| . half_size. Two of the three vertices project alike on an
@@ -103,10 +97,6 @@ inline bool touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, bool
   return !(edge_axes_separate(e0, v0, v2, half_size, vmax, rel) ||
            edge_axes_separate(e1, v1, v0, half_size, vmax, rel) ||
            edge_axes_separate(e2, v2, v1, half_size, vmax, rel));
-}
-
-inline bool triangle_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi) {
-  return touches_box(a, b, c, lo, hi, true);
 }
 
 // v with its `axis` component set to p: boxes stay in registers (an array
@@ -241,7 +231,7 @@ inline TestLog test_log(ulong bits, bool replay) {
 inline bool logged_touches_box(float3 a, float3 b, float3 c, float3 lo, float3 hi, TestLog* log) {
   uint i = log->n++;
   if (log->replay && i < kTestLogBits) return (log->bits >> i) & 1ul;
-  bool touches = touches_box(a, b, c, lo, hi, false);
+  bool touches = touches_box(a, b, c, lo, hi);
   if (touches && i < kTestLogBits) log->bits |= 1ul << i;
   return touches;
 }
@@ -468,8 +458,8 @@ inline uint frontier(float3 a, float3 b, float3 c, uint start_ref, float3 start_
           bool both = crosses_inside(a, b, axis, p, e.lo, e.hi) ||
                       crosses_inside(b, c, axis, p, e.lo, e.hi) ||
                       crosses_inside(c, a, axis, p, e.lo, e.hi);
-          take_left = both || touches_box(a, b, c, left.lo, left.hi, false);
-          take_right = both || !take_left || touches_box(a, b, c, right.lo, right.hi, false);
+          take_left = both || touches_box(a, b, c, left.lo, left.hi);
+          take_right = both || !take_left || touches_box(a, b, c, right.lo, right.hi);
           if (i + 1u < kTestLogBits) {
             log->bits |= ((take_left ? 1ul : 0ul) | (take_right ? 2ul : 0ul)) << i;
           }
