@@ -117,20 +117,12 @@ inline uint bvh_traverse(float3 o, float3 d, float tmin, float* t_best, float* b
     BvhEntry e = stack[--top];
     if (e.t > *t_best) continue;
     if (ref_is_leaf(e.ref)) {
-      uint leaf = ref_index(e.ref);
-      uint end = leaf_home[leaf + 1];
       // Four at a time through the cheap rejection, then the full test, in
       // order, for the rest.
-      for (uint r = leaf_home[leaf]; r < end; r += 4u) {
-        uint4 group = min((uint4)(r) + (uint4)(0u, 1u, 2u, 3u), (uint4)(end - 1u));
-        for (uint left = lane_bits4(may_hit4(&frame, tris, group), min(4u, end - r)); left != 0;
-             left &= left - 1u) {
-          if (consider_triangle(&frame, tris, sorted_ids, r + lowest_lane(left), t_best, &best_t,
-                                best_u, best_v, &best) &&
-              any_hit) {
-            return best;
-          }
-        }
+      uint leaf = ref_index(e.ref);
+      if (consider_range(&frame, tris, sorted_ids, leaf_home[leaf], leaf_home[leaf + 1], any_hit,
+                         t_best, &best_t, best_u, best_v, &best)) {
+        return best;
       }
       continue;
     }

@@ -108,12 +108,9 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
       if (node_has_list(node)) {
         // Triangles too big for the leaves, stored at this node: a ray that
         // hits one enters the node's region first.
-        uint end = kd->node_first[ref_index(ref) + 1];
-        for (uint k = kd->node_first[ref_index(ref)]; k < end && !done; ++k) {
-          done = consider_triangle(&frame, kd->tris, kd->sorted_ids, kd->node_refs[k], &t_best,
-                                   &best_t, &best_u, &best_v, &best) &&
-                 any_hit;
-        }
+        done = consider_list(&frame, kd->tris, kd->sorted_ids, kd->node_refs, kd->node_first[ni],
+                             kd->node_first[ni + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
+                             &best);
         if (done) break;
         t1 = fmin(t1, t_best);
       }
@@ -163,20 +160,15 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
       continue;
     }
     // The leaf's own triangles (contiguous in Morton order), then the
-    // foreign ones that straddle into it.
-    uint home_end = kd->leaf_home[leaf + 1], foreign_begin = kd->leaf_first[leaf];
-    uint total = home_end - kd->leaf_home[leaf] + kd->leaf_first[leaf + 1] - foreign_begin;
-    prefetch_foreign(kd->tris, kd->refs, foreign_begin, kd->leaf_first[leaf + 1]);
-    for (uint i = 0; i < total; ++i) {
-      uint home_i = kd->leaf_home[leaf] + i;
-      uint r = home_i < home_end ? home_i : kd->refs[foreign_begin + (home_i - home_end)];
-      if (consider_triangle(&frame, kd->tris, kd->sorted_ids, r, &t_best, &best_t, &best_u, &best_v,
-                            &best) &&
-          any_hit) {
-        done = true;
-        break;
-      }
-    }
+    // foreign ones that straddle into it, four at a time through the cheap
+    // rejection (triangle_test.cl).
+    uint foreign_begin = kd->leaf_first[leaf], foreign_end = kd->leaf_first[leaf + 1];
+    prefetch_foreign(kd->tris, kd->refs, foreign_begin, foreign_end);
+    done = consider_range(&frame, kd->tris, kd->sorted_ids, kd->leaf_home[leaf],
+                          kd->leaf_home[leaf + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
+                          &best) ||
+           consider_list(&frame, kd->tris, kd->sorted_ids, kd->refs, foreign_begin, foreign_end,
+                         any_hit, &t_best, &best_t, &best_u, &best_v, &best);
   }
 
   *out_t = best_t;

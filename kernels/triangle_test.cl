@@ -208,9 +208,9 @@ inline float4 relative_corner(const RayFrame* f, __global const float* tris, uin
 // rejects the triangle on the signs of its float edge functions without
 // reevaluating any of them; every other triangle goes to intersect_triangle,
 // which decides it alone, so hits do not depend on the grouping. (Dragon,
-// incoherent rays through the BVH: 5% fewer trace samples; the kd-tree's
-// leaves, whose references are scattered, gained nothing: their triangles'
-// loads, not the arithmetic, are its cost.)
+// incoherent rays through the BVH: 5% fewer trace samples; through the
+// kd-tree's leaves and node lists, about 10% less time on the dragon's and
+// the bunny's incoherent rays.)
 inline int4 may_hit4(const RayFrame* f, __global const float* tris, uint4 r) {
   float4 A0 = relative_corner(f, tris, r.x, 0), B0 = relative_corner(f, tris, r.x, 1),
          C0 = relative_corner(f, tris, r.x, 2);
@@ -285,6 +285,62 @@ inline bool consider_triangle(const RayFrame* f, __global const float* tris,
   *best_v = v;
   *best = r;
   return true;
+}
+
+// Sorted triangles group.x .. group.w, the first `count` of them, through
+// may_hit4, then those it keeps through consider_triangle in lane order.
+// Returns whether one of them hit and any_hit asks the trace to stop.
+inline bool consider_group4(const RayFrame* f, __global const float* tris,
+                            __global const uint* sorted_ids, uint4 group, uint count, uint any_hit,
+                            float* t_best, float* best_t, float* best_u, float* best_v,
+                            uint* best) {
+  for (uint left = lane_bits4(may_hit4(f, tris, group), count); left != 0; left &= left - 1u) {
+    uint lane = lowest_lane(left);
+    uint r = lane == 0u ? group.x : (lane == 1u ? group.y : (lane == 2u ? group.z : group.w));
+    if (consider_triangle(f, tris, sorted_ids, r, t_best, best_t, best_u, best_v, best) &&
+        any_hit) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Sorted triangles begin .. end (a leaf's own range), four at a time as
+// consider_group4 takes them. Returns whether the trace should stop.
+inline bool consider_range(const RayFrame* f, __global const float* tris,
+                           __global const uint* sorted_ids, uint begin, uint end, uint any_hit,
+                           float* t_best, float* best_t, float* best_u, float* best_v, uint* best) {
+  for (uint r = begin; r < end; r += 4u) {
+    uint4 group = min((uint4)(r) + (uint4)(0u, 1u, 2u, 3u), (uint4)(end - 1u));
+    // Lane k is triangle r + k: no select of the group's lane.
+    for (uint left = lane_bits4(may_hit4(f, tris, group), min(4u, end - r)); left != 0;
+         left &= left - 1u) {
+      if (consider_triangle(f, tris, sorted_ids, r + lowest_lane(left), t_best, best_t, best_u,
+                            best_v, best) &&
+          any_hit) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+// The sorted triangles list[begin .. end] (a kd leaf's foreign references, a
+// node's list), four at a time (consider_group4). Returns whether the trace
+// should stop.
+inline bool consider_list(const RayFrame* f, __global const float* tris,
+                          __global const uint* sorted_ids, __global const uint* list, uint begin,
+                          uint end, uint any_hit, float* t_best, float* best_t, float* best_u,
+                          float* best_v, uint* best) {
+  for (uint k = begin; k < end; k += 4u) {
+    uint4 at = min((uint4)(k) + (uint4)(0u, 1u, 2u, 3u), (uint4)(end - 1u));
+    uint4 group = (uint4)(list[at.x], list[at.y], list[at.z], list[at.w]);
+    if (consider_group4(f, tris, sorted_ids, group, min(4u, end - k), any_hit, t_best, best_t,
+                        best_u, best_v, best)) {
+      return true;
+    }
+  }
+  return false;
 }
 
 // Ray `ray` of a batch: 8 floats each, origin, tmin, direction, tmax.
