@@ -79,7 +79,9 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
   float3 root_lo = vload3(0, kd->grid->bounds_lo), root_hi = vload3(0, kd->grid->bounds_hi);
   if (!done && !clip_to_box(o, d, inv_d, root_lo, root_hi, &t0, &t1)) done = true;
 
-  TraceEntry stack[kStackSize];
+  // One entry more than the tree's depth: the traversal writes the far child
+  // at the top before it knows whether it keeps it.
+  TraceEntry stack[kStackSize + 1];
   uint top = 0;
   if (!done) {
     stack[0].ref = kd->root;
@@ -137,18 +139,19 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
       float slack = crossing_slack(p, oa, ia, tp);
       uint first = da > 0.0f ? left : right;
       uint second = da > 0.0f ? right : left;
-      if (tp - slack > t1) {
-        ref = first;
-      } else if (tp + slack < t0) {
-        ref = second;
-      } else {
-        stack[top].ref = second;
-        stack[top].t0 = fmax(t0, tp - slack);
-        stack[top].t1 = t1;
-        ++top;
-        ref = first;
-        t1 = fmin(t1, tp + slack);
-      }
+      // Near only, far only or both, without branches: which one a ray
+      // takes at a node no predictor guesses. The far child is written on
+      // the stack every time and kept only when both are taken.
+      bool near_only = tp - slack > t1;
+      bool far_only = !near_only && tp + slack < t0;
+      bool both = !near_only && !far_only;
+      float split0 = tp - slack, split1 = tp + slack;
+      stack[top].ref = second;
+      stack[top].t0 = t0 > split0 ? t0 : split0;
+      stack[top].t1 = t1;
+      top += both ? 1u : 0u;
+      ref = far_only ? second : first;
+      t1 = both && split1 < t1 ? split1 : t1;
     }
     if (done) break;
     if (empty) continue;
