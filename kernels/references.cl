@@ -858,8 +858,11 @@ __kernel void node_content_boxes(__global const float* tris, __global const Grid
     }
     vstore3(lo, node, node_lo);
     vstore3(hi, node, node_hi);
-    // Worth a clip where the contents leave much of the region empty.
-    if (all(hi - lo < kClipFraction * (rhi - rlo))) nodes[node].right |= kNodeClips;
+    // Worth a clip where the contents leave much of the region empty along
+    // some axis: a surface's node holds a sheet, thin across it, in a region
+    // as deep as it is wide (clipping only where all three axes shrank cost
+    // the dragon's camera rays a fifth more time in the packets).
+    if (any(hi - lo < kClipFraction * (rhi - rlo))) nodes[node].right |= kNodeClips;
     node = node_parent[node];
   }
 }

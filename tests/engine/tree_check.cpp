@@ -808,13 +808,12 @@ void check_content_boxes(const HostTree& tree, TreeReport& report) {
     }
     if (n.clips) {
       ++report.clipping_nodes;
-      for (int a = 0; a < 3; ++a) {
-        if (!(stored.hi[a] - stored.lo[a] < 0.5f * (it.region.hi[a] - it.region.lo[a]))) {
-          report.error("node " + std::to_string(index) + " clips, but its content box " +
-                       fbox_text(stored) + " is not under half its region on axis " +
-                       std::to_string(a));
-          break;
-        }
+      bool thin = false;
+      for (int a = 0; a < 3; ++a)
+        thin = thin || stored.hi[a] - stored.lo[a] < 0.5f * (it.region.hi[a] - it.region.lo[a]);
+      if (!thin) {
+        report.error("node " + std::to_string(index) + " clips, but its content box " +
+                     fbox_text(stored) + " is not under half its region on any axis");
       }
     }
   }

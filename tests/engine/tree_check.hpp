@@ -74,7 +74,7 @@ void check_radix_tree(const HostTree& tree, const TreeStats& stats, const TreeCh
                       TreeReport& report);
 /// Content boxes: each reachable leaf's holds its triangles' boxes clipped to its region, each
 /// node's its children's and its list's clipped boxes, and a node that clips (HostTree::Node::
-/// clips) has a box under half its region on every axis; counts those in clipping_nodes.
+/// clips) has a box under half its region on some axis; counts those in clipping_nodes.
 void check_content_boxes(const HostTree& tree, TreeReport& report);
 /// Every triangle not oversized is referenced by a leaf containing its centroid (a point on its
 /// surface); cheap, for scenes too big for check_references.
