@@ -329,11 +329,9 @@ inline PacketHits no_packet_hits(void) {
 // consider_triangle (triangle_test.cl) for the active lanes: tests sorted
 // triangle r, keeps it where it is closer (equal t: the smaller id), narrows
 // those lanes' t_best, and returns the lanes where r became the best.
-inline intP consider_triangle_p(const RayPacket* p, __global const float* tris,
-                                __global const uint* sorted_ids, uint r, intP active,
-                                floatP* t_best, PacketHits* h) {
-  float3 a, b, c;
-  load_triangle(tris, r, &a, &b, &c);
+inline intP consider_vertices_p(const RayPacket* p, __global const uint* sorted_ids, uint r,
+                                float3 a, float3 b, float3 c, intP active, floatP* t_best,
+                                PacketHits* h) {
   floatP t, u, v;
   intP hit = intersect_triangle_p(p, a, b, c, *t_best, active, &t, &u, &v);
   if (!any_lane(hit)) return hit;
@@ -346,6 +344,60 @@ inline intP consider_triangle_p(const RayPacket* p, __global const float* tris,
   h->best = hit ? (uintP)(r) : h->best;
   h->id = hit ? (uintP)(id) : h->id;
   return hit;
+}
+
+inline intP consider_triangle_p(const RayPacket* p, __global const float* tris,
+                                __global const uint* sorted_ids, uint r, intP active,
+                                floatP* t_best, PacketHits* h) {
+  float3 a, b, c;
+  load_triangle(tris, r, &a, &b, &c);
+  return consider_vertices_p(p, sorted_ids, r, a, b, c, active, t_best, h);
+}
+
+// The smallest and the largest of a vector's lanes (no NaN reaches them).
+inline float min_lane(floatP v) {
+#if PATHKD_PACKET == 16
+  float8 e = v.lo < v.hi ? v.lo : v.hi;
+#else
+  float8 e = v;
+#endif
+  float4 q = e.lo < e.hi ? e.lo : e.hi;
+  float2 w = q.lo < q.hi ? q.lo : q.hi;
+  return w.x < w.y ? w.x : w.y;
+}
+
+inline float max_lane(floatP v) {
+#if PATHKD_PACKET == 16
+  float8 e = v.lo > v.hi ? v.lo : v.hi;
+#else
+  float8 e = v;
+#endif
+  float4 q = e.lo > e.hi ? e.lo : e.hi;
+  float2 w = q.lo > q.hi ? q.lo : q.hi;
+  return w.x > w.y ? w.x : w.y;
+}
+
+// The box holding every active lane's ray over [t0, t1], each end o + t d
+// widened by 2^-20 of |o| + |t| |d| (its rounding is under 2^-23 of that).
+// t0 and t1 are finite on the active lanes.
+inline void segment_box_p(const PacketRays* in, intP active, floatP t0, floatP t1, float3* lo,
+                          float3* hi) {
+  floatP at = fabs(t0) > fabs(t1) ? fabs(t0) : fabs(t1);
+  floatP inf = (floatP)(INFINITY);
+#define PK_SEGMENT_AXIS(o, d, l, h)                        \
+  {                                                        \
+    floatP e0 = o + t0 * d, e1 = o + t1 * d;               \
+    floatP m = 0x1.0p-20f * (fabs(o) + at * fabs(d));      \
+    l = min_lane(active ? (e0 < e1 ? e0 : e1) - m : inf);  \
+    h = max_lane(active ? (e0 > e1 ? e0 : e1) + m : -inf); \
+  }
+  float lx, ly, lz, hx, hy, hz;
+  PK_SEGMENT_AXIS(in->ox, in->dx, lx, hx);
+  PK_SEGMENT_AXIS(in->oy, in->dy, ly, hy);
+  PK_SEGMENT_AXIS(in->oz, in->dz, lz, hz);
+#undef PK_SEGMENT_AXIS
+  *lo = (float3)(lx, ly, lz);
+  *hi = (float3)(hx, hy, hz);
 }
 
 // write_hit for each ray of the packet.

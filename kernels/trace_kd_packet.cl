@@ -7,7 +7,10 @@
 // the packet goes wherever any active lane goes, and a lane that does not is
 // inactive there (its interval empty). So each lane meets the leaves and node
 // lists its own ray meets, in the same order, with the same intervals: closest
-// and any hits equal trace_kd's bit for bit at every packet width.
+// and any hits equal trace_kd's bit for bit at every packet width. (For
+// closest hits a leaf's triangles whose boxes miss the packet's rays inside
+// the leaf are skipped: they are hit, if at all, in another leaf the lane
+// enters, which gives the same closest hit.)
 
 // clip_to_box (trace_kd.cl) for every lane: no direction component is zero
 // in a coherent packet.
@@ -153,6 +156,13 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
     floatP b0 = t0, b1 = fmin(t1, t_best);
     active &= clip_to_box_p(&p, ix, iy, iz, vload3(leaf, leaf_lo), vload3(leaf, leaf_hi), &b0, &b1);
     if (!any_lane(active)) continue;
+    // Closest hits: a triangle whose box misses every active lane's piece of
+    // ray in the leaf is not hit there, and a hit it has elsewhere lies in a
+    // leaf of its own that the lane enters (its region touches the triangle,
+    // and intervals are conservative), so it is tested there and the closest
+    // hit is the same. Any hit keeps trace_kd's order of tests.
+    float3 seg_lo = (float3)(-INFINITY), seg_hi = (float3)(INFINITY);
+    if (!any_hit) segment_box_p(&in, active, b0, b1, &seg_lo, &seg_hi);
     uint home_end = leaf_home[leaf + 1], foreign_begin = leaf_first[leaf];
     uint foreign_end = leaf_first[leaf + 1];
     uint total = home_end - leaf_home[leaf] + foreign_end - foreign_begin;
@@ -160,7 +170,11 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
     for (uint i = 0; i < total; ++i) {
       uint home_i = leaf_home[leaf] + i;
       uint r = home_i < home_end ? home_i : refs[foreign_begin + (home_i - home_end)];
-      intP hit = consider_triangle_p(&p, tris, sorted_ids, r, active, &t_best, &h);
+      float3 a, b, c, tlo, thi;
+      load_triangle(tris, r, &a, &b, &c);
+      triangle_box(a, b, c, &tlo, &thi);
+      if (any3((thi < seg_lo) | (tlo > seg_hi))) continue;
+      intP hit = consider_vertices_p(&p, sorted_ids, r, a, b, c, active, &t_best, &h);
       if (any_hit) {
         done |= hit;
         active &= !hit;
