@@ -39,6 +39,7 @@ add_executable(pathkd-bench
   src/embree_runner.cpp
   src/pathkd_runner.cpp
   src/report.cpp
+  src/warmup.cpp
 )
 target_link_libraries(pathkd-bench PRIVATE
   pathkd_bench_core pathkd_engine pathkd_meshio embree CLI11::CLI11 nlohmann_json::nlohmann_json)

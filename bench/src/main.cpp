@@ -30,6 +30,7 @@
 #include "report.hpp"
 #include "scenes.hpp"
 #include "schedule.hpp"
+#include "warmup.hpp"
 
 namespace pathkd::bench {
 namespace {
@@ -49,6 +50,7 @@ struct Options {
   double trace_budget_s = 8;
   double time_limit_s = 720;
   uint32_t sweep_reps = 1;
+  double warmup_s = 2;
   bool sweep = true;
   bool charts = true;
 };
@@ -280,6 +282,8 @@ int run(const Options& opt, const std::string& command_line) {
   sweep_protocol.trace_reps = opt.sweep_reps;
   const std::vector<EmbreePlan> plans = embree_plans(opt.threads);
   const std::vector<BuildConfig> configs = pathkd_configs(opt.sweep);
+  meta["warmup_s"] = opt.warmup_s;
+  meta["warmup_builds"] = warm_up(embree, plans[1].config, engine.get(), opt.warmup_s, log);
 
   for (const SceneSpec* spec : scenes) {
     auto scene_start = std::chrono::steady_clock::now();
@@ -482,6 +486,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--sweep-reps", opt.sweep_reps, "timed traces per batch for pathkd sweep points")
       ->capture_default_str();
+  app.add_option("--warmup", opt.warmup_s,
+                 "seconds of untimed rebuilds on both systems before the first scene (0: none)")
+      ->capture_default_str();
   bool no_sweep = false, no_charts = false;
   app.add_flag("--no-sweep", no_sweep, "pathkd default configuration only");
   app.add_flag("--no-charts", no_charts, "skip plot_results.py");
@@ -496,6 +503,7 @@ int main(int argc, char** argv) {
     if (app.count("--time-limit") == 0) opt.time_limit_s = 0;
     if (app.count("--rebuilds") == 0) opt.rebuilds = 3;
     if (app.count("--trace-reps") == 0) opt.trace_reps = 1;
+    if (app.count("--warmup") == 0) opt.warmup_s = 0;
   }
   std::string command_line;
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);

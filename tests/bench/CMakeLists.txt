@@ -17,7 +17,7 @@ if(TARGET pathkd-bench)
   set(_out "${CMAKE_CURRENT_BINARY_DIR}/quick_out")
   add_test(NAME bench_quick_run
            COMMAND ${CMAKE_COMMAND} -E env POCL_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/pocl_cache
-                   $<TARGET_FILE:pathkd-bench> --quick --out "${_out}")
+                   $<TARGET_FILE:pathkd-bench> --quick --warmup 0.3 --out "${_out}")
   set_tests_properties(bench_quick_run PROPERTIES FIXTURES_SETUP bench_quick TIMEOUT 900)
 
   add_executable(bench_quick_check quick_check_test.cpp)

@@ -42,6 +42,15 @@ TEST(BenchQuick, RecordsHaveTheRequiredFields) {
       EXPECT_TRUE(r.contains(key)) << key << " missing in " << r["scene"] << " " << r["config"];
 }
 
+// bench_quick_run asks for a short warm-up (--warmup 0.3): it ran, on both systems.
+TEST(BenchQuick, WarmUpRanBeforeTheFirstScene) {
+  nlohmann::json doc = load_results();
+  ASSERT_TRUE(doc["meta"].contains("warmup_s"));
+  EXPECT_DOUBLE_EQ(doc["meta"]["warmup_s"].get<double>(), 0.3);
+  // At least one round: an Embree rebuild, and pathkd's kd and BVH rebuilds.
+  EXPECT_GE(doc["meta"]["warmup_builds"].get<unsigned>(), 3u);
+}
+
 TEST(BenchQuick, BothSystemsOnEveryScene) {
   nlohmann::json doc = load_results();
   std::map<std::string, std::set<std::string>> systems;
