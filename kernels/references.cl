@@ -587,10 +587,14 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
   // A long triangle whose longest edge alone touches more than max_leaves
   // leaves is oversized: the descent would stop there too.
   bool edge_over = false;
+  // The descent's start, found once for the edge walk and the frontier.
+  float3 start_lo, start_hi;
+  uint start_ref = 0u;
+  bool have_start = false;
   if (any3(hi - lo > kLongTriangle * (rhi - rlo))) {
-    float3 start_lo, start_hi;
-    uint start = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header,
-                               &start_lo, &start_hi);
+    start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header,
+                              &start_lo, &start_hi);
+    have_start = true;
     float3 u = a, v = b;
     float ab = dot(b - a, b - a), bc = dot(c - b, c - b), ca = dot(a - c, a - c);
     if (bc > ab && bc >= ca) {
@@ -600,7 +604,7 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
       u = c;
       v = a;
     }
-    edge_over = edge_leaves(u, v, start, nodes, max_leaves + 1u) > max_leaves;
+    edge_over = edge_leaves(u, v, start_ref, nodes, max_leaves + 1u) > max_leaves;
   }
   // The home leaf counts against the cap too.
   uint count = edge_over ? kAborted
@@ -619,9 +623,10 @@ __kernel void count_references(__global const float* tris, uint n, __global cons
     }
     tri_foreign[r] = kOversized;
     // Leaf pieces plus the home reference stay within max_leaves.
-    float3 start_lo, start_hi;
-    uint start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid,
-                                   header, &start_lo, &start_hi);
+    if (!have_start) {
+      start_ref = descent_start(home, lo, hi, leaf_parent, node_parent, node_region, grid, header,
+                                &start_lo, &start_hi);
+    }
     uint pieces[kFrontierCapacity];
     TestLog frontier_log = test_log(0ul, false);
     uint m = frontier(a, b, c, start_ref, start_lo, start_hi, nodes, max_leaves - 1u, pieces,
