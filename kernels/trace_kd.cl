@@ -110,10 +110,20 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
       if (node_has_list(node)) {
         // Triangles too big for the leaves, stored at this node: a ray that
         // hits one enters the node's region first.
-        done = consider_list(&frame, kd->tris, kd->sorted_ids, kd->node_refs, kd->node_first[ni],
-                             kd->node_first[ni + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
-                             &best);
-        if (done) break;
+        if (any_hit) {
+          done = consider_list(&frame, kd->tris, kd->sorted_ids, kd->node_refs, kd->node_first[ni],
+                               kd->node_first[ni + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
+                               &best);
+          if (done) break;
+        } else {
+          // Closest hits skip triangles whose boxes miss the ray in the node: a
+          // hit elsewhere lies in another piece the triangle is stored at.
+          float3 seg_lo, seg_hi;
+          segment_box(o, d, t0, fmin(t1, t_best), &seg_lo, &seg_hi);
+          consider_in_box(&frame, kd->tris, kd->sorted_ids, kd->node_refs, true, kd->node_first[ni],
+                          kd->node_first[ni + 1], seg_lo, seg_hi, &t_best, &best_t, &best_u,
+                          &best_v, &best);
+        }
         t1 = fmin(t1, t_best);
       }
       uint axis = node_axis(node);
@@ -167,11 +177,23 @@ inline uint kd_traverse(const KdTree* kd, float3 o, float3 d, float tmin, float 
     // rejection (triangle_test.cl).
     uint foreign_begin = kd->leaf_first[leaf], foreign_end = kd->leaf_first[leaf + 1];
     prefetch_foreign(kd->tris, kd->refs, foreign_begin, foreign_end);
-    done = consider_range(&frame, kd->tris, kd->sorted_ids, kd->leaf_home[leaf],
-                          kd->leaf_home[leaf + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
-                          &best) ||
-           consider_list(&frame, kd->tris, kd->sorted_ids, kd->refs, foreign_begin, foreign_end,
-                         any_hit, &t_best, &best_t, &best_u, &best_v, &best);
+    if (any_hit) {
+      done = consider_range(&frame, kd->tris, kd->sorted_ids, kd->leaf_home[leaf],
+                            kd->leaf_home[leaf + 1], any_hit, &t_best, &best_t, &best_u, &best_v,
+                            &best) ||
+             consider_list(&frame, kd->tris, kd->sorted_ids, kd->refs, foreign_begin, foreign_end,
+                           any_hit, &t_best, &best_t, &best_u, &best_v, &best);
+    } else {
+      // Closest hits skip triangles whose boxes miss the ray's piece in the
+      // leaf (trace_kd_packet.cl says why the closest hit stays the same).
+      float3 seg_lo, seg_hi;
+      segment_box(o, d, b0, b1, &seg_lo, &seg_hi);
+      consider_in_box(&frame, kd->tris, kd->sorted_ids, kd->refs, false, kd->leaf_home[leaf],
+                      kd->leaf_home[leaf + 1], seg_lo, seg_hi, &t_best, &best_t, &best_u, &best_v,
+                      &best);
+      consider_in_box(&frame, kd->tris, kd->sorted_ids, kd->refs, true, foreign_begin, foreign_end,
+                      seg_lo, seg_hi, &t_best, &best_t, &best_u, &best_v, &best);
+    }
   }
 
   *out_t = best_t;

@@ -102,9 +102,19 @@ __kernel void trace_kd_packet(__global const float* rays, uint ray_count,
         if (!any_lane(active)) break;
       }
       if (node_has_list(node)) {
+        // Closest hits skip a listed triangle whose box misses the lanes' pieces
+        // of ray in the node, as a leaf's (below): a hit it has lies in another
+        // of the pieces its surface is stored at, which the lane enters.
+        float3 seg_lo = (float3)(-INFINITY), seg_hi = (float3)(INFINITY);
+        if (!any_hit) segment_box_p(&in, active, t0, fmin(t1, t_best), &seg_lo, &seg_hi);
         uint end = node_first[ref_index(ref) + 1];
         for (uint k = node_first[ref_index(ref)]; k < end; ++k) {
-          intP hit = consider_triangle_p(&p, tris, sorted_ids, node_refs[k], active, &t_best, &h);
+          uint r = node_refs[k];
+          float3 a, b, c, tlo, thi;
+          load_triangle(tris, r, &a, &b, &c);
+          triangle_box(a, b, c, &tlo, &thi);
+          if (any3((thi < seg_lo) | (tlo > seg_hi))) continue;
+          intP hit = consider_vertices_p(&p, sorted_ids, r, a, b, c, active, &t_best, &h);
           if (any_hit) {
             done |= hit;
             active &= !hit;

@@ -343,6 +343,47 @@ inline bool consider_list(const RayFrame* f, __global const float* tris,
   return false;
 }
 
+// The box of the ray (o, d) over [t0, t1] (finite), each end o + t d
+// widened by 2^-20 of |o| + |t| |d| (its rounding is under 2^-23 of that).
+inline void segment_box(float3 o, float3 d, float t0, float t1, float3* lo, float3* hi) {
+  float3 e0 = o + t0 * d, e1 = o + t1 * d;
+  float3 m = 0x1.0p-20f * (fabs(o) + fmax(fabs(t0), fabs(t1)) * fabs(d));
+  *lo = (e0 < e1 ? e0 : e1) - m;
+  *hi = (e0 > e1 ? e0 : e1) + m;
+}
+
+// Closest hits: the sorted triangles begin .. end (or list[begin .. end]
+// with use_list) whose boxes meet [lo, hi], four at a time as
+// consider_group4 takes them. A triangle whose box misses the ray's piece
+// inside a leaf or node is not hit there; the traversals call this only where
+// a hit elsewhere is found in another leaf or node the ray enters.
+inline void consider_in_box(const RayFrame* f, __global const float* tris,
+                            __global const uint* sorted_ids, __global const uint* list,
+                            bool use_list, uint begin, uint end, float3 lo, float3 hi,
+                            float* t_best, float* best_t, float* best_u, float* best_v,
+                            uint* best) {
+  uint g[4];
+  uint n = 0;
+  for (uint k = begin; k < end; ++k) {
+    uint r = use_list ? list[k] : k;
+    float3 a, b, c, tlo, thi;
+    load_triangle(tris, r, &a, &b, &c);
+    triangle_box(a, b, c, &tlo, &thi);
+    if (any3((thi < lo) | (tlo > hi))) continue;
+    g[n++] = r;
+    if (n == 4u) {
+      consider_group4(f, tris, sorted_ids, (uint4)(g[0], g[1], g[2], g[3]), 4u, 0u, t_best, best_t,
+                      best_u, best_v, best);
+      n = 0;
+    }
+  }
+  if (n > 0) {
+    uint last = g[n - 1];
+    uint4 group = (uint4)(g[0], n > 1 ? g[1] : last, n > 2 ? g[2] : last, last);
+    consider_group4(f, tris, sorted_ids, group, n, 0u, t_best, best_t, best_u, best_v, best);
+  }
+}
+
 // Ray `ray` of a batch: 8 floats each, origin, tmin, direction, tmax.
 inline void load_ray(__global const float* rays, uint ray, float3* o, float3* d, float* tmin,
                      float* tmax) {
