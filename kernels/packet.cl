@@ -135,6 +135,18 @@ inline float hmin_p(floatP v) {
   return c.x < c.y ? c.x : c.y;
 }
 
+// Largest lane (no NaN reaches it).
+inline float hmax_p(floatP v) {
+#if PATHKD_PACKET == 16
+  float8 a = v.lo > v.hi ? v.lo : v.hi;
+#else
+  float8 a = v;
+#endif
+  float4 b = a.lo > a.hi ? a.lo : a.hi;
+  float2 c = b.lo > b.hi ? b.lo : b.hi;
+  return c.x > c.y ? c.x : c.y;
+}
+
 // Component `axis` (per lane 0, 1 or 2) of the vector (x, y, z).
 inline floatP pick_axis_p(intP axis, floatP x, floatP y, floatP z) {
   return axis == 0 ? x : (axis == 1 ? y : z);
@@ -354,29 +366,6 @@ inline intP consider_triangle_p(const RayPacket* p, __global const float* tris,
   return consider_vertices_p(p, sorted_ids, r, a, b, c, active, t_best, h);
 }
 
-// The smallest and the largest of a vector's lanes (no NaN reaches them).
-inline float min_lane(floatP v) {
-#if PATHKD_PACKET == 16
-  float8 e = v.lo < v.hi ? v.lo : v.hi;
-#else
-  float8 e = v;
-#endif
-  float4 q = e.lo < e.hi ? e.lo : e.hi;
-  float2 w = q.lo < q.hi ? q.lo : q.hi;
-  return w.x < w.y ? w.x : w.y;
-}
-
-inline float max_lane(floatP v) {
-#if PATHKD_PACKET == 16
-  float8 e = v.lo > v.hi ? v.lo : v.hi;
-#else
-  float8 e = v;
-#endif
-  float4 q = e.lo > e.hi ? e.lo : e.hi;
-  float2 w = q.lo > q.hi ? q.lo : q.hi;
-  return w.x > w.y ? w.x : w.y;
-}
-
 // The box holding every active lane's ray over [t0, t1], each end o + t d
 // widened by 2^-20 of |o| + |t| |d| (its rounding is under 2^-23 of that).
 // t0 and t1 are finite on the active lanes.
@@ -384,12 +373,12 @@ inline void segment_box_p(const PacketRays* in, intP active, floatP t0, floatP t
                           float3* hi) {
   floatP at = fabs(t0) > fabs(t1) ? fabs(t0) : fabs(t1);
   floatP inf = (floatP)(INFINITY);
-#define PK_SEGMENT_AXIS(o, d, l, h)                        \
-  {                                                        \
-    floatP e0 = o + t0 * d, e1 = o + t1 * d;               \
-    floatP m = 0x1.0p-20f * (fabs(o) + at * fabs(d));      \
-    l = min_lane(active ? (e0 < e1 ? e0 : e1) - m : inf);  \
-    h = max_lane(active ? (e0 > e1 ? e0 : e1) + m : -inf); \
+#define PK_SEGMENT_AXIS(o, d, l, h)                      \
+  {                                                      \
+    floatP e0 = o + t0 * d, e1 = o + t1 * d;             \
+    floatP m = 0x1.0p-20f * (fabs(o) + at * fabs(d));    \
+    l = hmin_p(active ? (e0 < e1 ? e0 : e1) - m : inf);  \
+    h = hmax_p(active ? (e0 > e1 ? e0 : e1) + m : -inf); \
   }
   float lx, ly, lz, hx, hy, hz;
   PK_SEGMENT_AXIS(in->ox, in->dx, lx, hx);
