@@ -283,7 +283,10 @@ int run(const Options& opt, const std::string& command_line) {
   const std::vector<EmbreePlan> plans = embree_plans(opt.threads);
   const std::vector<BuildConfig> configs = pathkd_configs(opt.sweep);
   meta["warmup_s"] = opt.warmup_s;
-  meta["warmup_builds"] = warm_up(embree, plans[1].config, engine.get(), opt.warmup_s, log);
+  // The yardstick and pathkd's default kd-tree and BVH (the first two configurations).
+  meta["warmup_builds"] =
+      warm_up(embree, plans[1].config, engine.get(),
+              std::span<const BuildConfig>(configs.data(), 2), opt.warmup_s, log);
 
   for (const SceneSpec* spec : scenes) {
     auto scene_start = std::chrono::steady_clock::now();

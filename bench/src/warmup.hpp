@@ -11,6 +11,7 @@
 #pragma once
 
 #include <functional>
+#include <span>
 #include <string>
 
 #include "embree_runner.hpp"
@@ -18,10 +19,11 @@
 
 namespace pathkd::bench {
 
-/// Rebuilds a generated mesh of about 200K triangles with Embree's LOW
-/// builder and pathkd's default kd-tree and BVH, in turn, for about `seconds`
-/// (nothing is recorded); `engine` may be null. Returns the builds run.
+/// Rebuilds a generated mesh of about 200K triangles with Embree's builder
+/// (`embree_config`) and with each of `configs` on pathkd, in turn, for about
+/// `seconds` (nothing is recorded); `engine` may be null. Returns the builds run.
 unsigned warm_up(EmbreeDevice& embree, const EmbreeConfig& embree_config, Engine* engine,
-                 double seconds, const std::function<void(const std::string&)>& log);
+                 std::span<const BuildConfig> configs, double seconds,
+                 const std::function<void(const std::string&)>& log);
 
 }  // namespace pathkd::bench
